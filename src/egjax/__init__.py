@@ -1,0 +1,54 @@
+"""egjax: differentiable JAX solver for growth and electroelastic instabilities of soft shells."""
+
+import jax as _jax
+
+_jax.config.update("jax_enable_x64", True)
+
+from importlib.metadata import PackageNotFoundError as _PNF, version as _version  # noqa: E402
+
+from ._api import CGRSolution as CGRSolution, critical_ratios as critical_ratios  # noqa: E402
+from ._base_state import (  # noqa: E402
+    BaseState as BaseState,
+    base_state as base_state,
+    base_state_at as base_state_at,
+    pressure_voltage as pressure_voltage,
+    profile as profile,
+)
+from ._critical import (  # noqa: E402
+    Critical as Critical,
+    Extreme as Extreme,
+    critical_modes as critical_modes,
+    extreme as extreme,
+    path_eta as path_eta,
+    path_gamma as path_gamma,
+)
+from ._energy import omega as omega, omega_elastic as omega_elastic  # noqa: E402
+from ._impedance import (  # noqa: E402
+    AbstractImpedanceMethod as AbstractImpedanceMethod,
+    InnerRiccati as InnerRiccati,
+    OuterRiccati as OuterRiccati,
+    inner_impedance as inner_impedance,
+    stroh_matrix as stroh_matrix,
+)
+from ._moduli import (  # noqa: E402
+    elastic_moduli as elastic_moduli,
+    electroelastic_moduli as electroelastic_moduli,
+    moduli_principal as moduli_principal,
+)
+from ._results import RESULTS as RESULTS, status_name as status_name  # noqa: E402
+from ._scene import (  # noqa: E402
+    AbstractConvention as AbstractConvention,
+    AbstractMaterial as AbstractMaterial,
+    Consistent as Consistent,
+    Electric as Electric,
+    Gent as Gent,
+    NeoHookean as NeoHookean,
+    Paper as Paper,
+    Scene as Scene,
+    make_scene as make_scene,
+)
+
+try:
+    __version__ = _version("egjax")
+except _PNF:  # pragma: no cover
+    __version__ = "0.0.0"

@@ -1,0 +1,224 @@
+"""Spherically symmetric base state of a grown, pressurised, electrified shell (Eq. 16-34).
+
+Kinematics (Eq. 17): r^3 = r_i^3 + J_g (R^3 - R_i^3), J_g = gamma eta^2, lambda = r/R, and the
+elastic deformation A = diag(a^-2, a, a) with a = lambda/eta (Eq. 16). Gauss' law gives
+D_r = c/r^2, hence D_R = lambda^2 D_r = c/R^2 (Eq. 19, 34). The stresses follow from the energy by
+autodiff, tau = A dOmega/dA - q I (Eq. 8), and equilibrium d tau_rr/dr = 2 (tau_tt - tau_rr)/r
+with tau_rr(r_i) = -P, tau_rr(r_o) = 0 gives (Eq. 27)
+
+    P = int_{r_i}^{r_o} 2 (tau_tt - tau_rr) dr / r.
+
+All through-thickness integrals are taken in t = ln R (dr/r = J_g/lambda^3 dt), which stays
+regular where lambda_i = lambda_o (the lambda form of Eq. 27/32 divides by J_g - lambda^3, zero
+for an isotropically grown free shell), with the tanh-sinh rule of `_quadrature`.
+
+Voltage (NOTES.md): `Consistent` uses V = int E_r dr with the constitutive E (Eq. 13, 64), so
+c = V / int e(r) dr with e = E_r/D_r; `Paper` uses Eq. 29, V = int D_r dr = c (1/r_i - 1/r_o).
+Dimensionless V = Vbar (Ro - 1) in units of R_i (Eq. 31).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+from jaxtyping import Array, Float, Int
+
+from ._energy import omega, omega_elastic
+from ._quadrature import integrate
+from ._results import RESULTS
+from ._scene import Paper, Scene
+
+__all__ = [
+    "BaseState",
+    "base_state",
+    "base_state_at",
+    "pressure_voltage",
+    "profile",
+    "local_state",
+]
+
+
+class Local(eqx.Module):
+    """Base-state fields at one reference radius R."""
+
+    lam: Float[Array, ""]
+    a: Float[Array, ""]
+    A: Float[Array, "3 3"]
+    D: Float[Array, " 3"]  # Eulerian D (radial component D_r = c / r^2)
+    dlog_r: Float[Array, ""]  # d ln r / d ln R = J_g / lambda^3
+    hoop: Float[Array, ""]  # tau_tt - tau_rr
+    I1: Float[Array, ""]
+
+
+def _kinematics(R, lam_i, Jg):
+    r = jnp.cbrt(lam_i**3 + Jg * (R**3 - 1.0))
+    return r, r / R
+
+
+def _stress_parts(scene: Scene, A, D):
+    """(tau_rr + q, tau_tt + q) = diagonal of A dOmega/dA (Eq. 8), and E = A^-T dOmega/dDg."""
+    if scene.electric is None:
+        dW = jax.grad(lambda a: omega_elastic(scene.material, a))(A)
+        T = A @ dW.T
+        E = jnp.zeros(3)
+    else:
+        Ainv = jnp.diag(1.0 / jnp.diag(A))
+        Dg = Ainv @ D
+        dWA, dWD = jax.grad(lambda a, d: omega(scene.material, scene.electric, a, d), argnums=(0, 1))(A, Dg)
+        T = A @ dWA.T
+        E = Ainv.T @ dWD
+    return T[0, 0], T[1, 1], E[0]
+
+
+def local_state(scene: Scene, R, lam_i, gamma, eta, c) -> Local:
+    Jg = gamma * eta**2
+    r, lam = _kinematics(R, lam_i, Jg)
+    a = lam / eta
+    A = jnp.diag(jnp.stack([a**-2, a, a]))
+    D = jnp.stack([c / r**2, 0.0 * r, 0.0 * r])
+    srr, stt, _ = _stress_parts(scene, A, D)
+    return Local(lam=lam, a=a, A=A, D=D, dlog_r=Jg / lam**3, hoop=stt - srr, I1=a**-4 + 2 * a**2)
+
+
+def _field_constant(scene: Scene, lam_i, gamma, eta):
+    """c in D_r = c/r^2 for the scene's voltage and convention."""
+    if scene.electric is None:
+        return jnp.zeros_like(lam_i)
+    Jg = gamma * eta**2
+    V = scene.V * (scene.Ro - 1.0)
+    if isinstance(scene.convention, Paper):
+        r_o = jnp.cbrt(lam_i**3 + Jg * (scene.Ro**3 - 1.0))
+        return V / (1.0 / lam_i - 1.0 / r_o)
+
+    def e_over_r2(t):  # E_r(c = 1) * dr/dt
+        R = jnp.exp(t)
+
+        def one(Rk):
+            r, lam = _kinematics(Rk, lam_i, Jg)
+            a = lam / eta
+            A = jnp.diag(jnp.stack([a**-2, a, a]))
+            D = jnp.stack([1.0 / r**2, 0.0 * r, 0.0 * r])
+            return _stress_parts(scene, A, D)[2] * r * Jg / lam**3
+
+        return jax.vmap(one)(R)
+
+    return V / integrate(e_over_r2, jnp.log(scene.Ro))
+
+
+def _pressure_from_state(scene: Scene, lam_i, gamma, eta, c, upper=None):
+    """int_{R_i}^{R} 2 (tau_tt - tau_rr) dr/r, to R = upper (default R_o)."""
+    T = jnp.log(scene.Ro if upper is None else upper)
+
+    def f(t):
+        loc = jax.vmap(lambda R: local_state(scene, R, lam_i, gamma, eta, c))(jnp.exp(t))
+        return 2.0 * loc.hoop * loc.dlog_r
+
+    return integrate(f, T)
+
+
+def pressure_voltage(scene: Scene, lam_i, gamma, eta):
+    """Pbar at which lambda_i is an equilibrium for the scene's Vbar (the scene's P is unused).
+
+    This is the pressure-stretch relation of Eq. 27/32 (Fig. P&V a-c); with `V` in the scene it
+    holds the voltage fixed.
+    """
+    c = _field_constant(scene, lam_i, gamma, eta)
+    return _pressure_from_state(scene, lam_i, gamma, eta, c)
+
+
+class BaseState(eqx.Module):
+    """A solved base state. `result` is a `RESULTS` code."""
+
+    lam_i: Float[Array, ""]
+    lam_o: Float[Array, ""]
+    gamma: Float[Array, ""]
+    eta: Float[Array, ""]
+    c: Float[Array, ""]
+    locking: Float[Array, ""]  # max (I1 - 3)/J_m over the faces (0 for neo-Hookean)
+    result: Int[Array, ""]
+
+
+def _residual(lam_i, args):
+    scene, gamma, eta = args
+    c = _field_constant(scene, lam_i, gamma, eta)
+    return _pressure_from_state(scene, lam_i, gamma, eta, c) - scene.P
+
+
+def _finish(scene: Scene, lam_i, gamma, eta, converged) -> BaseState:
+    Jg = gamma * eta**2
+    r_o = jnp.cbrt(lam_i**3 + Jg * (scene.Ro**3 - 1.0))
+    lam_o = r_o / scene.Ro
+    c = _field_constant(scene, lam_i, gamma, eta)
+    I1 = lambda a: a**-4 + 2 * a**2  # noqa: E731
+    lock = jnp.maximum(
+        scene.material.locking_fraction(I1(lam_i / eta)), scene.material.locking_fraction(I1(lam_o / eta))
+    )
+    ok = converged & jnp.isfinite(lam_i) & (lam_i > 0) & (lock < 1.0) & jnp.isfinite(c)
+    code = jnp.where(ok, RESULTS.ok._value, jnp.where(lock >= 0.98, RESULTS.gent_locking._value, RESULTS.no_equilibrium._value))
+    return BaseState(lam_i=lam_i, lam_o=lam_o, gamma=gamma, eta=eta, c=c, locking=lock, result=code)
+
+
+def base_state_at(scene: Scene, gamma, eta, lam_guess, *, rtol: float = 1e-13) -> BaseState:
+    """One Newton solve (Optimistix) for lambda_i at (gamma, eta), from the guess `lam_guess`.
+
+    Used along a continuation path; `base_state` performs the continuation itself.
+    """
+    solver = optx.Newton(rtol=rtol, atol=1e-14)
+    sol = optx.root_find(_residual, solver, lam_guess, args=(scene, gamma, eta), max_steps=64, throw=False)
+    lam_i = sol.value
+    res = _residual(lam_i, (scene, gamma, eta))
+    converged = (sol.result == optx.RESULTS.successful) & (jnp.abs(res) < 1e-9 * (1.0 + jnp.abs(scene.P)))
+    return _finish(scene, lam_i, gamma, eta, converged)
+
+
+def base_state(scene: Scene, gamma=1.0, eta=1.0, *, steps: int = 8) -> BaseState:
+    """Solve lambda_i for (gamma, eta, P, V) on the branch connected to the unloaded state.
+
+    Continuation: the loads (P, V) are ramped at gamma = eta = 1 from zero, then the growth from
+    (1, 1) to (gamma, eta), `steps` Newton solves each; a failed step marks the state
+    `no_equilibrium` (for example beyond electric pull-in) or `gent_locking`.
+    """
+    gamma = jnp.asarray(gamma, jnp.float64)
+    eta = jnp.asarray(eta, jnp.float64)
+    s = jnp.linspace(0.0, 1.0, steps + 1)[1:]
+
+    def ramp(carry, sk):
+        lam, bad = carry
+        sc = eqx.tree_at(lambda x: (x.P, x.V), scene, (scene.P * sk, scene.V * sk))
+        st = base_state_at(sc, jnp.ones(()), jnp.ones(()), lam)
+        return (jnp.where(bad, lam, st.lam_i), bad | (st.result != 0)), None
+
+    def grow(carry, sk):
+        lam, bad = carry
+        g, e = 1.0 + sk * (gamma - 1.0), 1.0 + sk * (eta - 1.0)
+        st = base_state_at(scene, g, e, lam * (e / jnp.maximum(1.0 + (sk - 1.0 / steps) * (eta - 1.0), 1e-300)))
+        return (jnp.where(bad, lam, st.lam_i), bad | (st.result != 0)), None
+
+    (lam, bad), _ = jax.lax.scan(ramp, (jnp.ones(()), jnp.zeros((), bool)), s)
+    (lam, bad), _ = jax.lax.scan(grow, (lam, bad), s)
+    st = base_state_at(scene, gamma, eta, lam)
+    return eqx.tree_at(lambda x: x.result, st, jnp.where(bad & (st.result == 0), RESULTS.no_equilibrium._value, st.result))
+
+
+def profile(scene: Scene, state: BaseState, n: int = 41):
+    """Fields on n reference radii from the inner to the outer face.
+
+    Returns a dict of arrays: R, r, lambda, a (= lambda/eta), tau_rr, tau_tt, D_r, D_R.
+    tau_rr(R) = -P + int_{R_i}^{R} 2 (tau_tt - tau_rr) dr/r (Eq. 28), tau_tt = tau_rr + hoop.
+    """
+    R = jnp.linspace(1.0, scene.Ro, n)
+    loc = jax.vmap(lambda Rk: local_state(scene, Rk, state.lam_i, state.gamma, state.eta, state.c))(R)
+    cum = jax.vmap(lambda Rk: _pressure_from_state(scene, state.lam_i, state.gamma, state.eta, state.c, upper=Rk))(R)
+    tau_rr = cum - scene.P
+    return {
+        "R": R,
+        "r": loc.lam * R,
+        "lambda": loc.lam,
+        "a": loc.a,
+        "tau_rr": tau_rr,
+        "tau_tt": tau_rr + loc.hoop,
+        "D_r": loc.D[:, 0],
+        "D_R": state.c / R**2,
+    }

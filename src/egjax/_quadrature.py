@@ -1,0 +1,42 @@
+"""Through-thickness quadrature: a double-exponential (tanh-sinh) rule on [0, T].
+
+Why not plain Gauss-Legendre: near Gent locking (1 - (I1 - 3)/J_m small) the integrands of
+Eq. 27/28 are sharply peaked at a face (NOTES.md: a 64-point Gauss rule was off by 6e-3 in
+tau_rr(outer)). The tanh-sinh substitution x = tanh(pi/2 sinh u) clusters nodes double
+exponentially at both ends, converges exponentially for analytic integrands, and is a fixed rule
+of pure jnp operations, so every autodiff mode and vmap works through it.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = ["tanh_sinh_rule", "integrate"]
+
+
+def tanh_sinh_rule(level: int = 7, umax: float = 3.2):
+    """Nodes x in (-1, 1), weights, and 1 - x of the tanh-sinh rule on [-1, 1].
+
+    2**level + 1 nodes with step h = umax / 2**(level-1); weights beyond |u| = 3.2 are below
+    1e-16 relative and are dropped."""
+    n = 2**level // 2
+    h = umax / n
+    u = h * np.arange(-n, n + 1)
+    s = 0.5 * np.pi * np.sinh(u)
+    x = np.tanh(s)
+    w = h * 0.5 * np.pi * np.cosh(u) / np.cosh(s) ** 2
+    # 1 - x computed without cancellation, for nodes close to the upper end.
+    one_minus_x = np.exp(-s) / np.cosh(s)
+    return x, w, one_minus_x
+
+
+_X, _W, _OMX = tanh_sinh_rule()
+
+
+def integrate(f, T, *, rule=(_X, _W, _OMX)):
+    """Integral of f(t) over [0, T] (f vectorised over t)."""
+    x, w, omx = (jnp.asarray(v) for v in rule)
+    t = T * (1.0 - 0.5 * omx)  # = T (1 + x)/2, written with 1 - x for accuracy near t = T
+    t = jnp.where(x < 0, 0.5 * T * (1.0 + x), t)
+    return 0.5 * T * jnp.sum(w * f(t))

@@ -1,0 +1,34 @@
+"""Outcomes reported per point, so that a vmapped sweep reports status instead of raising."""
+
+import equinox as eqx
+
+__all__ = ["RESULTS"]
+
+
+class RESULTS(eqx.Enumeration):
+    ok = "ok"
+    no_equilibrium = (
+        "no spherically symmetric equilibrium on the branch from the unloaded state "
+        "(beyond a limit point such as electric pull-in)"
+    )
+    gent_locking = "the base state reaches Gent locking (I1 - 3 -> J_m)"
+    no_bifurcation = "no bifurcation up to the end of the growth path"
+    riccati_blowup = "the impedance blew up inside the shell before a root was bracketed"
+    root_failed = "the root refinement did not converge (or converged to a pole)"
+    no_differential_growth = "Gv = 1 is isotropic growth: there is no differential growth"
+
+
+STATUS_NAMES = {
+    0: "ok",
+    1: "no_equilibrium",
+    2: "gent_locking",
+    3: "no_bifurcation",
+    4: "riccati_blowup",
+    5: "root_failed",
+    6: "no_differential_growth",
+}
+
+
+def status_name(code) -> str:
+    """Short string for an integer status code (as stored in sweeps and JSON output)."""
+    return STATUS_NAMES[int(code)]
