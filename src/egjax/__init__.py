@@ -26,6 +26,7 @@ from ._energy import omega as omega, omega_elastic as omega_elastic  # noqa: E40
 from ._impedance import (  # noqa: E402
     AbstractImpedanceMethod as AbstractImpedanceMethod,
     InnerRiccati as InnerRiccati,
+    OuterOrthonormal as OuterOrthonormal,
     OuterRiccati as OuterRiccati,
     inner_impedance as inner_impedance,
     stroh_matrix as stroh_matrix,

@@ -31,13 +31,13 @@ class CGRSolution(eqx.Module):
 
 
 @eqx.filter_jit
-def _solve(scene, modes, voltages, method, n_scan, eta_max, chunk, rtol):
+def _solve(scene, modes, voltages, method, n_scan, eta_max, chunk, rtol, batch):
     def one(V):
         sc = eqx.tree_at(lambda s: s.V, scene, V)
         crit = critical_modes(sc, modes, method=method, n_scan=n_scan, eta_max=eta_max, chunk=chunk, rtol=rtol)
         return crit, extreme(sc, crit, modes)
 
-    crit, ext = jax.vmap(one)(voltages)
+    crit, ext = jax.lax.map(one, voltages, batch_size=batch)
     return CGRSolution(voltages=voltages, modes=modes, critical=crit, extreme=ext)
 
 
@@ -51,6 +51,7 @@ def critical_ratios(
     eta_max: float = 20.0,
     chunk: int = 8,
     rtol: float = 1e-11,
+    batch: int | None = None,
 ) -> CGRSolution:
     """Critical growth ratio eta/gamma for every (voltage, mode), and the extreme CGR.
 
@@ -60,6 +61,8 @@ def critical_ratios(
     - `modes`: 1-D integer modes, each >= 2 (m = 1 is a rigid translation, NOTES.md).
     - `voltages`: 1-D array of Vbar; default `[scene.V]`.
     - `method`, `n_scan`, `eta_max`, `chunk`, `rtol`: see `critical_modes`.
+    - `batch`: voltages vmapped together (`jax.lax.map(..., batch_size=batch)`); default 1 on
+      CPU, all at once on an accelerator.
 
     **Returns:** a `CGRSolution`; `critical` fields have shape (len(voltages), len(modes)).
     """
@@ -71,6 +74,11 @@ def critical_ratios(
             "modes must be integers >= 2 (m = 1 is a rigid translation with det Z identically 0); "
             f"got min {int(jnp.min(modes))}"
         )
+    if batch is None:
+        # On a CPU a vmapped adaptive solve runs until its slowest lane finishes, so voltages are
+        # taken one at a time (each stops its scan as soon as its modes are resolved: 2x faster
+        # on the Section 5.2 map); accelerators prefer the whole batch at once.
+        batch = 1 if jax.default_backend() == "cpu" else None
     if voltages is None:
         voltages = jnp.atleast_1d(scene.V)
     voltages = jnp.atleast_1d(jnp.asarray(voltages, jnp.float64))
@@ -80,4 +88,4 @@ def critical_ratios(
         raise ValueError(f"V must be >= 0; got {voltages}")
     if scene.electric is None and bool(jnp.any(voltages != 0)):
         raise ValueError("V must be 0 in a scene without electric coupling (give alpha/beta)")
-    return _solve(scene, modes, voltages, method, n_scan, eta_max, chunk, rtol)
+    return _solve(scene, modes, voltages, method, n_scan, eta_max, chunk, rtol, batch)

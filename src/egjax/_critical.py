@@ -102,21 +102,26 @@ def _first_bracket(values, valid):
     return k, jnp.any(sc), first_bad
 
 
-def _refine(scene, method, m, eta_lo, eta_hi, g_lo, g_hi, lam_lo, lam_hi, rtol):
+def _refine(scene, method, m, eta_lo, eta_hi, g_lo, g_hi, lam_lo, lam_hi, rtol, found=True):
     """Newton (Optimistix) on the residual normalised by its size at the bracket ends.
 
     The normalisation makes the f-space test of Optimistix' Cauchy termination (|f| < atol)
     meaningful: atol is tied to the Riccati tolerance, below which the residual is noise.
+    Where no bracket was `found` the residual is replaced by a linear function and the Riccati
+    solve is switched off, so that under vmap such lanes cost (almost) nothing.
     """
+    found = jnp.asarray(found)
     lam_of = lambda eta: lam_lo + (lam_hi - lam_lo) * (eta - eta_lo) / (eta_hi - eta_lo)  # noqa: E731
     scale = jnp.maximum(jnp.abs(g_lo), jnp.abs(g_hi))
 
-    def g(eta, _):
-        st = base_state_at(scene, path_gamma(scene, eta), eta, lam_of(eta))
-        return method.residual(scene, st, m[None]).value[0] / scale
-
     eta0 = eta_lo - g_lo * (eta_hi - eta_lo) / (g_hi - g_lo)
     eta0 = jnp.clip(jnp.where(jnp.isfinite(eta0), eta0, 0.5 * (eta_lo + eta_hi)), eta_lo, eta_hi)
+
+    def g(eta, _):
+        st = base_state_at(scene, path_gamma(scene, eta), eta, lam_of(eta))
+        value = method.residual(scene, st, m[None], active=found[None]).value[0] / scale
+        return jnp.where(found, value, eta - eta0)
+
     sol = optx.root_find(
         g,
         optx.Newton(rtol=rtol, atol=10.0 * method.rtol),
@@ -127,7 +132,7 @@ def _refine(scene, method, m, eta_lo, eta_hi, g_lo, g_hi, lam_lo, lam_hi, rtol):
     )
     eta = sol.value
     st = base_state_at(scene, path_gamma(scene, eta), eta, lam_of(eta))
-    res = method.residual(scene, st, m[None])
+    res = method.residual(scene, st, m[None], active=found[None])
     return eta, st, res, sol
 
 
@@ -155,7 +160,8 @@ def _scan_residuals(scene, method, states, m, chunk):
     def body(carry):
         c, values, valid, steps = carry
         sl = jax.tree.map(lambda x: jax.lax.dynamic_slice_in_dim(x, c * chunk, chunk), padded)
-        res = jax.vmap(lambda st: method.residual(scene, st, m, scan=True))(sl)
+        todo = ~resolved(values, valid, c * chunk)
+        res = jax.vmap(lambda st: method.residual(scene, st, m, scan=True, active=todo & (st.result == 0)))(sl)
         ok = res.ok & (sl.result[:, None] == 0) & jnp.isfinite(res.value)
         values = jax.lax.dynamic_update_slice_in_dim(values, res.value, c * chunk, 0)
         valid = jax.lax.dynamic_update_slice_in_dim(valid, ok, c * chunk, 0)
@@ -206,7 +212,7 @@ def critical_modes(
     def per_mode(mk, v, ok):
         k, found, first_bad = _first_bracket(v, ok)
         eta, st, r, sol = _refine(
-            sc, method, mk, etas[k], etas[k + 1], v[k], v[k + 1], states.lam_i[k], states.lam_i[k + 1], rtol
+            sc, method, mk, etas[k], etas[k + 1], v[k], v[k + 1], states.lam_i[k], states.lam_i[k + 1], rtol, found
         )
         scale = jnp.maximum(jnp.abs(v[k]), jnp.abs(v[k + 1]))
         converged = (sol.result == optx.RESULTS.successful) & r.ok[0] & (st.result == 0)

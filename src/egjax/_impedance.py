@@ -40,6 +40,7 @@ from ._stroh import stroh_blocks, stroh_electroelastic, stroh_mechanical
 __all__ = [
     "AbstractImpedanceMethod",
     "InnerRiccati",
+    "OuterOrthonormal",
     "OuterRiccati",
     "Residual",
     "inner_impedance",
@@ -76,12 +77,12 @@ def _bound(method, scene, kappa):
 
 
 def _field(t, y, args):
-    scene, state, kappa, bound = args
+    scene, state, kappa, bound, active = args
     Z, tau = y
     G, loc = stroh_matrix(scene, state, jnp.exp(t), tau, kappa)
     G11, G12, G21, G22 = stroh_blocks(G)
     dZ = G21 + G22 @ Z - Z @ G11 - Z @ G12 @ Z
-    frozen = jnp.max(jnp.abs(Z), axis=(-2, -1)) > bound
+    frozen = (jnp.max(jnp.abs(Z), axis=(-2, -1)) > bound) | ~active
     dZ = jnp.where(frozen[..., None, None], 0.0, dZ)
     return loc.dlog_r * dZ, loc.dlog_r * 2.0 * loc.hoop
 
@@ -112,10 +113,11 @@ class AbstractImpedanceMethod(eqx.Module):
     atol: float = eqx.field(static=True, default=1e-12)
     scan_rtol: float = eqx.field(static=True, default=1e-6)
     max_steps: int = eqx.field(static=True, default=4096)
-    blowup: float = eqx.field(static=True, default=1e6)
+    blowup: float = eqx.field(static=True, default=1e3)
 
-    def _solve(self, scene, state, kappa, t0, t1, Z0, tau0, rtol, saveat=None):
+    def _solve(self, scene, state, kappa, t0, t1, Z0, tau0, rtol, active, saveat=None):
         bound = _bound(self, scene, kappa)
+        active = jnp.ones(kappa.shape, bool) if active is None else active
         sol = diffrax.diffeqsolve(
             diffrax.ODETerm(_field),
             self.solver,
@@ -123,7 +125,7 @@ class AbstractImpedanceMethod(eqx.Module):
             t1,
             None,
             (Z0, tau0),
-            args=(scene, state, kappa, bound),
+            args=(scene, state, kappa, bound, active),
             saveat=saveat if saveat is not None else diffrax.SaveAt(t1=True),
             stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2),
             adjoint=diffrax.ForwardMode(),
@@ -132,8 +134,12 @@ class AbstractImpedanceMethod(eqx.Module):
         )
         return sol, bound
 
-    def residual(self, scene: Scene, state: BaseState, m, *, scan: bool = False) -> Residual:
-        """det of the boundary impedance mismatch for modes `m` (1-D array)."""
+    def residual(self, scene: Scene, state: BaseState, m, *, scan: bool = False, active=None) -> Residual:
+        """det of the boundary impedance mismatch for modes `m` (1-D array).
+
+        `scan=True` uses `scan_rtol`; modes where `active` is False are not integrated (their
+        value is meaningless), which lets a batched scan skip modes it has already resolved.
+        """
         raise NotImplementedError
 
 
@@ -145,11 +151,11 @@ def _finish(sol, bound, D, Zfar):
 class OuterRiccati(AbstractImpedanceMethod):
     """Z(r_o) = 0 integrated to the inner face; residual det(Z(r_i) - Z_i) (default)."""
 
-    def residual(self, scene, state, m, *, scan=False):
+    def residual(self, scene, state, m, *, scan=False, active=None):
         kappa = jnp.sqrt(m * (m + 1.0))
         Zi = inner_impedance(scene, kappa)
         rtol = self.scan_rtol if scan else self.rtol
-        sol, bound = self._solve(scene, state, kappa, jnp.log(scene.Ro), 0.0, jnp.zeros_like(Zi), jnp.zeros(()), rtol)
+        sol, bound = self._solve(scene, state, kappa, jnp.log(scene.Ro), 0.0, jnp.zeros_like(Zi), jnp.zeros(()), rtol, active)
         Z = sol.ys[0][-1]
         return _finish(sol, bound, Z - Zi, Z)
 
@@ -157,10 +163,63 @@ class OuterRiccati(AbstractImpedanceMethod):
 class InnerRiccati(AbstractImpedanceMethod):
     """Z(r_i) = Z_i (Eq. 58) integrated to the outer face; residual det Z(r_o) (Eq. 59)."""
 
-    def residual(self, scene, state, m, *, scan=False):
+    def residual(self, scene, state, m, *, scan=False, active=None):
         kappa = jnp.sqrt(m * (m + 1.0))
         Zi = inner_impedance(scene, kappa)
         rtol = self.scan_rtol if scan else self.rtol
-        sol, bound = self._solve(scene, state, kappa, 0.0, jnp.log(scene.Ro), Zi, -scene.P, rtol)
+        sol, bound = self._solve(scene, state, kappa, 0.0, jnp.log(scene.Ro), Zi, -scene.P, rtol, active)
         Z = sol.ys[0][-1]
         return _finish(sol, bound, Z, Z)
+
+
+def _frame_field(t, y, args):
+    scene, state, kappa, active = args
+    Phi, tau = y
+    G, loc = stroh_matrix(scene, state, jnp.exp(t), tau, kappa)
+    GPhi = G @ Phi
+    C = jnp.swapaxes(Phi, -1, -2) @ GPhi
+    dPhi = GPhi - Phi @ C
+    dPhi = jnp.where(active[..., None, None], dPhi, 0.0)
+    return loc.dlog_r * dPhi, loc.dlog_r * 2.0 * loc.hoop
+
+
+class OuterOrthonormal(AbstractImpedanceMethod):
+    """The outer-face impedance in homogeneous coordinates (continuous orthonormalisation).
+
+    Instead of Z itself, an orthonormal frame Phi = [Phi_U; Phi_S] (2n x n) of the solutions
+    with S(r_o) = 0 is carried, dPhi/dt = (J_g/lambda^3)(G Phi - Phi (Phi^T G Phi)); it spans the
+    same subspace as the fundamental solution Y = Phi M with det M = exp(int tr(Phi^T G Phi)) > 0,
+    and Z = Phi_S Phi_U^-1 solves the Riccati equation (Eq. 54) wherever Phi_U is invertible.
+    The residual det(Phi_S - Z_i Phi_U) at the inner face equals det(Z(r_i) - Z_i) det(Phi_U)
+    and has no poles: a pole of Z inside the shell is a zero of det Phi_U, where the frame stays
+    bounded. So the residual is continuous along the growth path, its sign changes are exactly
+    the bifurcations, and no blow-up can hide a root (NOTES.md, "a root can sit next to a pole").
+    """
+
+    def residual(self, scene, state, m, *, scan=False, active=None):
+        kappa = jnp.sqrt(m * (m + 1.0))
+        Zi = inner_impedance(scene, kappa)
+        n = Zi.shape[-1]
+        active = jnp.ones(kappa.shape, bool) if active is None else active
+        Phi0 = jnp.broadcast_to(jnp.concatenate([jnp.eye(n), jnp.zeros((n, n))]), kappa.shape + (2 * n, n))
+        rtol = self.scan_rtol if scan else self.rtol
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(_frame_field),
+            self.solver,
+            jnp.log(scene.Ro),
+            0.0,
+            None,
+            (Phi0, jnp.zeros(())),
+            args=(scene, state, kappa, active),
+            saveat=diffrax.SaveAt(t1=True),
+            stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2),
+            adjoint=diffrax.ForwardMode(),
+            max_steps=self.max_steps,
+            throw=False,
+        )
+        Phi = sol.ys[0][-1]
+        U, S = Phi[..., :n, :], Phi[..., n:, :]
+        value = jnp.linalg.det(S - Zi @ U)
+        ok = (sol.result == diffrax.RESULTS.successful) & jnp.isfinite(value)
+        Z = S @ jnp.linalg.pinv(U)
+        return Residual(value, ok, Z, sol.stats["num_steps"])
