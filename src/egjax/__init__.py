@@ -13,6 +13,7 @@ from ._base_state import (  # noqa: E402
     base_state_at as base_state_at,
     pressure_voltage as pressure_voltage,
     profile as profile,
+    voltage_for_stretch as voltage_for_stretch,
 )
 from ._critical import (  # noqa: E402
     Critical as Critical,

@@ -37,6 +37,7 @@ __all__ = [
     "pressure_voltage",
     "profile",
     "local_state",
+    "voltage_for_stretch",
 ]
 
 
@@ -156,7 +157,7 @@ def _finish(scene: Scene, lam_i, gamma, eta, converged) -> BaseState:
         scene.material.locking_fraction(I1(lam_i / eta)), scene.material.locking_fraction(I1(lam_o / eta))
     )
     ok = converged & jnp.isfinite(lam_i) & (lam_i > 0) & (lock < 1.0) & jnp.isfinite(c)
-    code = jnp.where(ok, RESULTS.ok._value, jnp.where(lock >= 0.98, RESULTS.gent_locking._value, RESULTS.no_equilibrium._value))
+    code = jnp.where(ok, RESULTS.ok._value, RESULTS.no_equilibrium._value)
     return BaseState(lam_i=lam_i, lam_o=lam_o, gamma=gamma, eta=eta, c=c, locking=lock, result=code)
 
 
@@ -173,6 +174,19 @@ def base_state_at(scene: Scene, gamma, eta, lam_guess, *, rtol: float = 1e-13) -
     return _finish(scene, lam_i, gamma, eta, converged)
 
 
+JUMP = 0.15  # largest relative deviation of a continuation step from its prediction
+
+
+def continuation_code(st: BaseState, predicted, prev_locking):
+    """Status of one continuation step: a Newton solve that lands far from the prediction has
+    jumped to another branch (for example the stiffened Gent branch after a snap-through), so the
+    branch connected to the unloaded state has ended; near locking that is reported as such."""
+    jumped = jnp.abs(st.lam_i - predicted) > JUMP * jnp.abs(predicted)
+    failed = (st.result != 0) | jumped
+    code = jnp.where(prev_locking > 0.9, RESULTS.gent_locking._value, RESULTS.no_equilibrium._value)
+    return jnp.where(failed, code, RESULTS.ok._value)
+
+
 def base_state(scene: Scene, gamma=1.0, eta=1.0, *, steps: int = 8) -> BaseState:
     """Solve lambda_i for (gamma, eta, P, V) on the branch connected to the unloaded state.
 
@@ -184,22 +198,32 @@ def base_state(scene: Scene, gamma=1.0, eta=1.0, *, steps: int = 8) -> BaseState
     eta = jnp.asarray(eta, jnp.float64)
     s = jnp.linspace(0.0, 1.0, steps + 1)[1:]
 
+    def update(carry, st, pred):
+        lam, code, lock = carry
+        new = continuation_code(st, pred, lock)
+        code = jnp.where(code != 0, code, new)
+        good = code == 0
+        return (jnp.where(good, st.lam_i, lam), code, jnp.where(good, st.locking, lock))
+
     def ramp(carry, sk):
-        lam, bad = carry
         sc = eqx.tree_at(lambda x: (x.P, x.V), scene, (scene.P * sk, scene.V * sk))
-        st = base_state_at(sc, jnp.ones(()), jnp.ones(()), lam)
-        return (jnp.where(bad, lam, st.lam_i), bad | (st.result != 0)), None
+        st = base_state_at(sc, jnp.ones(()), jnp.ones(()), carry[0])
+        return update(carry, st, carry[0]), None
 
     def grow(carry, sk):
-        lam, bad = carry
         g, e = 1.0 + sk * (gamma - 1.0), 1.0 + sk * (eta - 1.0)
-        st = base_state_at(scene, g, e, lam * (e / jnp.maximum(1.0 + (sk - 1.0 / steps) * (eta - 1.0), 1e-300)))
-        return (jnp.where(bad, lam, st.lam_i), bad | (st.result != 0)), None
+        pred = carry[0] * (e / (1.0 + (sk - 1.0 / steps) * (eta - 1.0)))
+        st = base_state_at(scene, g, e, pred)
+        return update(carry, st, pred), None
 
-    (lam, bad), _ = jax.lax.scan(ramp, (jnp.ones(()), jnp.zeros((), bool)), s)
-    (lam, bad), _ = jax.lax.scan(grow, (lam, bad), s)
+    init = (jnp.ones(()), jnp.zeros((), jnp.int32), jnp.zeros(()))
+    carry, _ = jax.lax.scan(ramp, init, s)
+    (lam, code, lock), _ = jax.lax.scan(grow, carry, s)
     st = base_state_at(scene, gamma, eta, lam)
-    return eqx.tree_at(lambda x: x.result, st, jnp.where(bad & (st.result == 0), RESULTS.no_equilibrium._value, st.result))
+    code = jnp.where(code != 0, code, st.result)
+    nan = lambda v: jnp.where(code == 0, v, jnp.nan)  # noqa: E731  a failed state is not a number
+    return BaseState(lam_i=nan(st.lam_i), lam_o=nan(st.lam_o), gamma=st.gamma, eta=st.eta, c=nan(st.c),
+                     locking=st.locking, result=code)
 
 
 def profile(scene: Scene, state: BaseState, n: int = 41):
@@ -222,3 +246,18 @@ def profile(scene: Scene, state: BaseState, n: int = 41):
         "D_r": loc.D[:, 0],
         "D_R": state.c / R**2,
     }
+
+
+def voltage_for_stretch(scene: Scene, lam_i, gamma=1.0, eta=1.0):
+    """Vbar at which lambda_i is an equilibrium under the scene's pressure (Fig. P&V d-f).
+
+    The energy is quadratic in D_g (Eq. 30), so at fixed lambda_i the field constant c is linear in
+    V and the electric part of the pressure quadratic: P(V) = p0 - (p0 - p1) V^2 with p0, p1 the
+    pressures at V = 0 and 1. Returns NaN where no real voltage holds the state.
+    """
+    if scene.electric is None:
+        raise ValueError("voltage_for_stretch needs a scene with electric coupling (alpha, beta)")
+    p0 = pressure_voltage(eqx.tree_at(lambda s: s.V, scene, jnp.zeros(())), lam_i, gamma, eta)
+    p1 = pressure_voltage(eqx.tree_at(lambda s: s.V, scene, jnp.ones(())), lam_i, gamma, eta)
+    x = (p0 - scene.P) / (p0 - p1)
+    return jnp.where(x >= 0, jnp.sqrt(jnp.abs(x)), jnp.nan)

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, Float, Int
 
-from ._base_state import BaseState, base_state, base_state_at
+from ._base_state import BaseState, base_state, base_state_at, continuation_code
 from ._impedance import AbstractImpedanceMethod, OuterRiccati
 from ._results import RESULTS
 from ._scene import Scene
@@ -72,15 +72,16 @@ def _scan_states(scene: Scene, etas) -> BaseState:
     start = base_state(scene)
 
     def step(carry, eta):
-        lam, eta_prev, bad = carry
-        st = base_state_at(scene, path_gamma(scene, eta), eta, lam * eta / eta_prev)
-        bad = bad | (st.result != 0)
-        st = eqx.tree_at(lambda s: s.result, st, jnp.where(bad & (st.result == 0), RESULTS.no_equilibrium._value, st.result))
-        new = jnp.where(bad, lam, st.lam_i)
-        return (new, jnp.where(bad, eta_prev, eta), bad), st
+        lam, eta_prev, code, lock = carry
+        pred = lam * eta / eta_prev
+        st = base_state_at(scene, path_gamma(scene, eta), eta, pred)
+        code = jnp.where(code != 0, code, continuation_code(st, pred, lock))
+        good = code == 0
+        st = eqx.tree_at(lambda s: s.result, st, code)
+        carry = (jnp.where(good, st.lam_i, lam), jnp.where(good, eta, eta_prev), code, jnp.where(good, st.locking, lock))
+        return carry, st
 
-    bad0 = start.result != 0
-    _, states = jax.lax.scan(step, (start.lam_i, jnp.ones(()), bad0), etas)
+    _, states = jax.lax.scan(step, (start.lam_i, jnp.ones(()), start.result, start.locking), etas)
     return states
 
 

@@ -1,0 +1,355 @@
+"""Command line: `egjax base | cgr | demo | figures` (thin shells over the Python API).
+
+Exit codes: 0 success, 2 bad input (one-line message naming the parameter), 1 a computation
+that ended with a non-ok status where one was required.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+_NUM = {
+    "Ro": ("a number > 1 (R_o/R_i)", lambda x: x > 1),
+    "P": ("a finite number", lambda x: math.isfinite(x)),
+    "V": ("a number >= 0", lambda x: x >= 0),
+    "alpha": ("a number >= 0", lambda x: x >= 0),
+    "beta": ("a number >= 0", lambda x: x >= 0),
+    "Jm": ("a number > 0, or inf for neo-Hookean", lambda x: x > 0),
+    "gamma": ("a number > 0", lambda x: x > 0),
+    "eta": ("a number > 0", lambda x: x > 0),
+    "Gv": ("a number > 0", lambda x: x > 0),
+    "lambda-i": ("a number > 0", lambda x: x > 0),
+    "rtol": ("a number in (0, 1e-3]", lambda x: 0 < x <= 1e-3),
+    "eta-max": ("a number > 1", lambda x: x > 1),
+}
+
+
+class InputError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, no usage dump
+        sys.stderr.write(f"egjax: error: {message}\n")
+        sys.exit(2)
+
+
+def _num(name: str, text: str) -> float:
+    allowed, ok = _NUM[name]
+    try:
+        x = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"--{name} must be {allowed}; got {text!r}") from None
+    if math.isnan(x) or not ok(x) or (math.isinf(x) and name != "Jm"):
+        raise InputError(f"--{name} must be {allowed}; got {text!r}")
+    return x
+
+
+def _nums(name: str, text: str) -> list[float]:
+    return [_num(name, t) for t in str(text).split(",") if t.strip() != ""] or [_num(name, "")]
+
+
+def _modes(text: str) -> list[int]:
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            if "-" in part:
+                a, b = part.split("-")
+                out += list(range(int(a), int(b) + 1))
+            else:
+                out.append(int(part))
+    except ValueError:
+        raise InputError(f"--modes must be integers >= 2 like 2-20 or 2,4,8; got {text!r}") from None
+    if not out or min(out) < 2:
+        raise InputError(f"--modes must be integers >= 2 (m = 1 is a rigid translation); got {text!r}")
+    return sorted(set(out))
+
+
+def _setup_jax():
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    cache = os.environ.get("EGJAX_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "egjax", "xla"))
+    try:
+        jax.config.update("jax_compilation_cache_dir", cache)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
+    except Exception:  # pragma: no cover - cache is an optimisation only
+        pass
+
+
+def _scene_flags(p, *, growth: bool):
+    p.add_argument("--Ro", default="1.1", help="outer/inner reference radius ratio R_o/R_i (> 1); default 1.1")
+    p.add_argument("--P", default="-0.001" if growth else "0", help="inner pressure Pbar = P/mu")
+    p.add_argument("--alpha", default="0", help="electric coupling alpha (>= 0), Eq. 30")
+    p.add_argument("--beta", default="0.1", help="electric coupling beta (>= 0), Eq. 30")
+    p.add_argument("--Jm", default="20", help="Gent stiffening J_m (> 0); 'inf' selects neo-Hookean")
+    p.add_argument("--convention", default="consistent", choices=["consistent", "paper"],
+                   help="consistent model (default) or the paper as published (NOTES.md)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+
+
+def _make(args, V, Gv=0.5):
+    from . import make_scene
+
+    Jm = _num("Jm", args.Jm)
+    return make_scene(
+        Ro=_num("Ro", args.Ro), P=_num("P", args.P), V=V, Gv=Gv,
+        Jm=None if math.isinf(Jm) else Jm,
+        alpha=_num("alpha", args.alpha), beta=_num("beta", args.beta),
+        convention=args.convention,
+    )
+
+
+def _f(x):
+    x = float(x)
+    return None if not math.isfinite(x) else x
+
+
+# ----------------------------------------------------------------------------------------- base
+def cmd_base(args) -> int:
+    gamma, eta = _num("gamma", args.gamma), _num("eta", args.eta)
+    V = _num("V", args.V)
+    _setup_jax()
+    import jax.numpy as jnp
+
+    from . import base_state, pressure_voltage, profile, status_name
+    from ._base_state import BaseState, _field_constant
+
+    scene = _make(args, V)
+    if args.lambda_i is not None:
+        lam_i = jnp.asarray(_num("lambda-i", args.lambda_i))
+        sc1 = _make(args, 1.0, )
+        sc0 = _make(args, 0.0)
+        p0 = float(pressure_voltage(sc0, lam_i, gamma, eta))
+        status = "ok"
+        if sc1.electric is None or (float(sc1.electric.alpha) == 0 and float(sc1.electric.beta) == 0):
+            Vh, sc = 0.0, sc0
+            P = p0
+        else:
+            p1 = float(pressure_voltage(sc1, lam_i, gamma, eta))
+            P = float(scene.P)
+            x = (p0 - P) / (p0 - p1) if p0 != p1 else -1.0
+            Vh = math.sqrt(x) if x >= 0 else float("nan")
+            status = "ok" if x >= 0 else "no_equilibrium"
+            sc = _make(args, Vh if x >= 0 else 0.0)
+            if sc.electric is None:
+                sc = _make(args, 1.0)
+                sc = type(sc)(Ro=sc.Ro, P=sc.P, V=0.0, Gv=sc.Gv, material=sc.material, electric=sc.electric,
+                              convention=sc.convention)
+        Jg = gamma * eta**2
+        r_o = (float(lam_i) ** 3 + Jg * (float(sc.Ro) ** 3 - 1)) ** (1 / 3)
+        c = _field_constant(sc, lam_i, jnp.asarray(gamma), jnp.asarray(eta))
+        st = BaseState(lam_i=lam_i, lam_o=jnp.asarray(r_o / float(sc.Ro)), gamma=jnp.asarray(gamma),
+                       eta=jnp.asarray(eta), c=c, locking=jnp.asarray(0.0), result=jnp.asarray(0))
+        Vout = Vh
+    else:
+        st = base_state(scene, gamma, eta)
+        sc, P, Vout, status = scene, float(scene.P), V, status_name(st.result)
+    prof = profile(sc, st, n=args.points) if status == "ok" else None
+    out = {
+        "lambda_i": _f(st.lam_i), "lambda_o": _f(st.lam_o), "Pbar": P, "Vbar": _f(Vout),
+        "gamma": gamma, "eta": eta, "status": status, "convention": args.convention,
+        "material": "neo-Hookean" if math.isinf(_num("Jm", args.Jm)) else f"Gent(Jm={_num('Jm', args.Jm)})",
+        "profile": None if prof is None else {k: [float(v) for v in np.asarray(prof[k])]
+                                              for k in ("R", "lambda", "tau_rr", "tau_tt", "D_R")},
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"base state  ({out['material']}, {args.convention} convention, gamma={gamma:g}, eta={eta:g}, "
+              f"Ro={float(sc.Ro):g})")
+        print(f"  status    {status}")
+        for k in ("lambda_i", "lambda_o", "Pbar", "Vbar"):
+            v = out[k]
+            print(f"  {k:<9} {'nan' if v is None else f'{v:.10g}'}")
+        if prof is not None:
+            print(f"  {'R':>8} {'lambda':>12} {'tau_rr':>13} {'tau_tt':>13} {'D_R':>12}")
+            P_ = out["profile"]
+            for i in range(len(P_["R"])):
+                print(f"  {P_['R'][i]:8.4f} {P_['lambda'][i]:12.8f} {P_['tau_rr'][i]:13.6e} {P_['tau_tt'][i]:13.6e} "
+                      f"{P_['D_R'][i]:12.6e}")
+    return 0 if status == "ok" else 1
+
+
+# ------------------------------------------------------------------------------------------ cgr
+def run_cgr(scene, modes, voltages, *, rtol, eta_max):
+    """Compile, run and time the batched critical-ratio solve; returns (solution, stats)."""
+    import jax
+    import jax.numpy as jnp
+
+    from ._api import _solve, critical_ratios  # noqa: F401
+    from ._impedance import OuterRiccati
+
+    method = OuterRiccati(rtol=rtol)
+    m = jnp.asarray(modes)
+    Vs = jnp.asarray(voltages, jnp.float64)
+    batch = 1 if jax.default_backend() == "cpu" else None
+    args = (scene, m, Vs, method, 48, eta_max, 8, min(rtol, 1e-9) / 10, batch)
+    t0 = time.perf_counter()
+    compiled = _solve.lower(*args).compile()
+    t1 = time.perf_counter()
+    sol = jax.block_until_ready(compiled(*args))
+    t2 = time.perf_counter()
+    stats = {
+        "compile_s": t1 - t0, "run_s": t2 - t1,
+        "riccati_solves": int(np.sum(np.asarray(sol.critical.stats["riccati_solves"]))),
+        "diffrax_steps": int(np.sum(np.asarray(sol.critical.stats["diffrax_steps"]))),
+        "device": str(jax.devices()[0]),
+    }
+    return sol, stats
+
+
+def _cgr_json(sol, modes):
+    from . import status_name
+
+    res = []
+    c, e = sol.critical, sol.extreme
+    for i, V in enumerate(np.asarray(sol.voltages)):
+        ms = []
+        for j, m in enumerate(modes):
+            ms.append({"m": int(m), "status": status_name(c.result[i, j]), "eta": _f(c.eta[i, j]),
+                       "gamma": _f(c.gamma[i, j]), "ratio": _f(c.ratio[i, j]),
+                       "lambda_i": _f(c.lam_i[i, j]), "lambda_o": _f(c.lam_o[i, j])})
+        res.append({"V": float(V), "modes": ms, "extreme": {"ratio": _f(e.ratio[i]), "m": int(e.m[i]) if
+                    int(e.result[i]) == 0 else None, "status": status_name(e.result[i])}})
+    return res
+
+
+def cmd_cgr(args) -> int:
+    Gv = _num("Gv", args.Gv)
+    Vs = _nums("V", args.V)
+    modes = _modes(args.modes)
+    rtol = _num("rtol", args.rtol)
+    eta_max = _num("eta-max", args.eta_max)
+    _setup_jax()
+    scene = _make(args, Vs[0] if len(Vs) == 1 else 0.5, Gv)
+    if len(Vs) > 1 or any(v != 0 for v in Vs):
+        from . import make_scene  # noqa: F401
+
+        if scene.electric is None:
+            scene = _make(args, 1.0, Gv)
+    sol, stats = run_cgr(scene, modes, Vs, rtol=rtol, eta_max=eta_max)
+    results = _cgr_json(sol, modes)
+    if args.json:
+        print(json.dumps({"results": results, "stats": stats, "convention": args.convention, "Gv": Gv}))
+    else:
+        for r in results:
+            print(f"Vbar = {r['V']:g}   (Gv={Gv:g}, {args.convention} convention)")
+            print(f"  {'m':>3} {'status':<16} {'eta/gamma':>12} {'eta':>12} {'lambda_i':>10} {'lambda_o':>10}")
+            for mm in r["modes"]:
+                f = lambda v, w=12, p=8: f"{'-':>{w}}" if v is None else f"{v:{w}.{p}f}"  # noqa: E731
+                print(f"  {mm['m']:>3} {mm['status']:<16} {f(mm['ratio'])} {f(mm['eta'])} {f(mm['lambda_i'], 10, 5)} "
+                      f"{f(mm['lambda_o'], 10, 5)}")
+            ex = r["extreme"]
+            ext = f"{ex['ratio']:.10f} at m = {ex['m']}" if ex["status"] == "ok" else ex["status"]
+            print(f"  extreme CGR: {ext}")
+        print(f"compile {stats['compile_s']:.1f} s, run {stats['run_s']:.2f} s, "
+              f"{stats['riccati_solves']} Riccati mode-solves")
+    return 0
+
+
+# ----------------------------------------------------------------------------------------- demo
+PAPER_TABLE = [  # Section 5.2 after Eq. 64; Vbar = 0.9 for Gv = 0.9 (NOTES.md: the text's 1.0 is a misprint)
+    (0.5, 0.8, 0.57396, 4),
+    (0.7, 0.9, 0.81605, 5),
+    (0.9, 0.9, 0.95574, 5),
+    (1.1, 0.1, 1.09105, 6),
+    (1.3, 0.2, 1.22764, 6),
+    (1.5, 0.3, 1.29414, 6),
+]
+
+
+def cmd_demo(args) -> int:
+    _setup_jax()
+    from . import make_scene, status_name
+
+    modes = _modes(args.modes)
+    print("Section 5.2 of the paper: Ro = 1.1, Pbar = -0.001, J_m = 20, beta = 0.1, alpha = 0, "
+          f"modes {modes[0]}-{modes[-1]}")
+    print(f"{'Gv':>5} {'Vbar':>5} {'printed':>9} {'m':>3} | {'paper convention':>16} {'m':>3} | "
+          f"consistent model (eta <= {args.eta_max:g})")
+    total = 0.0
+    worst = 0.0
+    for Gv, V, cgr, mcr in PAPER_TABLE:
+        row = []
+        for conv in ("paper", "consistent"):
+            sc = make_scene(Ro=1.1, P=-0.001, V=V, Gv=Gv, Jm=20.0, beta=0.1, alpha=0.0, convention=conv)
+            sol, st = run_cgr(sc, modes, [V], rtol=1e-10, eta_max=args.eta_max)
+            total += st["compile_s"] + st["run_s"]
+            e = sol.extreme
+            row.append((float(e.ratio[0]), int(e.m[0]), status_name(e.result[0])))
+        (rp, mp, sp), (rc, mc, scs) = row
+        worst = max(worst, abs(rp - cgr) / cgr)
+        cons = f"{rc:.10f} (m = {mc})" if scs == "ok" else scs
+        print(f"{Gv:5.1f} {V:5.1f} {cgr:9.5f} {mcr:3d} | {rp:16.10f} {mp:3d} | {cons}")
+    print(f"max relative deviation from the printed values: {worst:.2e} (printed to 5 digits); {total:.0f} s")
+    return 0
+
+
+# -------------------------------------------------------------------------------------- figures
+def cmd_figures(args) -> int:
+    _setup_jax()
+    from . import plot
+
+    os.makedirs(args.out, exist_ok=True)
+    files = plot.base_state_figures(args.out, quick=args.quick)
+    for f in files:
+        print(f)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="egjax", description="Growth and electroelastic instabilities of soft spherical shells "
+                "(JMPS 2024 model; see README).")
+    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+
+    b = sub.add_parser("base", help="spherically symmetric base state (Eq. 16-34)")
+    b.add_argument("--gamma", default="1.0", help="radial growth factor gamma (> 0)")
+    b.add_argument("--eta", default="1.0", help="hoop growth factor eta (> 0)")
+    b.add_argument("--V", default="0", help="voltage Vbar (>= 0), Eq. 31")
+    b.add_argument("--lambda-i", dest="lambda_i", default=None,
+                   help="prescribe the inner stretch; the output gives the Vbar that holds at --P")
+    b.add_argument("--points", type=int, default=11, help="profile points through the thickness")
+    _scene_flags(b, growth=False)
+    b.set_defaults(func=cmd_base)
+
+    c = sub.add_parser("cgr", help="critical growth ratio per mode and the extreme CGR (Eq. 59, 63)")
+    c.add_argument("--Gv", default="0.5", help="growth-rate ratio of the path gamma = (eta-1)/Gv + 1 (> 0)")
+    c.add_argument("--V", default="0.8", help="voltage(s) Vbar, comma separated (computed in one batched call)")
+    c.add_argument("--modes", default="2-20", help="modes, e.g. 2-20 or 2,4,8 (each >= 2)")
+    c.add_argument("--rtol", default="1e-10", help="Riccati tolerance (the root is refined to rtol/10)")
+    c.add_argument("--eta-max", dest="eta_max", default="20", help="end of the growth path (eta)")
+    _scene_flags(c, growth=True)
+    c.set_defaults(func=cmd_cgr)
+
+    d = sub.add_parser("demo", help="reproduce the paper's Section 5.2 table in both conventions")
+    d.add_argument("--modes", default="2-12", help="modes searched")
+    d.add_argument("--eta-max", dest="eta_max", type=float, default=20.0, help="end of the growth path")
+    d.set_defaults(func=cmd_demo)
+
+    f = sub.add_parser("figures", help="regenerate the paper's base-state figures as PNG")
+    f.add_argument("--out", default="figures", help="output directory")
+    f.add_argument("--quick", action="store_true", help="coarse curves")
+    f.set_defaults(func=cmd_figures)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (InputError, ValueError) as e:
+        sys.stderr.write(f"egjax: error: {e}\n")
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
