@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import scipy.integrate as si
 import scipy.optimize as so
@@ -22,12 +24,12 @@ def closed_form_moduli(A, D, Jm, alpha, beta):
     """Eq. 57 with A0_jilk = 4 W'' b_ij b_kl + 2 W' d_ik b_jl + beta d_ik D_j D_l (index map p=j,i=i,q=l,j=k),
     Gamma0_jik = beta (d_jk D_i + d_ik D_j), K0 = alpha b^-1 + beta I."""
     b = A @ A.T
-    W1, W11 = gent_derivatives(np.trace(b), Jm)
-    d = np.eye(3)
-    A0 = (4 * W11 * np.einsum("ij,kl->jilk", b, b) + 2 * W1 * np.einsum("ik,jl->jilk", d, b)
-          + beta * np.einsum("ik,j,l->jilk", d, D, D))
-    G0 = beta * (np.einsum("jk,i->jik", d, D) + np.einsum("ik,j->jik", d, D))
-    K0 = alpha * np.linalg.inv(b) + beta * d
+    W1, W11 = gent_derivatives(jnp.trace(b), Jm)
+    d = jnp.eye(3)
+    A0 = (4 * W11 * jnp.einsum("ij,kl->jilk", b, b) + 2 * W1 * jnp.einsum("ik,jl->jilk", d, b)
+          + beta * jnp.einsum("ik,j,l->jilk", d, D, D))
+    G0 = beta * (jnp.einsum("jk,i->jik", d, D) + jnp.einsum("ik,j->jik", d, D))
+    K0 = alpha * jnp.linalg.inv(b) + beta * d
     return A0, G0, K0
 
 
@@ -43,20 +45,20 @@ def shooting_residual(scene, state, m, *, rtol=1e-12):
     n = 3 if electric else 2
     kappa = np.sqrt(m * (m + 1.0))
 
+    @jax.jit
     def G_at(t, tau):
-        loc = local_state(scene, np.exp(t), state.lam_i, state.gamma, state.eta, state.c)
-        A = np.asarray(loc.A)
-        D = np.asarray(loc.D) * (float(loc.lam) ** 2 if isinstance(scene.convention, egjax.Paper) else 1.0)
-        A0, G0, K0 = closed_form_moduli(A, D, Jm, al, be)
+        loc = local_state(scene, jnp.exp(t), state.lam_i, state.gamma, state.eta, state.c)
+        D = loc.D * (loc.lam**2 if isinstance(scene.convention, egjax.Paper) else 1.0)
+        A0, G0, K0 = closed_form_moduli(loc.A, D, Jm, al, be)
         if electric:
             G = egjax._stroh.stroh_electroelastic(A0, G0, K0, tau, kappa)
         else:
             G = egjax._stroh.stroh_mechanical(A0, tau, kappa)
-        return np.asarray(G), float(loc.dlog_r), float(loc.hoop)
+        return G, loc.dlog_r, loc.hoop
 
     def f(t, y):
         Y = y[:-1].reshape(2 * n, n)
-        G, dl, hoop = G_at(t, y[-1])
+        G, dl, hoop = (np.asarray(v) for v in G_at(t, y[-1]))
         return np.concatenate([(dl * G @ Y).ravel(), [dl * 2 * hoop]])
 
     y0 = np.concatenate([np.vstack([np.eye(n), np.zeros((n, n))]).ravel(), [0.0]])

@@ -30,8 +30,12 @@ class CGRSolution(eqx.Module):
     extreme: Extreme  # fields shaped (V,)
 
 
+TRACE_COUNT = [0]  # incremented when `_solve` is traced (tests check that sweeps do not recompile)
+
+
 @eqx.filter_jit
 def _solve(scene, modes, voltages, method, n_scan, eta_max, chunk, rtol, batch):
+    TRACE_COUNT[0] += 1
     def one(V):
         sc = eqx.tree_at(lambda s: s.V, scene, V)
         crit = critical_modes(sc, modes, method=method, n_scan=n_scan, eta_max=eta_max, chunk=chunk, rtol=rtol)
@@ -88,4 +92,7 @@ def critical_ratios(
         raise ValueError(f"V must be >= 0; got {voltages}")
     if scene.electric is None and bool(jnp.any(voltages != 0)):
         raise ValueError("V must be 0 in a scene without electric coupling (give alpha/beta)")
+    # Canonical dtypes (no weak types), so that new parameter values never retrace.
+    scene = jax.tree.map(lambda x: jnp.asarray(x, jnp.result_type(x, jnp.float64)) if eqx.is_inexact_array_like(x)
+                         and not isinstance(x, bool) else x, scene)
     return _solve(scene, modes, voltages, method, n_scan, eta_max, chunk, rtol, batch)

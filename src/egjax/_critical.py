@@ -59,7 +59,11 @@ class Critical(eqx.Module):
 
 
 class Extreme(eqx.Module):
-    """Extreme CGR over the modes (Eq. 63): max for Gv < 1, min for Gv > 1."""
+    """Extreme CGR over the modes (Eq. 63): max for Gv < 1, min for Gv > 1.
+
+    Not ok (NaN ratio) when any mode failed with `riccati_blowup` or `root_failed`, since that
+    mode might have held the extreme. `gap` is the distance to the runner-up mode: the extreme is
+    a max/min over m, so its derivative jumps where m_cr changes (small `gap`)."""
 
     ratio: Float[Array, "..."]
     m: Int[Array, "..."]
@@ -81,7 +85,8 @@ def _scan_states(scene: Scene, etas) -> BaseState:
         carry = (jnp.where(good, st.lam_i, lam), jnp.where(good, eta, eta_prev), code, jnp.where(good, st.locking, lock))
         return carry, st
 
-    _, states = jax.lax.scan(step, (start.lam_i, jnp.ones(()), start.result, start.locking), etas)
+    lam0 = jnp.where(jnp.isfinite(start.lam_i), start.lam_i, 1.0)  # a failed start keeps its status
+    _, states = jax.lax.scan(step, (lam0, jnp.ones(()), start.result, start.locking), etas)
     return states
 
 
@@ -112,6 +117,8 @@ def _refine(scene, method, m, eta_lo, eta_hi, g_lo, g_hi, lam_lo, lam_hi, rtol, 
     solve is switched off, so that under vmap such lanes cost (almost) nothing.
     """
     found = jnp.asarray(found)
+    lam_lo = jnp.where(jnp.isfinite(lam_lo), lam_lo, eta_lo)
+    lam_hi = jnp.where(jnp.isfinite(lam_hi), lam_hi, lam_lo * eta_hi / eta_lo)
     lam_of = lambda eta: lam_lo + (lam_hi - lam_lo) * (eta - eta_lo) / (eta_hi - eta_lo)  # noqa: E731
     scale = jnp.maximum(jnp.abs(g_lo), jnp.abs(g_hi))
 
@@ -120,8 +127,13 @@ def _refine(scene, method, m, eta_lo, eta_hi, g_lo, g_hi, lam_lo, lam_hi, rtol, 
 
     def g(eta, _):
         st = base_state_at(scene, path_gamma(scene, eta), eta, lam_of(eta))
-        value = method.residual(scene, st, m[None], active=found[None]).value[0] / scale
-        return jnp.where(found, value, eta - eta0)
+        r = method.residual(scene, st, m[None], active=found[None])
+        value = r.value[0] / scale
+        # Where the base state or the Riccati solve fails inside the bracket, a zero residual with
+        # unit slope stops Newton at once; the final check then reports `root_failed`.
+        usable = found & (st.result == 0) & r.ok[0] & jnp.isfinite(value)
+        here = eta - jax.lax.stop_gradient(eta)
+        return jnp.where(usable, value, jnp.where(found, here, eta - eta0))
 
     sol = optx.root_find(
         g,
@@ -262,7 +274,11 @@ def extreme(scene: Scene, crit: Critical, modes, axis: int = -1) -> Extreme:
     second = jnp.take(second, -2, axis=axis) if key.shape[axis] > 1 else jnp.full_like(best, -jnp.inf)
     any_ok = jnp.any(ok, axis=axis)
     first_code = jnp.take(crit.result, 0, axis=axis)
+    # A mode that failed (blow-up, refinement failure) might hold the extreme: then there is none.
+    failed = (crit.result == RESULTS.riccati_blowup._value) | (crit.result == RESULTS.root_failed._value)
+    fail_code = jnp.max(jnp.where(failed, crit.result, 0), axis=axis)
     code = jnp.where(any_ok, RESULTS.ok._value, first_code)
+    code = jnp.where(jnp.any(failed, axis=axis), fail_code, code)
     code = jnp.where(scene.Gv == 1.0, RESULTS.no_differential_growth._value, code)
     good = code == RESULTS.ok._value
     m = jnp.take_along_axis(modes, jnp.expand_dims(i, axis), axis).squeeze(axis)
