@@ -32,6 +32,7 @@ from ._impedance import (  # noqa: E402
     inner_impedance as inner_impedance,
     stroh_matrix as stroh_matrix,
 )
+from ._modes import ModeShape as ModeShape, mode_shape as mode_shape  # noqa: E402
 from ._moduli import (  # noqa: E402
     elastic_moduli as elastic_moduli,
     electroelastic_moduli as electroelastic_moduli,

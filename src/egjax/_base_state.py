@@ -126,7 +126,14 @@ def pressure_voltage(scene: Scene, lam_i, gamma, eta):
     holds the voltage fixed.
     """
     c = _field_constant(scene, lam_i, gamma, eta)
-    return _pressure_from_state(scene, lam_i, gamma, eta, c)
+    P = _pressure_from_state(scene, lam_i, gamma, eta, c)
+    # a(R) is monotone through the thickness, so the faces bound (I1 - 3)/J_m; at or past
+    # Gent locking there is no state, and NaN says so.
+    Jg = gamma * eta**2
+    lam_o = jnp.cbrt(lam_i**3 + Jg * (scene.Ro**3 - 1.0)) / scene.Ro
+    I1 = lambda a: a**-4 + 2 * a**2  # noqa: E731
+    lock = jnp.maximum(scene.material.locking_fraction(I1(lam_i / eta)), scene.material.locking_fraction(I1(lam_o / eta)))
+    return jnp.where(lock < 1.0, P, jnp.nan)
 
 
 class BaseState(eqx.Module):

@@ -1,0 +1,104 @@
+"""Figures (matplotlib, Agg). Thin shell over the API: each function writes PNG files."""
+
+from __future__ import annotations
+
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._base_state import base_state, pressure_voltage, profile, voltage_for_stretch
+from ._scene import make_scene
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
+    """Fig. P&V (a-f) and Fig. Cauchy (a-f) of the paper.
+
+    The captions fix gamma, eta, beta, J_m, Vbar ranges, Pbar = -0.02 for (d); they do not give Ro,
+    the voltage of (a-c) or the pressure of the Cauchy panels: we use Ro = 1.2, Vbar = 0.1 (a-c),
+    Pbar = 0.05 (Cauchy), J_m = 20, beta = 1 where unstated, the paper's voltage (Eq. 29), and say so
+    in each title.
+    """
+    plt = _plt()
+    n = 121 if quick else 400
+    lam = jnp.linspace(1.0, 3.2, n)
+    files = []
+    fig, ax = plt.subplots(2, 3, figsize=(15, 8.5))
+    conv = "paper"
+
+    def P_curve(g, e, **kw):
+        sc = make_scene(convention=conv, **kw)
+        return np.asarray(jax.vmap(lambda l: pressure_voltage(sc, l, g, e))(lam))
+
+    def V_curve(g, e, **kw):
+        sc = make_scene(convention=conv, **kw)
+        return np.asarray(jax.vmap(lambda l: voltage_for_stretch(sc, l, g, e))(lam))
+
+    for beta in (0.1, 1.1, 2.1, 3.1, 4.1, 5.1):
+        ax[0, 0].plot(lam, P_curve(1.1, 1.1, Ro=1.2, Jm=20.0, V=0.1, beta=beta), label=f"beta={beta}")
+    ax[0, 0].set_title("(a) isotropic growth gamma=eta=1.1, J_m=20, Vbar=0.1, Ro=1.2")
+    for e in (0.9, 1.0, 1.1):
+        ax[0, 1].plot(lam, P_curve(1.0, e, Ro=1.2, Jm=20.0, V=0.1, beta=1.0), label=f"eta={e}")
+    ax[0, 1].set_title("(b) area growth gamma=1, J_m=20, beta=1, Vbar=0.1")
+    for g in (0.9, 1.0, 1.1):
+        ax[0, 2].plot(lam, P_curve(g, 1.0, Ro=1.2, Jm=20.0, V=0.1, beta=1.0), label=f"gamma={g}")
+    ax[0, 2].set_title("(c) fibre growth eta=1, J_m=20, beta=1, Vbar=0.1")
+    for Jm in (10.0, 20.0, 50.0, None):
+        ax[1, 0].plot(lam, V_curve(1.1, 1.1, Ro=1.2, Jm=Jm, V=0.1, P=-0.02, beta=1.0),
+                      label="neo-Hookean" if Jm is None else f"J_m={Jm:g}")
+    ax[1, 0].set_title("(d) Pbar=-0.02, gamma=eta=1.1, beta=1")
+    for e in (0.9, 1.0, 1.1):
+        ax[1, 1].plot(lam, V_curve(1.0, e, Ro=1.2, Jm=20.0, V=0.1, P=-0.02, beta=1.0), label=f"eta={e}")
+    ax[1, 1].set_title("(e) area growth, Pbar=-0.02, J_m=20, beta=1")
+    for g in (0.9, 1.0, 1.1):
+        ax[1, 2].plot(lam, V_curve(g, 1.0, Ro=1.2, Jm=20.0, V=0.1, P=-0.02, beta=1.0), label=f"gamma={g}")
+    ax[1, 2].set_title("(f) fibre growth, Pbar=-0.02, J_m=20, beta=1")
+    for a in ax.ravel():
+        a.set_xlabel("lambda_i")
+        a.legend(fontsize=7)
+        a.title.set_fontsize(9)
+    for a in ax[0]:
+        a.set_ylabel("Pbar")
+    for a in ax[1]:
+        a.set_ylabel("Vbar")
+    fig.suptitle("Fig. P&V (paper's voltage, Eq. 29); Ro, Vbar of a-c and beta of b-f are our choices")
+    fig.tight_layout()
+    path = os.path.join(out, "fig_PV.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    files.append(path)
+
+    fig, ax = plt.subplots(2, 3, figsize=(15, 8.5))
+    growths = [("isotropic", 1.1, 1.1), ("area", 1.0, 1.1), ("fibre", 1.2, 1.0)]
+    for j, (name, g, e) in enumerate(growths):
+        for V in (0.4, 0.5, 0.6):
+            sc = make_scene(Ro=1.2, Jm=20.0, V=V, P=0.05, beta=1.0, convention=conv)
+            st = base_state(sc, g, e)
+            if int(st.result) != 0:
+                continue
+            pr = profile(sc, st, n=41)
+            ax[0, j].plot(pr["lambda"], pr["tau_rr"], label=f"Vbar={V}")
+            ax[1, j].plot(pr["lambda"], pr["tau_tt"], label=f"Vbar={V}")
+        ax[0, j].set_title(f"({'abc'[j]}) tau_rr, {name} growth gamma={g}, eta={e}")
+        ax[1, j].set_title(f"({'def'[j]}) tau_tt = tau_pp, {name} growth")
+    for a in ax.ravel():
+        a.set_xlabel("lambda = r/R (inner face to outer face)")
+        a.legend(fontsize=7)
+        a.title.set_fontsize(9)
+    fig.suptitle("Fig. Cauchy: Ro=1.2, Pbar=0.05, J_m=20, beta=1 (our choices), paper's voltage (Eq. 29)")
+    fig.tight_layout()
+    path = os.path.join(out, "fig_cauchy.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    files.append(path)
+    return files
