@@ -38,6 +38,11 @@ from ._moduli import (  # noqa: E402
     electroelastic_moduli as electroelastic_moduli,
     moduli_principal as moduli_principal,
 )
+from ._sensitivity import (  # noqa: E402
+    critical_eta as critical_eta,
+    critical_ratio as critical_ratio,
+    sensitivity as sensitivity,
+)
 from ._results import RESULTS as RESULTS, status_name as status_name  # noqa: E402
 from ._scene import (  # noqa: E402
     AbstractConvention as AbstractConvention,

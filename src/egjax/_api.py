@@ -53,7 +53,7 @@ def critical_ratios(
     method: AbstractImpedanceMethod = OuterRiccati(),
     n_scan: int = 48,
     eta_max: float = 20.0,
-    chunk: int = 8,
+    chunk: int = 4,
     rtol: float = 1e-11,
     batch: int | None = None,
 ) -> CGRSolution:

@@ -197,7 +197,7 @@ def critical_modes(
     method: AbstractImpedanceMethod = OuterRiccati(),
     n_scan: int = 48,
     eta_max: float = 100.0,
-    chunk: int = 8,
+    chunk: int = 4,
     rtol: float = 1e-11,
     pole_factor: float = 1e-5,
 ) -> Critical:

@@ -113,7 +113,7 @@ class AbstractImpedanceMethod(eqx.Module):
     atol: float = eqx.field(static=True, default=1e-12)
     scan_rtol: float = eqx.field(static=True, default=1e-6)
     max_steps: int = eqx.field(static=True, default=4096)
-    blowup: float = eqx.field(static=True, default=1e3)
+    blowup: float = eqx.field(static=True, default=1e2)
 
     def _solve(self, scene, state, kappa, t0, t1, Z0, tau0, rtol, active, saveat=None):
         bound = _bound(self, scene, kappa)

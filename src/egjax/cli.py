@@ -191,7 +191,7 @@ def run_cgr(scene, modes, voltages, *, rtol, eta_max):
     m = jnp.asarray(modes)
     Vs = jnp.asarray(voltages, jnp.float64)
     batch = 1 if jax.default_backend() == "cpu" else None
-    args = (scene, m, Vs, method, 48, eta_max, 8, min(rtol, 1e-9) / 10, batch)
+    args = (scene, m, Vs, method, 48, eta_max, 4, min(rtol, 1e-9) / 10, batch)
     t0 = time.perf_counter()
     compiled = _solve.lower(*args).compile()
     t1 = time.perf_counter()

@@ -1,0 +1,76 @@
+"""Command line (exit codes, JSON keys, one-line errors) and mode shapes (Eq. 60-62)."""
+
+import json
+import subprocess
+import sys
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import egjax
+from egjax import cli
+
+
+def run(args):
+    p = subprocess.run([sys.executable, "-m", "egjax.cli", *args], capture_output=True, text=True, timeout=600)
+    return p.returncode, p.stdout, p.stderr
+
+
+@pytest.mark.parametrize(
+    "args,name",
+    [(["base", "--Ro", "1"], "--Ro"), (["base", "--Jm", "-3"], "--Jm"), (["base", "--beta", "-1"], "--beta"),
+     (["base", "--gamma", "0"], "--gamma"), (["base", "--eta", "nan"], "--eta"), (["base", "--P", "abc"], "--P"),
+     (["cgr", "--modes", "1-4"], "--modes"), (["cgr", "--V", "0.1,x"], "--V"), (["base", "--bogus", "1"], "bogus")],
+)
+def test_bad_input_exits_2_with_one_line(args, name):
+    rc, out, err = run(args)
+    assert rc == 2
+    lines = [x for x in err.strip().splitlines() if x]
+    assert len(lines) == 1 and name in lines[0] and "Traceback" not in err
+
+
+def test_base_json(capsys):
+    rc = cli.main(["base", "--gamma", "1.1", "--eta", "1.05", "--Ro", "1.4", "--P", "0.03", "--V", "0.05",
+                   "--beta", "0.5", "--json", "--points", "5"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    for k in ("lambda_i", "lambda_o", "Pbar", "Vbar", "status", "profile"):
+        assert k in d
+    assert d["status"] == "ok"
+    prof = d["profile"]
+    assert set(prof) >= {"R", "lambda", "tau_rr", "tau_tt", "D_R"}
+    assert abs(prof["tau_rr"][0] + 0.03) < 1e-12 and abs(prof["tau_rr"][-1]) < 1e-10
+    assert prof["R"][0] == 1.0 and abs(prof["R"][-1] - 1.4) < 1e-14
+
+
+def test_base_prescribed_stretch_gives_the_voltage(capsys):
+    rc = cli.main(["base", "--lambda-i", "1.15", "--P", "0.0", "--beta", "1", "--Jm", "inf", "--Ro", "1.3", "--json"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    sc = egjax.make_scene(Ro=1.3, Jm=None, V=d["Vbar"], P=0.0, beta=1.0)
+    st = egjax.base_state(sc)
+    assert abs(float(st.lam_i) - 1.15) < 1e-9
+
+
+def test_cgr_json_paper_value(capsys):
+    rc = cli.main(["cgr", "--Gv", "0.5", "--V", "0.8", "--modes", "3-5", "--convention", "paper", "--json"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    r = d["results"][0]
+    assert r["V"] == 0.8 and [m["m"] for m in r["modes"]] == [3, 4, 5]
+    assert r["extreme"]["m"] == 4 and abs(r["extreme"]["ratio"] - 0.57396) < 5e-6 and r["extreme"]["status"] == "ok"
+    assert {"compile_s", "run_s", "riccati_solves"} <= set(d["stats"])
+
+
+def test_mode_shape_at_critical_state():
+    sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    sol = egjax.critical_ratios(sc, jnp.array([4]))
+    eta = float(sol.critical.eta[0, 0])
+    ms = egjax.mode_shape(sc, eta, 4)
+    assert float(ms.smallest_singular_value) < 1e-7  # (Z_o(r_i) - Z_i) is singular at the root
+    U, V = np.asarray(ms.U), np.asarray(ms.V)
+    assert np.all(np.isfinite(U)) and np.all(np.isfinite(V)) and abs(np.max(np.abs(U)) - 1) < 1e-12
+    assert abs(float(ms.K_uv) - U[-1] / V[-1]) < 1e-12
+    off = egjax.mode_shape(sc, eta * 1.02, 4)  # away from the root the matrix is regular
+    assert float(off.smallest_singular_value) > 1e2 * float(ms.smallest_singular_value)
