@@ -77,6 +77,8 @@ def _setup_jax():
 
     jax.config.update("jax_enable_x64", True)
     cache = os.environ.get("EGJAX_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "egjax", "xla"))
+    if not cache:  # EGJAX_CACHE="" switches the persistent compilation cache off (the tests do)
+        return
     try:
         jax.config.update("jax_compilation_cache_dir", cache)
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
@@ -255,6 +257,35 @@ def cmd_cgr(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------------- sensitivity
+def cmd_sensitivity(args) -> int:
+    Gv = _num("Gv", args.Gv)
+    V = _num("V", args.V)
+    m = _modes(str(args.m))
+    if len(m) != 1:
+        raise InputError(f"--m must be one integer >= 2; got {args.m!r}")
+    Jm = _num("Jm", args.Jm)
+    kw = dict(Jm=None if math.isinf(Jm) else Jm, alpha=_num("alpha", args.alpha), beta=_num("beta", args.beta),
+              V=V, P=_num("P", args.P), Ro=_num("Ro", args.Ro), Gv=Gv, convention=args.convention)
+    _setup_jax()
+    from . import sensitivity, status_name
+
+    t0 = time.perf_counter()
+    out = sensitivity(m[0], **kw)
+    status = status_name(out["status"])
+    grad = {k: _f(v) for k, v in out["grad"].items()}
+    res = {"ratio": _f(out["ratio"]), "status": status, "m": m[0], "grad": grad, "convention": args.convention,
+           "seconds": time.perf_counter() - t0}
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"mode {m[0]}, Gv={Gv:g}, {args.convention} convention: status {status}")
+        print(f"  eta/gamma = {res['ratio']}")
+        for k, v in grad.items():
+            print(f"  d(ratio)/d{k:<5} = {v}")
+    return 0 if status == "ok" else 1
+
+
 # ----------------------------------------------------------------------------------------- demo
 PAPER_TABLE = [  # Section 5.2 after Eq. 64; Vbar = 0.9 for Gv = 0.9 (NOTES.md: the text's 1.0 is a misprint)
     (0.5, 0.8, 0.57396, 4),
@@ -328,6 +359,13 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--eta-max", dest="eta_max", default="20", help="end of the growth path (eta)")
     _scene_flags(c, growth=True)
     c.set_defaults(func=cmd_cgr)
+
+    s = sub.add_parser("sensitivity", help="critical ratio of one mode and its derivatives (implicit differentiation)")
+    s.add_argument("--m", default="4", help="mode number (>= 2)")
+    s.add_argument("--Gv", default="0.5", help="growth-rate ratio (> 0)")
+    s.add_argument("--V", default="0.8", help="voltage Vbar (>= 0)")
+    _scene_flags(s, growth=True)
+    s.set_defaults(func=cmd_sensitivity)
 
     d = sub.add_parser("demo", help="reproduce the paper's Section 5.2 table in both conventions")
     d.add_argument("--modes", default="2-12", help="modes searched")
