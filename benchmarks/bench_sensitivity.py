@@ -15,9 +15,9 @@ fixed = dict(convention="paper")
 x = {k: jnp.asarray(v, jnp.float64) for k, v in dict(Gv=0.5, Jm=20.0, alpha=0.0, beta=0.1, V=0.8, P=-0.001,
                                                      Ro=1.1).items()}
 fwd = jax.jit(lambda x: egjax.critical_ratio(_scene_from(x, fixed), 4)[0])
-six = ("beta", "Jm", "alpha", "V", "P", "Ro")
-jac = jax.jit(jax.jacfwd(lambda p: egjax.critical_ratio(_scene_from(dict(x, **p), fixed), 4)[0]))
-p6 = {k: x[k] for k in six}
+# Derivatives with respect to all seven scene parameters (the six of the issue and Gv).
+jac = jax.jit(jax.jacfwd(lambda x: egjax.critical_ratio(_scene_from(x, fixed), 4)[0]))
+p6 = x
 
 
 def best(f, a, n=5):
