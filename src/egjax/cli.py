@@ -121,36 +121,26 @@ def cmd_base(args) -> int:
     _setup_jax()
     import jax.numpy as jnp
 
-    from . import base_state, pressure_voltage, profile, status_name
+    from . import base_state, profile, status_name, voltage_for_stretch
     from ._base_state import BaseState, _field_constant
 
     scene = _make(args, V)
     if args.lambda_i is not None:
+        import equinox as eqx
+
         lam_i = jnp.asarray(_num("lambda-i", args.lambda_i))
-        sc1 = _make(args, 1.0, )
-        sc0 = _make(args, 0.0)
-        p0 = float(pressure_voltage(sc0, lam_i, gamma, eta))
-        status = "ok"
-        if sc1.electric is None or (float(sc1.electric.alpha) == 0 and float(sc1.electric.beta) == 0):
-            Vh, sc = 0.0, sc0
-            P = p0
-        else:
-            p1 = float(pressure_voltage(sc1, lam_i, gamma, eta))
-            P = float(scene.P)
-            x = (p0 - P) / (p0 - p1) if p0 != p1 else -1.0
-            Vh = math.sqrt(x) if x >= 0 else float("nan")
-            status = "ok" if x >= 0 else "no_equilibrium"
-            sc = _make(args, Vh if x >= 0 else 0.0)
-            if sc.electric is None:
-                sc = _make(args, 1.0)
-                sc = type(sc)(Ro=sc.Ro, P=sc.P, V=0.0, Gv=sc.Gv, material=sc.material, electric=sc.electric,
-                              convention=sc.convention)
-        Jg = gamma * eta**2
-        r_o = (float(lam_i) ** 3 + Jg * (float(sc.Ro) ** 3 - 1)) ** (1 / 3)
-        c = _field_constant(sc, lam_i, jnp.asarray(gamma), jnp.asarray(eta))
-        st = BaseState(lam_i=lam_i, lam_o=jnp.asarray(r_o / float(sc.Ro)), gamma=jnp.asarray(gamma),
-                       eta=jnp.asarray(eta), c=c, locking=jnp.asarray(0.0), result=jnp.asarray(0))
-        Vout = Vh
+        g, e = jnp.asarray(gamma), jnp.asarray(eta)
+        electric = _make(args, 1.0)  # V = 1 keeps the coupling; V is replaced below
+        if electric.electric is None:  # pragma: no cover - _make with V = 1 is always electric
+            raise InputError("--lambda-i needs an electric scene")
+        Vout = float(voltage_for_stretch(electric, lam_i, g, e))
+        status = "ok" if math.isfinite(Vout) else "no_equilibrium"
+        sc = eqx.tree_at(lambda s: s.V, electric, jnp.asarray(Vout if status == "ok" else 0.0))
+        P = float(scene.P)
+        c = _field_constant(sc, lam_i, g, e)
+        r_o = jnp.cbrt(lam_i**3 + gamma * eta**2 * (sc.Ro**3 - 1.0))
+        st = BaseState(lam_i=lam_i, lam_o=r_o / sc.Ro, gamma=g, eta=e, c=c, locking=jnp.asarray(0.0),
+                       result=jnp.asarray(0))
     else:
         st = base_state(scene, gamma, eta)
         sc, P, Vout, status = scene, float(scene.P), V, status_name(st.result)
@@ -186,7 +176,7 @@ def run_cgr(scene, modes, voltages, *, rtol, eta_max):
     import jax
     import jax.numpy as jnp
 
-    from ._api import _solve, critical_ratios  # noqa: F401
+    from ._api import _solve
     from ._impedance import OuterRiccati
 
     method = OuterRiccati(rtol=rtol)
@@ -233,8 +223,6 @@ def cmd_cgr(args) -> int:
     _setup_jax()
     scene = _make(args, Vs[0] if len(Vs) == 1 else 0.5, Gv)
     if len(Vs) > 1 or any(v != 0 for v in Vs):
-        from . import make_scene  # noqa: F401
-
         if scene.electric is None:
             scene = _make(args, 1.0, Gv)
     sol, stats = run_cgr(scene, modes, Vs, rtol=rtol, eta_max=eta_max)
