@@ -21,7 +21,10 @@ def run(args):
     "args,name",
     [(["base", "--Ro", "1"], "--Ro"), (["base", "--Jm", "-3"], "--Jm"), (["base", "--beta", "-1"], "--beta"),
      (["base", "--gamma", "0"], "--gamma"), (["base", "--eta", "nan"], "--eta"), (["base", "--P", "abc"], "--P"),
-     (["cgr", "--modes", "1-4"], "--modes"), (["cgr", "--V", "0.1,x"], "--V"), (["base", "--bogus", "1"], "bogus")],
+     (["cgr", "--modes", "1-4"], "--modes"), (["cgr", "--V", "0.1,x"], "--V"), (["base", "--bogus", "1"], "bogus"),
+     (["sensitivity", "--map", "--beta-grid", "0.1:0.2"], "--beta-grid"),
+     (["sensitivity", "--map", "--Jm-grid", "5,-1"], "--Jm"),
+     (["sensitivity", "--map", "--Jm", "inf"], "--Jm-grid")],
 )
 def test_bad_input_exits_2_with_one_line(args, name):
     rc, out, err = run(args)

@@ -78,3 +78,12 @@ def test_no_nan_gradient_at_equibiaxial_state():
     mat = egjax.Gent(10.0)
     g = jax.grad(lambda a: jnp.sum(moduli_principal(mat, None, jnp.stack([a**-2, a, a]), None)))(1.0)
     assert np.isfinite(float(g))
+
+
+def test_make_scene_under_jit_with_python_constants():
+    """Inside jit, jnp.asarray of a Python constant is a tracer: make_scene must still pick the
+    material and the coupling from the Python values (a Gent J_m = 2, an electric V = 0.8)."""
+    sc = jax.jit(lambda b: egjax.make_scene(Jm=2.0, V=0.8, beta=b))(0.1)
+    assert isinstance(sc.material, egjax.Gent) and sc.electric is not None
+    nh = jax.jit(lambda b: egjax.make_scene(Jm=float("inf"), V=0.0, beta=b))(0.1)
+    assert isinstance(nh.material, egjax.NeoHookean) and nh.electric is None

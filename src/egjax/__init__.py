@@ -39,6 +39,10 @@ from ._moduli import (  # noqa: E402
     moduli_principal as moduli_principal,
 )
 from ._sensitivity import (  # noqa: E402
+    ExtremeSensitivity as ExtremeSensitivity,
+    SensitivityMap as SensitivityMap,
+    extreme_sensitivity as extreme_sensitivity,
+    sensitivity_map as sensitivity_map,
     critical_eta as critical_eta,
     critical_ratio as critical_ratio,
     sensitivity as sensitivity,

@@ -17,6 +17,7 @@ from typing import ClassVar
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 __all__ = [
@@ -36,11 +37,13 @@ def _concrete(x) -> float | None:
     """The Python value of a concrete scalar, or None under tracing / for arrays."""
     if isinstance(x, jax.core.Tracer):
         return None
+    if isinstance(x, (int, float, np.number)):
+        return float(x)
     try:
-        a = jnp.asarray(x)
-    except TypeError:
+        a = np.asarray(x)  # numpy, not jnp: inside jit jnp.asarray of a constant is a tracer
+    except (TypeError, jax.errors.ConcretizationTypeError):
         return None
-    if a.ndim != 0:
+    if a.ndim != 0 or not np.issubdtype(a.dtype, np.number):
         return None
     return float(a)
 
@@ -49,8 +52,11 @@ def _check(name: str, x, ok, allowed: str) -> None:
     """Raise a ValueError naming the parameter and its allowed range (concrete values only)."""
     if isinstance(x, jax.core.Tracer):
         return
-    a = jnp.asarray(x)
-    if not bool(jnp.all(jnp.isfinite(a))) or not bool(jnp.all(ok(a))):
+    try:
+        a = np.asarray(x)
+    except jax.errors.ConcretizationTypeError:
+        return
+    if not bool(np.all(np.isfinite(a))) or not bool(np.all(ok(a))):
         raise ValueError(f"{name} must be {allowed}; got {x!r}")
 
 
@@ -154,7 +160,7 @@ class Scene(eqx.Module):
 
     def __check_init__(self):
         _check("Ro", self.Ro, lambda a: a > 1, "a number > 1 (R_o/R_i)")
-        _check("P", self.P, lambda a: jnp.isfinite(a), "a finite number")
+        _check("P", self.P, lambda a: np.isfinite(a), "a finite number")
         _check("V", self.V, lambda a: a >= 0, "a number >= 0")
         _check("Gv", self.Gv, lambda a: a > 0, "a number > 0")
         if self.electric is None:

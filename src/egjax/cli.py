@@ -246,15 +246,73 @@ def cmd_cgr(args) -> int:
 
 
 # ---------------------------------------------------------------------------------- sensitivity
+def _grid(name: str, text: str) -> list[float]:
+    """`a:b:n` (n points from a to b) or a comma list."""
+    if ":" in text:
+        parts = text.split(":")
+        try:
+            a, b, n = _num(name, parts[0]), _num(name, parts[1]), int(parts[2])
+        except (ValueError, IndexError):
+            raise InputError(f"--{name}-grid must be START:STOP:N (N >= 1) or a comma list; got {text!r}") from None
+        if len(parts) != 3 or n < 1:
+            raise InputError(f"--{name}-grid must be START:STOP:N (N >= 1) or a comma list; got {text!r}")
+        return [float(v) for v in np.linspace(a, b, n)]
+    return _nums(name, text)
+
+
+def cmd_sensitivity_map(args, Gv, V, kw) -> int:
+    betas = _grid("beta", args.beta_grid)
+    Jms = _grid("Jm", args.Jm_grid)
+    if any(math.isinf(j) for j in Jms) or kw["Jm"] is None:
+        raise InputError("--Jm-grid must hold finite J_m > 0 (the map differentiates a Gent material)")
+    modes = _modes(args.modes)
+    _setup_jax()
+    import jax.numpy as jnp
+
+    from . import make_scene, sensitivity_map, status_name
+
+    scene = make_scene(electric=True, **kw)
+    t0 = time.perf_counter()
+    smap = sensitivity_map(scene, jnp.asarray(modes), betas, Jms)
+    seconds = time.perf_counter() - t0
+    pts = []
+    for i, b in enumerate(betas):
+        for j, J in enumerate(Jms):
+            pts.append({"beta": b, "Jm": J, "ratio": _f(smap.ratio[i, j]), "m_cr": int(smap.m[i, j]),
+                        "status": status_name(smap.result[i, j]), "near_tie": bool(smap.near_tie[i, j]),
+                        "dratio_dbeta": _f(smap.dratio_dbeta[i, j]), "dratio_dJm": _f(smap.dratio_dJm[i, j])})
+    png = None
+    if args.out:
+        from . import plot
+
+        png = plot.sensitivity_map_figure(
+            smap, args.out, f"{args.convention} convention, Gv={Gv:g}, Vbar={V:g}, Pbar={kw['P']:g}, "
+            f"alpha={kw['alpha']:g}, Ro={kw['Ro']:g}, modes {modes[0]}-{modes[-1]}")
+    if args.json:
+        print(json.dumps({"map": pts, "png": png, "seconds": seconds, "convention": args.convention}))
+    else:
+        print(f"{'beta':>8} {'Jm':>8} {'status':<14} {'m_cr':>4} {'CGR':>12} {'dCGR/dbeta':>12} {'dCGR/dJm':>12}")
+        for p in pts:
+            g = lambda v: f"{'-':>12}" if v is None else f"{v:12.6g}"  # noqa: E731
+            tie = "  (near-tie)" if p["near_tie"] else ""
+            print(f"{p['beta']:8.4g} {p['Jm']:8.4g} {p['status']:<14} {p['m_cr']:4d} {g(p['ratio'])} "
+                  f"{g(p['dratio_dbeta'])} {g(p['dratio_dJm'])}{tie}")
+        if png:
+            print(f"wrote {png}")
+    return 0 if all(p["status"] == "ok" for p in pts) else 1
+
+
 def cmd_sensitivity(args) -> int:
     Gv = _num("Gv", args.Gv)
     V = _num("V", args.V)
-    m = _modes(str(args.m))
-    if len(m) != 1:
-        raise InputError(f"--m must be one integer >= 2; got {args.m!r}")
     Jm = _num("Jm", args.Jm)
     kw = dict(Jm=None if math.isinf(Jm) else Jm, alpha=_num("alpha", args.alpha), beta=_num("beta", args.beta),
               V=V, P=_num("P", args.P), Ro=_num("Ro", args.Ro), Gv=Gv, convention=args.convention)
+    if args.map:
+        return cmd_sensitivity_map(args, Gv, V, kw)
+    m = _modes(str(args.m))
+    if len(m) != 1:
+        raise InputError(f"--m must be one integer >= 2; got {args.m!r}")
     _setup_jax()
     from . import sensitivity, status_name
 
@@ -352,6 +410,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--m", default="4", help="mode number (>= 2)")
     s.add_argument("--Gv", default="0.5", help="growth-rate ratio (> 0)")
     s.add_argument("--V", default="0.8", help="voltage Vbar (>= 0)")
+    s.add_argument("--map", action="store_true",
+                   help="sensitivity map instead: extreme CGR over --modes and d/d(beta), d/d(J_m) on a "
+                        "(beta, J_m) grid")
+    s.add_argument("--beta-grid", dest="beta_grid", default="0.05:0.3:6", help="map: START:STOP:N or a list")
+    s.add_argument("--Jm-grid", dest="Jm_grid", default="5:50:6", help="map: START:STOP:N or a list")
+    s.add_argument("--modes", default="2-12", help="map: modes searched for the extreme")
+    s.add_argument("--out", default=None, help="map: write a PNG here")
     _scene_flags(s, growth=True)
     s.set_defaults(func=cmd_sensitivity)
 

@@ -102,3 +102,42 @@ def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
     plt.close(fig)
     files.append(path)
     return files
+
+
+def sensitivity_map_figure(smap, path: str, title: str) -> str:
+    """Extreme CGR and its derivatives d/d(beta), d/d(J_m) over a (beta, J_m) grid (one PNG).
+
+    Points whose status is not ok are left blank; near-ties of m_cr (the derivative jumps there)
+    are marked with crosses."""
+    plt = _plt()
+    b, J = np.asarray(smap.beta), np.asarray(smap.Jm)
+    fields = [(np.asarray(smap.ratio), "extreme CGR (Eq. 63)"),
+              (np.asarray(smap.dratio_dbeta), r"$\partial\,$CGR$/\partial\beta$"),
+              (np.asarray(smap.dratio_dJm), r"$\partial\,$CGR$/\partial J_m$")]
+    fig, ax = plt.subplots(1, 3, figsize=(16, 4.6))
+    tie = np.asarray(smap.near_tie)
+    for a, (z, name) in zip(ax, fields):
+        if len(b) > 1 and len(J) > 1:
+            pc = a.pcolormesh(J, b, np.ma.masked_invalid(z), shading="nearest", cmap="viridis")
+            fig.colorbar(pc, ax=a)
+            ms = np.asarray(smap.m)
+            if name.startswith("extreme"):
+                for i in range(len(b)):
+                    for j in range(len(J)):
+                        if ms[i, j] > 0:
+                            a.text(J[j], b[i], str(ms[i, j]), ha="center", va="center", fontsize=7, color="w")
+        else:
+            x = J if len(b) == 1 else b
+            a.plot(x, z.ravel(), "o-")
+        if tie.any():
+            ii, jj = np.nonzero(tie)
+            a.plot(J[jj], b[ii], "rx", label="m_cr near-tie")
+            a.legend(fontsize=7)
+        a.set_xlabel(r"$J_m$")
+        a.set_ylabel(r"$\beta$")
+        a.set_title(name, fontsize=10)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
