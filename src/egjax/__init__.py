@@ -47,6 +47,12 @@ from ._sensitivity import (  # noqa: E402
     critical_ratio as critical_ratio,
     sensitivity as sensitivity,
 )
+from ._sweep import (  # noqa: E402
+    ConfigError as ConfigError,
+    SweepConfig as SweepConfig,
+    load_sweep_config as load_sweep_config,
+    sweep as sweep,
+)
 from ._results import RESULTS as RESULTS, status_name as status_name  # noqa: E402
 from ._scene import (  # noqa: E402
     AbstractConvention as AbstractConvention,

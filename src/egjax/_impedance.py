@@ -38,6 +38,7 @@ from ._scene import Paper, Scene
 from ._stroh import stroh_blocks, stroh_electroelastic, stroh_mechanical
 
 __all__ = [
+    "METHOD_NAMES",
     "AbstractImpedanceMethod",
     "InnerRiccati",
     "OuterOrthonormal",
@@ -223,3 +224,11 @@ class OuterOrthonormal(AbstractImpedanceMethod):
         ok = (sol.result == diffrax.RESULTS.successful) & jnp.isfinite(value)
         Z = S @ jnp.linalg.pinv(U)
         return Residual(value, ok, Z, sol.stats["num_steps"])
+
+
+# Names used by configuration files and the CLI (`[solver] method = "outer_riccati"`).
+METHOD_NAMES = {
+    "outer_riccati": "OuterRiccati",
+    "inner_riccati": "InnerRiccati",
+    "outer_orthonormal": "OuterOrthonormal",
+}

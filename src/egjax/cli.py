@@ -332,6 +332,41 @@ def cmd_sensitivity(args) -> int:
     return 0 if status == "ok" else 1
 
 
+# ---------------------------------------------------------------------------------------- sweep
+def cmd_sweep(args) -> int:
+    from ._sweep import ConfigError, load_sweep_config
+
+    try:
+        cfg = load_sweep_config(args.config)
+    except FileNotFoundError:
+        raise InputError(f"CONFIG: no such file {args.config!r}") from None
+    except ConfigError as e:
+        raise InputError(f"{args.config}: {e}") from None
+    _setup_jax()
+    import jax
+
+    from ._sweep import sweep
+
+    existed = os.path.exists(cfg.path) and not args.force
+    t0 = time.perf_counter()
+    try:
+        ds = sweep(cfg, progress=not args.no_progress and not args.json, force=args.force)
+    except ConfigError as e:
+        raise InputError(str(e)) from None
+    st = ds["extreme_status"].values.ravel()
+    summary = {"path": cfg.path, "dims": {d: int(ds.sizes[d]) for d in ds["ratio"].dims},
+               "points_ok": int((ds["status"].values == 0).sum()), "points": int(ds["status"].size),
+               "extreme_ok": int((st == 0).sum()), "seconds": time.perf_counter() - t0,
+               "devices": len(jax.devices()), "already_complete": existed}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{'already complete' if existed else 'wrote'} {cfg.path}: dims {summary['dims']}, {summary['points_ok']}/{summary['points']} (point, mode) "
+              f"pairs ok, extreme CGR ok at {summary['extreme_ok']}/{st.size} points, {summary['seconds']:.1f} s "
+              f"on {summary['devices']} device(s)")
+    return 0
+
+
 # ----------------------------------------------------------------------------------------- demo
 PAPER_TABLE = [  # Section 5.2 after Eq. 64; Vbar = 0.9 for Gv = 0.9 (NOTES.md: the text's 1.0 is a misprint)
     (0.5, 0.8, 0.57396, 4),
@@ -419,6 +454,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default=None, help="map: write a PNG here")
     _scene_flags(s, growth=True)
     s.set_defaults(func=cmd_sensitivity)
+
+    w = sub.add_parser("sweep", help="grid sweep from a TOML config to an xarray netCDF store (resumable)",
+                       description="Run the grid of CONFIG.toml ([scene], [grid] with m, [output] path, optional "
+                       "[solver]); chunks are saved as they finish, so rerunning an interrupted sweep resumes.")
+    w.add_argument("config", metavar="CONFIG.toml", help="sweep configuration (see README, 'Sweeps')")
+    w.add_argument("--force", action="store_true", help="discard an existing store or parts and start over")
+    w.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bar")
+    w.add_argument("--json", action="store_true", help="print a JSON summary")
+    w.set_defaults(func=cmd_sweep)
 
     d = sub.add_parser("demo", help="reproduce the paper's Section 5.2 table in both conventions")
     d.add_argument("--modes", default="2-12", help="modes searched")

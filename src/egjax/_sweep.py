@@ -1,0 +1,410 @@
+"""Batched parameter sweeps: a TOML grid -> one labelled `xarray.Dataset` on disk (netCDF).
+
+Layout of the work. The grid is the Cartesian product of the swept scene parameters (any of
+Gv, P, V, beta, alpha, Jm, Ro, convention) and the modes `m`. All modes of one scene are solved
+together (they share the base state, `critical_modes`), so a *point* is one scene and a point's
+result holds every mode. Points are grouped by the structure their scene needs (convention,
+neo-Hookean or Gent, electric coupling or none: a V = 0 point carries no electric unknowns) and
+each group is cut into chunks of `chunk` points; one chunk is one compiled call, its points
+`jax.lax.map`ped (one at a time on CPU, where a vmapped adaptive solve waits for its slowest lane,
+all at once on accelerators) and sharded across the visible devices (`jax.sharding`: a device axis vmapped
+and partitioned, each device mapping over its own points).
+
+Durability. Each finished chunk is written atomically (temporary file + `os.replace`) to
+`<path>.parts/`; a rerun of the same configuration skips the chunks already there, so an
+interrupted sweep loses at most the chunk in flight. The final store is written to a temporary
+name and renamed, so it is never half written; the parts are removed afterwards. A configuration
+whose hash differs from the one on disk is refused (pass `force=True` to start over).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import os
+import shutil
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._critical import critical_modes, extreme
+from ._impedance import AbstractImpedanceMethod
+from ._results import STATUS_NAMES
+from ._scene import make_scene
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["ConfigError", "SweepConfig", "load_sweep_config", "sweep"]
+
+# name -> (allowed, predicate); the CLI's flags use the same names and ranges.
+NUMBERS: dict[str, tuple[str, Callable[[float], bool]]] = {
+    "Gv": ("a number > 0", lambda x: x > 0),
+    "P": ("a finite number", math.isfinite),
+    "V": ("a number >= 0", lambda x: x >= 0),
+    "beta": ("a number >= 0", lambda x: x >= 0),
+    "alpha": ("a number >= 0", lambda x: x >= 0),
+    "Jm": ("a number > 0, or inf for neo-Hookean", lambda x: x > 0),
+    "Ro": ("a number > 1 (R_o/R_i)", lambda x: x > 1),
+}
+SCENE_KEYS = (*NUMBERS, "convention")
+CONVENTIONS = ("consistent", "paper")
+SOLVER_KEYS = {
+    "method": "a method name",
+    "rtol": "a number in (0, 1e-3]",
+    "eta_max": "a number > 1",
+    "n_scan": "an integer >= 4",
+    "chunk": "an integer >= 1 (points per chunk)",
+}
+DEFAULT_SCENE = dict(Gv=0.5, P=0.0, V=0.0, beta=0.1, alpha=0.0, Jm=20.0, Ro=1.1, convention="consistent")
+DEFAULT_SOLVER = dict(method="outer_riccati", rtol=1e-10, eta_max=20.0, n_scan=48, chunk=8)
+
+
+def _methods() -> dict[str, type]:
+    from . import _impedance
+
+    return {name: getattr(_impedance, cls) for name, cls in _impedance.METHOD_NAMES.items()}
+
+
+class ConfigError(ValueError):
+    """A sweep configuration was refused (the message names the key)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    """A validated sweep: fixed scene values, swept values (in the file's order), output, solver."""
+
+    scene: dict[str, Any]
+    grid: dict[str, list]
+    path: str
+    solver: dict[str, Any]
+
+    @property
+    def dims(self) -> list[str]:
+        return list(self.grid)
+
+    @property
+    def point_dims(self) -> list[str]:
+        return [d for d in self.grid if d != "m"]
+
+    def to_json(self) -> str:
+        return json.dumps(dict(scene=self.scene, grid=self.grid, output=dict(path=self.path), solver=self.solver),
+                          sort_keys=True, default=_json_default)
+
+    def digest(self) -> str:
+        from . import __version__
+
+        return hashlib.sha256((self.to_json() + __version__).encode()).hexdigest()[:16]
+
+
+def _json_default(x):
+    if isinstance(x, float) and math.isinf(x):
+        return "inf"
+    raise TypeError(x)
+
+
+def _number(where: str, key: str, x) -> float:
+    allowed, ok = NUMBERS[key]
+    if key == "Jm" and isinstance(x, str) and x.strip().lower() in ("inf", "infinity"):
+        x = math.inf
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        raise ConfigError(f"{where}.{key} must be {allowed}; got {x!r} ({type(x).__name__})")
+    x = float(x)
+    if math.isnan(x) or not ok(x) or (math.isinf(x) and key != "Jm"):
+        raise ConfigError(f"{where}.{key} must be {allowed}; got {x!r}")
+    return x
+
+
+def _convention(where: str, x) -> str:
+    if x not in CONVENTIONS:
+        raise ConfigError(f"{where}.convention must be one of {CONVENTIONS}; got {x!r}")
+    return x
+
+
+def _solver(d: Mapping) -> dict:
+    out = dict(DEFAULT_SOLVER)
+    for k, v in d.items():
+        if k not in SOLVER_KEYS:
+            raise ConfigError(f"unknown key solver.{k}; allowed: {sorted(SOLVER_KEYS)}")
+        if k == "method":
+            from ._impedance import METHOD_NAMES
+
+            if v not in METHOD_NAMES:
+                raise ConfigError(f"solver.method must be one of {sorted(METHOD_NAMES)}; got {v!r}")
+        elif k in ("n_scan", "chunk"):
+            lo = 4 if k == "n_scan" else 1
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
+        else:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
+            bad = not (0 < v <= 1e-3) if k == "rtol" else not (v > 1 and math.isfinite(v))
+            if bad:
+                raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
+            v = float(v)
+        out[k] = v
+    return out
+
+
+def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
+    """Parse and validate a sweep configuration (a TOML file or an equivalent dict).
+
+    Sections: `[scene]` fixed values (defaults `DEFAULT_SCENE`), `[grid]` swept values (lists;
+    `m` is required: the modes searched for the extreme CGR), `[output] path` (`.nc`), optional
+    `[solver]` (`method`, `rtol`, `eta_max`, `n_scan`, `chunk`). Everything is checked before any
+    computation; a `ConfigError` names the offending key.
+    """
+    if isinstance(source, Mapping):
+        raw = dict(source)
+        base_dir = "."
+    else:
+        try:
+            with open(source, "rb") as f:
+                raw = tomllib.load(f)
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"{source}: not valid TOML ({e})") from None
+        base_dir = os.path.dirname(os.path.abspath(source))
+    for k in raw:
+        if k not in ("scene", "grid", "output", "solver"):
+            raise ConfigError(f"unknown section [{k}]; allowed: [scene], [grid], [output], [solver]")
+    for k in ("scene", "grid", "output", "solver"):
+        if k in raw and not isinstance(raw[k], Mapping):
+            raise ConfigError(f"[{k}] must be a table")
+    scene = dict(DEFAULT_SCENE)
+    for k, v in raw.get("scene", {}).items():
+        if k not in SCENE_KEYS:
+            raise ConfigError(f"unknown key scene.{k}; allowed: {list(SCENE_KEYS)}")
+        scene[k] = _convention("scene", v) if k == "convention" else _number("scene", k, v)
+    grid: dict[str, list] = {}
+    for k, vs in raw.get("grid", {}).items():
+        if k not in (*SCENE_KEYS, "m"):
+            raise ConfigError(f"unknown key grid.{k}; allowed: {[*SCENE_KEYS, 'm']}")
+        if not isinstance(vs, list) or not vs:
+            raise ConfigError(f"grid.{k} must be a non-empty list; got {vs!r}")
+        if k == "m":
+            if any(isinstance(v, bool) or not isinstance(v, int) or v < 2 for v in vs):
+                raise ConfigError(f"grid.m must be a list of integers >= 2 (m = 1 is a rigid translation); got {vs!r}")
+            vals: list = [int(v) for v in vs]
+        elif k == "convention":
+            vals = [_convention("grid", v) for v in vs]
+        else:
+            vals = [_number("grid", k, v) for v in vs]
+        if len(set(vals)) != len(vals):
+            raise ConfigError(f"grid.{k} has repeated values: {vs!r}")
+        grid[k] = vals
+        scene.pop(k, None)
+    if "m" not in grid:
+        raise ConfigError("grid.m is required: the list of modes (integers >= 2) searched for the extreme CGR")
+    out = raw.get("output", {})
+    for k in out:
+        if k != "path":
+            raise ConfigError(f"unknown key output.{k}; allowed: ['path']")
+    path = out.get("path")
+    if not isinstance(path, str) or not path.endswith(".nc"):
+        raise ConfigError(f"output.path must be a file name ending in .nc (netCDF); got {path!r}")
+    if not os.path.isabs(path):
+        path = os.path.join(base_dir, path)
+    return SweepConfig(scene=scene, grid=grid, path=path, solver=_solver(raw.get("solver", {})))
+
+
+# ------------------------------------------------------------------------------------ computation
+VARYING = ("Gv", "P", "V", "beta", "alpha", "Jm", "Ro")
+FIELDS = ("ratio", "eta", "gamma", "lambda_i", "lambda_o", "status")
+EXTREME = ("extreme_ratio", "m_cr", "extreme_status", "gap")
+
+
+def _structure(p: Mapping) -> tuple:
+    """What the scene of point p needs at compile time: convention, material kind, coupling."""
+    return (p["convention"], math.isinf(p["Jm"]), p["V"] != 0.0)
+
+
+def _template(key: tuple):
+    conv, nh, electric = key
+    return make_scene(Ro=1.5, P=0.0, V=1.0 if electric else 0.0, Gv=0.5, Jm=None if nh else 20.0,
+                      alpha=0.0, beta=0.1, convention=conv, electric=electric)
+
+
+def _with(template, x):
+    """The template scene with the numbers of one point (x ordered as VARYING)."""
+    sc = eqx.tree_at(lambda s: (s.Gv, s.P, s.V, s.Ro), template, (x[0], x[1], x[2], x[6]))
+    if template.electric is not None:
+        sc = eqx.tree_at(lambda s: (s.electric.beta, s.electric.alpha), sc, (x[3], x[4]))
+    if hasattr(sc.material, "Jm"):
+        sc = eqx.tree_at(lambda s: s.material.Jm, sc, x[5])
+    return sc
+
+
+@eqx.filter_jit
+def _chunk_solve(template, X, modes, method, n_scan, eta_max, rtol, mesh, batch):
+    def one(x):
+        sc = _with(template, x)
+        c = critical_modes(sc, modes, method=method, n_scan=n_scan, eta_max=eta_max, rtol=rtol)
+        e = extreme(sc, c, modes)
+        return dict(ratio=c.ratio, eta=c.eta, gamma=c.gamma, lambda_i=c.lam_i, lambda_o=c.lam_o, status=c.result,
+                    extreme_ratio=e.ratio, m_cr=e.m, extreme_status=e.result, gap=e.gap)
+
+    def local(Xl):
+        return jax.lax.map(one, Xl, batch_size=batch)
+
+    if mesh is None:
+        return local(X)
+    # One lane per device: the device axis is vmapped and sharded, each device maps over its own
+    # points. (jax.shard_map would be the direct route, but the closure conversion inside
+    # Optimistix/Lineax rejects its manual-axis types in this JAX version.)
+    nd = mesh.devices.size
+    spec = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("points"))
+    Xd = jax.lax.with_sharding_constraint(X.reshape(nd, -1, X.shape[-1]), spec)
+    out = jax.vmap(local)(Xd)
+    out = jax.tree.map(lambda a: jax.lax.with_sharding_constraint(a, spec), out)
+    return jax.tree.map(lambda a: a.reshape(-1, *a.shape[2:]), out)
+
+
+def _atomic_save(path: str, **arrays) -> None:
+    tmp = path + ".tmp.npz"
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def sweep(
+    config: SweepConfig | str | os.PathLike | Mapping,
+    *,
+    progress: bool = True,
+    force: bool = False,
+    devices: Sequence | None = None,
+    on_chunk: Callable[[int, int], None] | None = None,
+):
+    """Run (or resume) a sweep and return its `xarray.Dataset` (also written to `config.path`).
+
+    - `progress`: a tqdm bar per chunk on stderr.
+    - `force`: discard a finished store or parts of a different configuration and start over.
+    - `devices`: devices to shard each chunk over (default all of `jax.devices()`).
+    - `on_chunk(done, total)`: called after each chunk is saved (tests use it to interrupt).
+
+    Data variables: `ratio`, `eta`, `gamma`, `lambda_i`, `lambda_o`, `status` over all grid
+    dimensions; `extreme_ratio`, `m_cr`, `extreme_status`, `gap` over the grid without `m`
+    (Eq. 63 over the listed modes). Status codes are CF flags (`flag_values`, `flag_meanings`).
+    """
+    import xarray as xr
+
+    cfg = config if isinstance(config, SweepConfig) else load_sweep_config(config)
+    digest = cfg.digest()
+    final = cfg.path
+    parts = final + ".parts"
+    if os.path.exists(final) and not force:
+        with xr.open_dataset(final, engine="h5netcdf") as ds:
+            if ds.attrs.get("config_hash") == digest:
+                return ds.load()
+        raise ConfigError(f"output.path {final} holds a different sweep; remove it or use --force")
+    if force:
+        shutil.rmtree(parts, ignore_errors=True)
+    os.makedirs(parts, exist_ok=True)
+    manifest = os.path.join(parts, "manifest.json")
+    if os.path.exists(manifest):
+        with open(manifest) as f:
+            if json.load(f).get("config_hash") != digest:
+                raise ConfigError(f"{parts} holds chunks of a different sweep; remove it or use --force")
+    else:
+        tmp = manifest + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(dict(config_hash=digest, config=json.loads(cfg.to_json())), f)
+        os.replace(tmp, manifest)
+
+    pdims = cfg.point_dims
+    shape = [len(cfg.grid[d]) for d in pdims]
+    points = []
+    for combo in itertools.product(*(cfg.grid[d] for d in pdims)):
+        p = dict(cfg.scene)
+        p.update(zip(pdims, combo))
+        points.append(p)
+    modes = jnp.asarray(sorted(cfg.grid["m"]))
+    M = modes.shape[0]
+    groups: dict[tuple, list[int]] = {}
+    for i, p in enumerate(points):
+        groups.setdefault(_structure(p), []).append(i)
+    csize = cfg.solver["chunk"]
+    jobs = [(g, key, idx[s:s + csize]) for g, (key, idx) in enumerate(groups.items())
+            for s in range(0, len(idx), csize)]
+
+    devices = list(jax.devices() if devices is None else devices)
+    nd = len(devices)
+    mesh = jax.sharding.Mesh(np.array(devices), ("points",)) if nd > 1 else None
+    batch = 1 if devices[0].platform == "cpu" else None
+    method: AbstractImpedanceMethod = _methods()[cfg.solver["method"]](rtol=cfg.solver["rtol"])
+    rtol = min(cfg.solver["rtol"], 1e-9) / 10.0
+    width = -(-csize // nd) * nd  # every chunk is padded to this many points: one compile per group
+
+    from tqdm.auto import tqdm
+
+    names = [f"g{g}_c{k}.npz" for k, (g, _, _) in enumerate(jobs)]
+    done = sum(os.path.exists(os.path.join(parts, n)) for n in names)
+    bar = tqdm(total=len(jobs), initial=done, desc="egjax sweep", unit="chunk", disable=not progress, file=sys.stderr)
+    for k, (g, key, idx) in enumerate(jobs):
+        fname = os.path.join(parts, names[k])
+        if os.path.exists(fname):
+            continue
+        X = np.array([[points[i][v] if not (v == "Jm" and math.isinf(points[i][v])) else 1.0 for v in VARYING]
+                      for i in idx])
+        X = np.concatenate([X, np.repeat(X[-1:], width - len(idx), 0)])
+        Xj = jnp.asarray(X)
+        if mesh is not None:
+            Xj = jax.device_put(Xj, jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("points")))
+        out = _chunk_solve(_template(key), Xj, modes, method, cfg.solver["n_scan"], cfg.solver["eta_max"], rtol,
+                           mesh, batch)
+        out = {n: np.asarray(v)[: len(idx)] for n, v in out.items()}
+        _atomic_save(fname, index=np.asarray(idx), **out)
+        done += 1
+        bar.update(1)
+        if on_chunk is not None:
+            on_chunk(done, len(jobs))
+    bar.close()
+
+    # Assemble the store from the parts (all of them: a resumed run reads what an earlier one did).
+    n = len(points)
+    per_mode = {f: np.full((n, M), np.nan) for f in FIELDS}
+    per_point = {f: np.full((n,), np.nan) for f in EXTREME}
+    for name in names:
+        with np.load(os.path.join(parts, name)) as z:
+            idx = z["index"]
+            for f in FIELDS:
+                per_mode[f][idx] = z[f]
+            for f in EXTREME:
+                per_point[f][idx] = z[f]
+    coords = {d: np.asarray(cfg.grid[d]) for d in pdims}
+    coords["m"] = np.asarray(modes)
+    data = {}
+    flags = dict(flag_values=np.arange(len(STATUS_NAMES), dtype=np.int8),
+                 flag_meanings=" ".join(STATUS_NAMES[i] for i in range(len(STATUS_NAMES))))
+    for f in FIELDS:
+        arr = per_mode[f].reshape(*shape, M)
+        attrs = flags if f == "status" else {}
+        data[f] = xr.DataArray(arr.astype(np.int8) if f == "status" else arr, dims=[*pdims, "m"], attrs=attrs)
+    for f in EXTREME:
+        arr = per_point[f].reshape(shape)
+        if f in ("m_cr", "extreme_status"):
+            arr = arr.astype(np.int8 if f == "extreme_status" else np.int32)
+        data[f] = xr.DataArray(arr, dims=pdims, attrs=flags if f == "extreme_status" else {})
+    data["ratio"].attrs["long_name"] = "critical growth ratio eta/gamma (Eq. 59, path of Section 5.1)"
+    data["extreme_ratio"].attrs["long_name"] = "extreme CGR over m (Eq. 63): max for Gv < 1, min for Gv > 1"
+    data["m_cr"].attrs["long_name"] = "mode of the extreme CGR (-1 where extreme_status is not ok)"
+    data["gap"].attrs["long_name"] = "distance of the extreme to the runner-up mode (derivative jumps where small)"
+    from . import __version__
+
+    attrs = dict(config=cfg.to_json(), config_hash=digest, egjax_version=__version__, method=repr(method),
+                 newton_rtol=rtol, jax_version=jax.__version__,
+                 fixed=json.dumps({k: v for k, v in cfg.scene.items()}, default=_json_default))
+    ds = xr.Dataset(data, coords=coords, attrs=attrs).transpose(*cfg.dims)
+    tmp = final + ".tmp"
+    ds.to_netcdf(tmp, engine="h5netcdf")
+    os.replace(tmp, final)
+    shutil.rmtree(parts, ignore_errors=True)
+    return ds

@@ -1,0 +1,117 @@
+"""Sweeps: config validation, equality with direct API calls, sharding over two (simulated) CPU
+devices (conftest sets --xla_force_host_platform_device_count=2), and resume after an interruption."""
+
+import os
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+import xarray as xr
+
+import egjax
+from egjax._sweep import ConfigError, _structure, _template, _with
+
+CFG = dict(
+    scene=dict(Gv=0.5, P=-0.001, beta=0.1, Jm=20.0, Ro=1.1, convention="paper"),
+    grid=dict(V=[0.6, 0.7, 0.8, 0.9], m=[3, 4, 5]),
+    solver=dict(chunk=2),
+)
+
+
+def _cfg(tmp_path, name):
+    return dict(CFG, output=dict(path=str(tmp_path / name)))
+
+
+@pytest.mark.parametrize(
+    "patch,key",
+    [
+        (dict(scene=dict(Gv=0.5, bogus=1.0)), "scene.bogus"),
+        (dict(scene=dict(Gv="0.5")), "scene.Gv"),
+        (dict(scene=dict(Ro=1.0)), "scene.Ro"),
+        (dict(scene=dict(convention="published")), "scene.convention"),
+        (dict(grid=dict(V=[0.1, -0.2], m=[2])), "grid.V"),
+        (dict(grid=dict(V=[0.1])), "grid.m"),
+        (dict(grid=dict(V=[0.1], m=[1, 2])), "grid.m"),
+        (dict(grid=dict(Jm=5.0, m=[2])), "grid.Jm"),
+        (dict(output=dict(path="x.csv")), "output.path"),
+        (dict(solver=dict(rtol=0.1)), "solver.rtol"),
+        (dict(solver=dict(method="euler")), "solver.method"),
+        (dict(extra=dict(a=1)), "[extra]"),
+    ],
+)
+def test_bad_config_is_refused_naming_the_key(tmp_path, patch, key):
+    cfg = dict(_cfg(tmp_path, "x.nc"))
+    cfg.update(patch)
+    with pytest.raises(ConfigError) as e:
+        egjax.load_sweep_config(cfg)
+    assert key in str(e.value)
+
+
+def test_cli_refuses_bad_config_with_exit_2(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text('[scene]\nGv = 0.5\nJm = -1\n[grid]\nm = [2]\n[output]\npath = "o.nc"\n')
+    p = subprocess.run([sys.executable, "-m", "egjax.cli", "sweep", str(f)], capture_output=True, text=True)
+    lines = [x for x in p.stderr.splitlines() if x.strip()]
+    assert p.returncode == 2 and len(lines) == 1 and "scene.Jm" in lines[0] and "Traceback" not in p.stderr
+    assert not (tmp_path / "o.nc").exists()
+
+
+def test_structure_groups_and_parameter_placement():
+    """Points are grouped by what their scene needs at compile time; numbers land in the right leaves."""
+    p = dict(Gv=0.3, P=0.01, V=0.0, beta=0.2, alpha=0.1, Jm=float("inf"), Ro=2.0, convention="consistent")
+    assert _structure(p) == ("consistent", True, False)
+    assert _structure(dict(p, V=0.1, Jm=5.0)) == ("consistent", False, True)
+    t = _template(("paper", False, True))
+    sc = _with(t, jax.numpy.asarray([0.3, 0.01, 0.2, 0.4, 0.1, 5.0, 2.0]))
+    assert (float(sc.Gv), float(sc.P), float(sc.V), float(sc.electric.beta), float(sc.electric.alpha),
+            float(sc.material.Jm), float(sc.Ro)) == (0.3, 0.01, 0.2, 0.4, 0.1, 5.0, 2.0)
+    nh = _template(("consistent", True, False))
+    assert isinstance(nh.material, egjax.NeoHookean) and nh.electric is None
+
+
+def test_sweep_sharded_equals_single_device_and_direct_calls(tmp_path):
+    assert len(jax.devices()) == 2
+    two = egjax.sweep(_cfg(tmp_path, "two.nc"), progress=False)
+    one = egjax.sweep(_cfg(tmp_path, "one.nc"), progress=False, devices=jax.devices()[:1])
+    assert two.ratio.dims == ("V", "m") and two.extreme_ratio.dims == ("V",)
+    for v in ("ratio", "eta", "gamma", "lambda_i", "lambda_o", "extreme_ratio", "gap"):
+        np.testing.assert_allclose(two[v].values, one[v].values, rtol=1e-13, atol=1e-14)  # gap: a difference
+    for v in ("status", "m_cr", "extreme_status"):
+        np.testing.assert_array_equal(two[v].values, one[v].values)
+    assert np.all(two.status.values == 0)
+    for V in (0.6, 0.9):  # sampled points against the public API
+        sc = egjax.make_scene(**dict(CFG["scene"], V=V))
+        sol = egjax.critical_ratios(sc, [3, 4, 5])
+        np.testing.assert_allclose(two.ratio.sel(V=V).values, np.asarray(sol.critical.ratio[0]), rtol=1e-12)
+        np.testing.assert_allclose(two.lambda_i.sel(V=V).values, np.asarray(sol.critical.lam_i[0]), rtol=1e-12)
+        assert int(two.m_cr.sel(V=V)) == int(sol.extreme.m[0])
+    assert "config" in two.attrs and "egjax_version" in two.attrs and "OuterRiccati" in two.attrs["method"]
+
+
+def test_interrupted_sweep_resumes_to_an_identical_store(tmp_path):
+    cfg = _cfg(tmp_path, "r.nc")
+    ref = egjax.sweep(_cfg(tmp_path, "ref.nc"), progress=False)
+
+    def stop(done, total):
+        if done == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        egjax.sweep(cfg, progress=False, on_chunk=stop)
+    assert not os.path.exists(cfg["output"]["path"])  # never half written
+    parts = os.listdir(cfg["output"]["path"] + ".parts")
+    assert sorted(p for p in parts if p.endswith(".npz")) == ["g0_c0.npz"]
+    calls = []
+    res = egjax.sweep(cfg, progress=False, on_chunk=lambda d, t: calls.append(d))
+    assert calls == [2]  # only the missing chunk was computed
+    assert not os.path.exists(cfg["output"]["path"] + ".parts")
+    with xr.open_dataset(cfg["output"]["path"], engine="h5netcdf") as a:
+        for v in ref.data_vars:
+            np.testing.assert_array_equal(a[v].values, ref[v].values)
+    # a different configuration at the same path is refused, not silently mixed
+    other = dict(cfg, scene=dict(CFG["scene"], beta=0.2))
+    with pytest.raises(ConfigError, match="different sweep"):
+        egjax.sweep(other, progress=False)
+    np.testing.assert_array_equal(res.ratio.values, ref.ratio.values)
