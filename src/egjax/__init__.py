@@ -26,6 +26,9 @@ from ._critical import (  # noqa: E402
 from ._energy import omega as omega, omega_elastic as omega_elastic  # noqa: E402
 from ._impedance import (  # noqa: E402
     AbstractImpedanceMethod as AbstractImpedanceMethod,
+    DeterminantShooting as DeterminantShooting,
+    LambdaRiccati as LambdaRiccati,
+    METHOD_NAMES as METHOD_NAMES,
     InnerRiccati as InnerRiccati,
     OuterOrthonormal as OuterOrthonormal,
     OuterRiccati as OuterRiccati,

@@ -61,7 +61,8 @@ class Critical(eqx.Module):
 class Extreme(eqx.Module):
     """Extreme CGR over the modes (Eq. 63): max for Gv < 1, min for Gv > 1.
 
-    Not ok (NaN ratio) when any mode failed with `riccati_blowup` or `root_failed`, since that
+    Not ok (NaN ratio) when any mode failed with `riccati_blowup`, `root_failed`,
+    `singular_coordinate`, `precision_loss` or `ode_failed` (a method failure, not physics), since that
     mode might have held the extreme. `gap` is the distance to the runner-up mode: the extreme is
     a max/min over m, so its derivative jumps where m_cr changes (small `gap`)."""
 
@@ -167,27 +168,30 @@ def _scan_residuals(scene, method, states, m, chunk):
         return found | (first_bad < filled)
 
     def cond(carry):
-        c, values, valid, _ = carry
+        c, values, valid, _, _ = carry
         return (c < nchunks) & ~jnp.all(resolved(values, valid, c * chunk))
 
     def body(carry):
-        c, values, valid, steps = carry
+        c, values, valid, codes, steps = carry
         sl = jax.tree.map(lambda x: jax.lax.dynamic_slice_in_dim(x, c * chunk, chunk), padded)
         todo = ~resolved(values, valid, c * chunk)
         res = jax.vmap(lambda st: method.residual(scene, st, m, scan=True, active=todo & (st.result == 0)))(sl)
         ok = res.ok & (sl.result[:, None] == 0) & jnp.isfinite(res.value)
         values = jax.lax.dynamic_update_slice_in_dim(values, res.value, c * chunk, 0)
         valid = jax.lax.dynamic_update_slice_in_dim(valid, ok, c * chunk, 0)
-        return c + 1, values, valid, steps + jnp.sum(res.num_steps)
+        code = jnp.where(res.code != 0, res.code, RESULTS.riccati_blowup._value).astype(jnp.int32)
+        codes = jax.lax.dynamic_update_slice_in_dim(codes, code, c * chunk, 0)
+        return c + 1, values, valid, codes, steps + jnp.sum(res.num_steps)
 
     init = (
         jnp.zeros((), jnp.int32),
         jnp.full((nchunks * chunk, M), jnp.nan),
         jnp.zeros((nchunks * chunk, M), bool),
+        jnp.zeros((nchunks * chunk, M), jnp.int32),
         jnp.zeros((), jnp.int64),
     )
-    c, values, valid, steps = jax.lax.while_loop(cond, body, init)
-    return values[:n], valid[:n], c * chunk, steps
+    c, values, valid, codes, steps = jax.lax.while_loop(cond, body, init)
+    return values[:n], valid[:n], codes[:n], c * chunk, steps
 
 
 def critical_modes(
@@ -220,9 +224,9 @@ def critical_modes(
     eta_max = jnp.asarray(eta_max, jnp.float64)
     etas = _grid(sc, n_scan, eta_max)
     states = _scan_states(sc, etas)
-    values, valid, filled, scan_steps = _scan_residuals(sc, method, states, m, chunk)
+    values, valid, codes, filled, scan_steps = _scan_residuals(sc, method, states, m, chunk)
 
-    def per_mode(mk, v, ok):
+    def per_mode(mk, v, ok, cd):
         k, found, first_bad = _first_bracket(v, ok)
         eta, st, r, sol = _refine(
             sc, method, mk, etas[k], etas[k + 1], v[k], v[k + 1], states.lam_i[k], states.lam_i[k + 1], rtol, found
@@ -233,10 +237,11 @@ def critical_modes(
         kb = jnp.minimum(first_bad, n_scan - 1)
         bad_code = jnp.where(
             first_bad < n_scan,
-            jnp.where(states.result[kb] != 0, states.result[kb], RESULTS.riccati_blowup._value),
+            jnp.where(states.result[kb] != 0, states.result[kb], cd[kb]),
             RESULTS.no_bifurcation._value,
         )
-        code = jnp.where(found, jnp.where(converged, RESULTS.ok._value, RESULTS.root_failed._value), bad_code)
+        failed_code = jnp.where(r.code[0] != 0, r.code[0], RESULTS.root_failed._value)
+        code = jnp.where(found, jnp.where(converged, RESULTS.ok._value, failed_code), bad_code)
         code = jnp.where(scene.Gv == 1.0, RESULTS.no_differential_growth._value, code)
         good = code == RESULTS.ok._value
         gamma = path_gamma(sc, eta)
@@ -252,7 +257,7 @@ def critical_modes(
         )
         return out, (sol.stats["num_steps"] + 1, r.num_steps)
 
-    out, (solves, steps) = jax.vmap(per_mode, in_axes=(0, 1, 1))(m, values, valid)
+    out, (solves, steps) = jax.vmap(per_mode, in_axes=(0, 1, 1, 1))(m, values, valid, codes)
     out = {k: v.reshape(modes.shape) for k, v in out.items()}
     stats = dict(
         riccati_solves=filled * m.shape[0] + jnp.sum(solves),
@@ -275,7 +280,9 @@ def extreme(scene: Scene, crit: Critical, modes, axis: int = -1) -> Extreme:
     any_ok = jnp.any(ok, axis=axis)
     first_code = jnp.take(crit.result, 0, axis=axis)
     # A mode that failed (blow-up, refinement failure) might hold the extreme: then there is none.
-    failed = (crit.result == RESULTS.riccati_blowup._value) | (crit.result == RESULTS.root_failed._value)
+    failed = ((crit.result == RESULTS.riccati_blowup._value) | (crit.result == RESULTS.root_failed._value)
+              | (crit.result == RESULTS.singular_coordinate._value) | (crit.result == RESULTS.precision_loss._value)
+              | (crit.result == RESULTS.ode_failed._value))
     fail_code = jnp.max(jnp.where(failed, crit.result, 0), axis=axis)
     code = jnp.where(any_ok, RESULTS.ok._value, first_code)
     code = jnp.where(jnp.any(failed, axis=axis), fail_code, code)

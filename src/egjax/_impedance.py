@@ -34,6 +34,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from ._base_state import BaseState, local_state
 from ._moduli import moduli_principal
+from ._results import RESULTS
 from ._scene import Paper, Scene
 from ._stroh import stroh_blocks, stroh_electroelastic, stroh_mechanical
 
@@ -43,6 +44,8 @@ __all__ = [
     "InnerRiccati",
     "OuterOrthonormal",
     "OuterRiccati",
+    "LambdaRiccati",
+    "DeterminantShooting",
     "Residual",
     "inner_impedance",
     "stroh_matrix",
@@ -95,6 +98,7 @@ class Residual(eqx.Module):
     ok: Bool[Array, " modes"]
     Z: Float[Array, "modes n n"]  # impedance at the far face
     num_steps: Int[Array, ""]
+    code: Int[Array, " modes"]  # RESULTS code: 0 where ok, else why the value is unusable
 
 
 class AbstractImpedanceMethod(eqx.Module):
@@ -105,14 +109,16 @@ class AbstractImpedanceMethod(eqx.Module):
     - `solver`: a Diffrax solver with an error estimate (default `Tsit5()`).
     - `rtol`, `atol`: tolerances of the `PIDController` for the refinement of a root.
     - `scan_rtol`: tolerance while bracketing along the path (only signs are needed there).
+      (Python floats are compile-time constants; pass JAX arrays to vary tolerances without
+      recompiling, as the work-precision benchmark does.)
     - `max_steps`: Diffrax step budget; exhausting it is reported as not ok.
     - `blowup`: |Z| / (1 + kappa^2) above which the impedance has a pole inside the shell.
     """
 
     solver: diffrax.AbstractAdaptiveSolver = diffrax.Tsit5()
-    rtol: float = eqx.field(static=True, default=1e-10)
-    atol: float = eqx.field(static=True, default=1e-12)
-    scan_rtol: float = eqx.field(static=True, default=1e-6)
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    scan_rtol: float = 1e-6
     max_steps: int = eqx.field(static=True, default=4096)
     blowup: float = eqx.field(static=True, default=1e2)
 
@@ -144,9 +150,18 @@ class AbstractImpedanceMethod(eqx.Module):
         raise NotImplementedError
 
 
+def _codes(ok, failure: int):
+    return jnp.where(ok, 0, failure).astype(jnp.int32)
+
+
 def _finish(sol, bound, D, Zfar):
-    ok = (sol.result == diffrax.RESULTS.successful) & (jnp.max(jnp.abs(Zfar), axis=(-2, -1)) <= bound)
-    return Residual(jnp.linalg.det(D), ok & jnp.isfinite(jnp.linalg.det(D)), Zfar, sol.stats["num_steps"])
+    solved = sol.result == diffrax.RESULTS.successful
+    bounded = jnp.max(jnp.abs(Zfar), axis=(-2, -1)) <= bound
+    det = jnp.linalg.det(D)
+    ok = solved & bounded & jnp.isfinite(det)
+    # A frozen (blown-up) mode is a pole; a failed solve of a bounded impedance is the ODE's failure.
+    code = jnp.where(ok, 0, jnp.where(bounded, RESULTS.ode_failed._value, RESULTS.riccati_blowup._value))
+    return Residual(det, ok, Zfar, sol.stats["num_steps"], code.astype(jnp.int32))
 
 
 class OuterRiccati(AbstractImpedanceMethod):
@@ -223,7 +238,107 @@ class OuterOrthonormal(AbstractImpedanceMethod):
         value = jnp.linalg.det(S - Zi @ U)
         ok = (sol.result == diffrax.RESULTS.successful) & jnp.isfinite(value)
         Z = S @ jnp.linalg.pinv(U)
-        return Residual(value, ok, Z, sol.stats["num_steps"])
+        return Residual(value, ok, Z, sol.stats["num_steps"], _codes(ok, RESULTS.ode_failed._value))
+
+
+class LambdaRiccati(AbstractImpedanceMethod):
+    """Eq. 54 as the paper writes it: the Riccati equation with lambda as the independent variable,
+
+        dZ/d lambda = J_g / (lambda (J_g - lambda^3)) (G21 + G22 Z - Z G11 - Z G12 Z),
+
+    from Z(lambda_o) = 0 to lambda_i, residual det(Z(lambda_i) - Z_i) (the same function as
+    `OuterRiccati`, only the coordinate differs). With Eq. 17, lambda^3 - J_g = (lambda_i^3 - J_g)/R^3,
+    so R(lambda) is explicit and lambda is monotonic through the shell, except that it is constant
+    when lambda_i^3 = J_g: the near-homogeneous state (e.g. unloaded isotropic growth), where the
+    factor J_g - lambda^3 vanishes and the thickness collapses to a point in lambda. There the
+    method reports `singular_coordinate` instead of dividing by zero: when
+    |lambda_o - lambda_i| <= `singular_tol` lambda_i. Kept for comparison; `OuterRiccati`
+    integrates the same equation in t = ln R, where it is regular.
+    """
+
+    singular_tol: float = eqx.field(static=True, default=1e-6)
+
+    def residual(self, scene, state, m, *, scan=False, active=None):
+        kappa = jnp.sqrt(m * (m + 1.0))
+        Zi = inner_impedance(scene, kappa)
+        rtol = self.scan_rtol if scan else self.rtol
+        Jg = state.gamma * state.eta**2
+        singular = jnp.abs(state.lam_o - state.lam_i) <= self.singular_tol * state.lam_i
+        c3 = jnp.where(singular, 1.0, state.lam_i**3 - Jg)
+        lam_o = jnp.where(singular, state.lam_i * (1.0 + 1e-3), state.lam_o)
+        act = jnp.ones(kappa.shape, bool) if active is None else active
+        act = act & ~singular
+        bound = _bound(self, scene, kappa)
+
+        def field(lam, y, args):
+            t = jnp.log(c3 / (lam**3 - Jg)) / 3.0
+            dZ, dtau = _field(t, y, args)
+            f = lam**2 / (Jg - lam**3)  # dt/d lambda; times dlog_r = J_g/lambda^3 gives Eq. 54's factor
+            return f * dZ, f * dtau
+
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(field), self.solver, lam_o, state.lam_i, None, (jnp.zeros_like(Zi), jnp.zeros(())),
+            args=(scene, state, kappa, bound, act), saveat=diffrax.SaveAt(t1=True),
+            stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2),
+            adjoint=diffrax.ForwardMode(), max_steps=self.max_steps, throw=False,
+        )
+        Z = sol.ys[0][-1]
+        r = _finish(sol, bound, Z - Zi, Z)
+        ok = r.ok & ~singular
+        code = jnp.where(singular, RESULTS.singular_coordinate._value, r.code).astype(jnp.int32)
+        return Residual(r.value, ok, Z, r.num_steps, code)
+
+
+def _shoot_field(t, y, args):
+    scene, state, kappa, active = args
+    Y, tau = y
+    G, loc = stroh_matrix(scene, state, jnp.exp(t), tau, kappa)
+    dY = jnp.where(active[..., None, None], G @ Y, 0.0)
+    return loc.dlog_r * dY, loc.dlog_r * 2.0 * loc.hoop
+
+
+class DeterminantShooting(AbstractImpedanceMethod):
+    """The classical determinant method: direct shooting of the Stroh system (Eq. 52),
+    dY/dt = (J_g/lambda^3) G Y, for the n solutions with U(r_o) = I, S(r_o) = 0 (traction-free
+    outer face) to the inner face; residual det(S - Z_i U) at r_i (Eq. 58).
+
+    Its weakness: the Stroh solutions grow like r^(m+1) and decay like r^-m, so for large m or thick
+    shells the n shot columns align with the dominant solution and the determinant cancels to
+    noise. The relative error of the determinant is about cond(Y(r_i)) times the integration
+    tolerance; where cond(Y) * rtol > `max_loss` (columns normalised) the method reports
+    `precision_loss` instead of a number.
+    """
+
+    max_loss: float = eqx.field(static=True, default=1e-3)
+
+    def residual(self, scene, state, m, *, scan=False, active=None):
+        kappa = jnp.sqrt(m * (m + 1.0))
+        Zi = inner_impedance(scene, kappa)
+        n = Zi.shape[-1]
+        act = jnp.ones(kappa.shape, bool) if active is None else active
+        Y0 = jnp.broadcast_to(jnp.concatenate([jnp.eye(n), jnp.zeros((n, n))]), kappa.shape + (2 * n, n))
+        rtol = self.scan_rtol if scan else self.rtol
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(_shoot_field), self.solver, jnp.log(scene.Ro), 0.0, None, (Y0, jnp.zeros(())),
+            args=(scene, state, kappa, act), saveat=diffrax.SaveAt(t1=True),
+            stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2),
+            adjoint=diffrax.ForwardMode(), max_steps=self.max_steps, throw=False,
+        )
+        Y = sol.ys[0][-1]
+        Yn = Y / jnp.linalg.norm(Y, axis=-2, keepdims=True)
+        sv = jnp.linalg.svd(Yn, compute_uv=False)
+        cond = sv[..., 0] / sv[..., -1]
+        U, S = Y[..., :n, :], Y[..., n:, :]
+        scale = jnp.prod(jnp.linalg.norm(Y, axis=-2), axis=-1)  # det of the normalised combination
+        value = jnp.linalg.det(S - Zi @ U) / scale
+        solved = (sol.result == diffrax.RESULTS.successful) & jnp.isfinite(value) & jnp.isfinite(cond)
+        # Refinement: relative error cond * rtol of the determinant at most max_loss; scan: only the
+        # sign is used, so an error below 0.1 of the value suffices.
+        precise = cond * rtol <= (0.1 if scan else self.max_loss)
+        ok = solved & precise
+        code = jnp.where(ok, 0, jnp.where(solved, RESULTS.precision_loss._value, RESULTS.ode_failed._value))
+        Z = S @ jnp.linalg.pinv(U)
+        return Residual(value, ok, Z, sol.stats["num_steps"], code.astype(jnp.int32))
 
 
 # Names used by configuration files and the CLI (`[solver] method = "outer_riccati"`).
@@ -231,4 +346,6 @@ METHOD_NAMES = {
     "outer_riccati": "OuterRiccati",
     "inner_riccati": "InnerRiccati",
     "outer_orthonormal": "OuterOrthonormal",
+    "lambda_riccati": "LambdaRiccati",
+    "determinant_shooting": "DeterminantShooting",
 }

@@ -16,6 +16,12 @@ class RESULTS(eqx.Enumeration):
     riccati_blowup = "the impedance blew up inside the shell before a root was bracketed"
     root_failed = "the root refinement did not converge (or converged to a pole)"
     no_differential_growth = "Gv = 1 is isotropic growth: there is no differential growth"
+    singular_coordinate = (
+        "lambda is (nearly) constant through the thickness: the lambda form of the Riccati equation "
+        "(Eq. 54) divides by zero there"
+    )
+    precision_loss = "the shooting solutions lost linear independence: the determinant would be noise"
+    ode_failed = "the through-thickness ODE solve failed (step budget exhausted or a non-finite value)"
 
 
 STATUS_NAMES = {
@@ -26,6 +32,9 @@ STATUS_NAMES = {
     4: "riccati_blowup",
     5: "root_failed",
     6: "no_differential_growth",
+    7: "singular_coordinate",
+    8: "precision_loss",
+    9: "ode_failed",
 }
 
 

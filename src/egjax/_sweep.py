@@ -269,6 +269,85 @@ def _chunk_solve(template, X, modes, method, n_scan, eta_max, rtol, mesh, batch)
     return jax.tree.map(lambda a: a.reshape(-1, *a.shape[2:]), out)
 
 
+def plan_chunks(points: Sequence[Mapping], chunk: int) -> list[tuple[int, tuple, list[int]]]:
+    """(group, structure, point indices) per chunk; groups in order of first appearance."""
+    groups: dict[tuple, list[int]] = {}
+    for i, p in enumerate(points):
+        groups.setdefault(_structure(p), []).append(i)
+    return [(g, key, idx[s:s + chunk]) for g, (key, idx) in enumerate(groups.items())
+            for s in range(0, len(idx), chunk)]
+
+
+def make_method(solver: Mapping) -> AbstractImpedanceMethod:
+    return _methods()[solver["method"]](rtol=solver["rtol"])
+
+
+def solve_points(
+    points: Sequence[Mapping],
+    modes: Sequence[int],
+    solver: Mapping | None = None,
+    *,
+    devices: Sequence | None = None,
+    progress: bool = True,
+    skip: Callable[[int], bool] | None = None,
+    save: Callable[[int, list[int], dict], None] | None = None,
+    on_chunk: Callable[[int, int], None] | None = None,
+    desc: str = "egjax sweep",
+):
+    """Solve a list of points (dicts with every scene name) for `modes`, chunk by chunk.
+
+    Without `save`, returns (per-mode dict of arrays (n, M), per-point dict of arrays (n,));
+    with it, each chunk's results go to `save(k, indices, out)` and chunks with `skip(k)` true
+    are not computed (the resumable sweep). Returns the method used as the first element then.
+    """
+    solver = dict(DEFAULT_SOLVER, **(solver or {}))
+    jobs = plan_chunks(points, solver["chunk"])
+    modes_j = jnp.asarray(sorted(modes))
+    devices = list(jax.devices() if devices is None else devices)
+    nd = len(devices)
+    mesh = jax.sharding.Mesh(np.array(devices), ("points",)) if nd > 1 else None
+    batch = 1 if devices[0].platform == "cpu" else None
+    method = make_method(solver)
+    rtol = min(solver["rtol"], 1e-9) / 10.0
+    width = -(-solver["chunk"] // nd) * nd  # every chunk is padded to this many points: one compile per group
+    from tqdm.auto import tqdm
+
+    done = sum(bool(skip(k)) for k in range(len(jobs))) if skip else 0
+    collected = {}
+    bar = tqdm(total=len(jobs), initial=done, desc=desc, unit="chunk", disable=not progress, file=sys.stderr)
+    for k, (g, key, idx) in enumerate(jobs):
+        if skip is not None and skip(k):
+            continue
+        X = np.array([[points[i][v] if not (v == "Jm" and math.isinf(points[i][v])) else 1.0 for v in VARYING]
+                      for i in idx])
+        X = np.concatenate([X, np.repeat(X[-1:], width - len(idx), 0)])
+        Xj = jnp.asarray(X)
+        if mesh is not None:
+            Xj = jax.device_put(Xj, jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("points")))
+        out = _chunk_solve(_template(key), Xj, modes_j, method, solver["n_scan"], solver["eta_max"], rtol, mesh, batch)
+        out = {n: np.asarray(v)[: len(idx)] for n, v in out.items()}
+        if save is not None:
+            save(k, idx, out)
+        else:
+            collected[k] = (idx, out)
+        done += 1
+        bar.update(1)
+        if on_chunk is not None:
+            on_chunk(done, len(jobs))
+    bar.close()
+    if save is not None:
+        return method
+    n, M = len(points), modes_j.shape[0]
+    per_mode = {f: np.full((n, M), np.nan) for f in FIELDS}
+    per_point = {f: np.full((n,), np.nan) for f in EXTREME}
+    for idx, out in collected.values():
+        for f in FIELDS:
+            per_mode[f][idx] = out[f]
+        for f in EXTREME:
+            per_point[f][idx] = out[f]
+    return per_mode, per_point
+
+
 def _atomic_save(path: str, **arrays) -> None:
     tmp = path + ".tmp.npz"
     np.savez(tmp, **arrays)
@@ -326,47 +405,20 @@ def sweep(
         p = dict(cfg.scene)
         p.update(zip(pdims, combo))
         points.append(p)
-    modes = jnp.asarray(sorted(cfg.grid["m"]))
-    M = modes.shape[0]
-    groups: dict[tuple, list[int]] = {}
-    for i, p in enumerate(points):
-        groups.setdefault(_structure(p), []).append(i)
-    csize = cfg.solver["chunk"]
-    jobs = [(g, key, idx[s:s + csize]) for g, (key, idx) in enumerate(groups.items())
-            for s in range(0, len(idx), csize)]
+    modes = sorted(cfg.grid["m"])
+    M = len(modes)
+    names: list[str] = []
 
-    devices = list(jax.devices() if devices is None else devices)
-    nd = len(devices)
-    mesh = jax.sharding.Mesh(np.array(devices), ("points",)) if nd > 1 else None
-    batch = 1 if devices[0].platform == "cpu" else None
-    method: AbstractImpedanceMethod = _methods()[cfg.solver["method"]](rtol=cfg.solver["rtol"])
-    rtol = min(cfg.solver["rtol"], 1e-9) / 10.0
-    width = -(-csize // nd) * nd  # every chunk is padded to this many points: one compile per group
+    def store(k, idx, out):
+        _atomic_save(os.path.join(parts, names[k]), index=np.asarray(idx), **out)
 
-    from tqdm.auto import tqdm
+    def have(k):
+        return os.path.exists(os.path.join(parts, names[k]))
 
-    names = [f"g{g}_c{k}.npz" for k, (g, _, _) in enumerate(jobs)]
-    done = sum(os.path.exists(os.path.join(parts, n)) for n in names)
-    bar = tqdm(total=len(jobs), initial=done, desc="egjax sweep", unit="chunk", disable=not progress, file=sys.stderr)
-    for k, (g, key, idx) in enumerate(jobs):
-        fname = os.path.join(parts, names[k])
-        if os.path.exists(fname):
-            continue
-        X = np.array([[points[i][v] if not (v == "Jm" and math.isinf(points[i][v])) else 1.0 for v in VARYING]
-                      for i in idx])
-        X = np.concatenate([X, np.repeat(X[-1:], width - len(idx), 0)])
-        Xj = jnp.asarray(X)
-        if mesh is not None:
-            Xj = jax.device_put(Xj, jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("points")))
-        out = _chunk_solve(_template(key), Xj, modes, method, cfg.solver["n_scan"], cfg.solver["eta_max"], rtol,
-                           mesh, batch)
-        out = {n: np.asarray(v)[: len(idx)] for n, v in out.items()}
-        _atomic_save(fname, index=np.asarray(idx), **out)
-        done += 1
-        bar.update(1)
-        if on_chunk is not None:
-            on_chunk(done, len(jobs))
-    bar.close()
+    jobs = plan_chunks(points, cfg.solver["chunk"])
+    names += [f"g{g}_c{k}.npz" for k, (g, _, _) in enumerate(jobs)]
+    method = solve_points(points, modes, cfg.solver, devices=devices, progress=progress, skip=have, save=store,
+                          on_chunk=on_chunk)
 
     # Assemble the store from the parts (all of them: a resumed run reads what an earlier one did).
     n = len(points)
@@ -381,6 +433,7 @@ def sweep(
                 per_point[f][idx] = z[f]
     coords = {d: np.asarray(cfg.grid[d]) for d in pdims}
     coords["m"] = np.asarray(modes)
+    rtol = min(cfg.solver["rtol"], 1e-9) / 10.0
     data = {}
     flags = dict(flag_values=np.arange(len(STATUS_NAMES), dtype=np.int8),
                  flag_meanings=" ".join(STATUS_NAMES[i] for i in range(len(STATUS_NAMES))))

@@ -410,10 +410,32 @@ def cmd_figures(args) -> int:
     _setup_jax()
     from . import plot
 
+    from . import _figures
+
+    convs = [c.strip() for c in args.conventions.split(",") if c.strip()]
+    bad = [c for c in convs if c not in ("paper", "consistent")]
+    if bad or not convs:
+        raise InputError(f"--conventions must be a comma list of paper, consistent; got {args.conventions!r}")
+    what = {"all", "base", "perturbation", "consistent"}
+    if args.only not in what:  # pragma: no cover - argparse choices guard this
+        raise InputError(f"--only must be one of {sorted(what)}")
     os.makedirs(args.out, exist_ok=True)
-    files = plot.base_state_figures(args.out, quick=args.quick)
-    for f in files:
-        print(f)
+    t0 = time.perf_counter()
+    files = []
+    if args.only in ("all", "base"):
+        files += plot.base_state_figures(args.out, quick=args.quick)
+    if args.only in ("all", "perturbation"):
+        files += _figures.perturbation_figures(args.out, quick=args.quick, conventions=convs,
+                                               progress=not args.no_progress, consistent_set=False)
+    if args.only in ("all", "consistent"):
+        files.append(_figures.consistent_figure(os.path.join(args.out, "fig_consistent_set.png"), quick=args.quick,
+                                                progress=not args.no_progress))
+    if args.json:
+        print(json.dumps({"files": files, "seconds": time.perf_counter() - t0}))
+    else:
+        for f in files:
+            print(f)
+        print(f"{len(files)} figures in {time.perf_counter() - t0:.0f} s")
     return 0
 
 
@@ -469,9 +491,16 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--eta-max", dest="eta_max", type=float, default=20.0, help="end of the growth path")
     d.set_defaults(func=cmd_demo)
 
-    f = sub.add_parser("figures", help="regenerate the paper's base-state figures as PNG")
+    f = sub.add_parser("figures", help="regenerate the paper's figures (base state, perturbation, mode shapes) as PNG",
+                       description="Base-state figures (Fig. P&V, Cauchy), Fig. Perturbation-1..4 and critical mode "
+                       "shapes in each convention, and a consistent-model set where that model bifurcates.")
     f.add_argument("--out", default="figures", help="output directory")
-    f.add_argument("--quick", action="store_true", help="coarse curves")
+    f.add_argument("--quick", action="store_true", help="coarse grids and modes 2-12 (a few minutes on 2 cores)")
+    f.add_argument("--only", default="all", choices=["all", "base", "perturbation", "consistent"],
+                   help="which set of figures")
+    f.add_argument("--conventions", default="paper,consistent", help="perturbation figures for these conventions")
+    f.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bars")
+    f.add_argument("--json", action="store_true", help="print the written files as JSON")
     f.set_defaults(func=cmd_figures)
     return p
 
