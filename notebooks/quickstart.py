@@ -2,9 +2,12 @@
 # # egjax quickstart
 # One scene: its base state, the critical growth ratio per mode, the extreme CGR, a mode shape and a
 # gradient. Jupytext percent script: open it as a notebook with `jupytext --to notebook`, or run it
-# as a plain script (`python notebooks/quickstart.py`, about two minutes on 2 cores).
+# as a plain script (`python notebooks/quickstart.py`, about two minutes on 2 cores;
+# `EGJAX_NB_SMALL=1` runs the small version that CI executes).
 
 # %%
+import os
+
 import jax.numpy as jnp
 import numpy as np
 
@@ -23,10 +26,12 @@ print(egjax.status_name(st.result), float(st.lam_i), float(st.lam_o))
 print(np.asarray(prof["tau_rr"]))
 
 # %% [markdown]
-# ## Critical ratios for modes 2-10 and two voltages (Eq. 59, 63)
+# ## Critical ratios for modes 2-10 (2-5 small) and two voltages (Eq. 59, 63)
 
 # %%
-sol = egjax.critical_ratios(scene, modes=jnp.arange(2, 11), voltages=jnp.array([0.6, 0.8]))
+SMALL = os.environ.get("EGJAX_NB_SMALL", "") == "1"
+modes = jnp.arange(2, 6) if SMALL else jnp.arange(2, 11)
+sol = egjax.critical_ratios(scene, modes=modes, voltages=jnp.array([0.6, 0.8]))
 for i, V in enumerate(np.asarray(sol.voltages)):
     print(f"Vbar={V}: extreme CGR {float(sol.extreme.ratio[i]):.8f} at m={int(sol.extreme.m[i])}")
 

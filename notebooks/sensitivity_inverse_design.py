@@ -32,16 +32,15 @@ for k, v in es.grad.items():
     print(f"  d CGR / d {k:<5} = {float(v): .6e}")
 
 # %% [markdown]
-# ## A (beta, J_m) sensitivity map
+# ## A (beta, J_m) sensitivity map (skipped in the small run: tests/test_sensitivity_map.py covers it)
 
 # %%
-betas = jnp.array([0.08, 0.12]) if SMALL else jnp.linspace(0.05, 0.3, 6)
-Jms = jnp.array([2.0]) if SMALL else jnp.array([0.5, 1.0, 2.0, 5.0, 20.0])
-smap = egjax.sensitivity_map(scene, modes, betas, Jms)
-print("CGR:\n", np.asarray(smap.ratio))
-print("dCGR/dbeta:\n", np.asarray(smap.dratio_dbeta))
-print("dCGR/dJm:\n", np.asarray(smap.dratio_dJm))
 if not SMALL:
+    betas, Jms = jnp.linspace(0.05, 0.3, 6), jnp.array([0.5, 1.0, 2.0, 5.0, 20.0])
+    smap = egjax.sensitivity_map(scene, modes, betas, Jms)
+    print("CGR:\n", np.asarray(smap.ratio))
+    print("dCGR/dbeta:\n", np.asarray(smap.dratio_dbeta))
+    print("dCGR/dJm:\n", np.asarray(smap.dratio_dJm))
     from egjax import plot
 
     plot.sensitivity_map_figure(smap, "sensitivity_map.png", "paper convention, Gv=0.5, Vbar=0.8")

@@ -122,23 +122,28 @@ class AbstractImpedanceMethod(eqx.Module):
     max_steps: int = eqx.field(static=True, default=4096)
     blowup: float = eqx.field(static=True, default=1e2)
 
-    def _solve(self, scene, state, kappa, t0, t1, Z0, tau0, rtol, active, saveat=None):
-        bound = _bound(self, scene, kappa)
-        active = jnp.ones(kappa.shape, bool) if active is None else active
-        sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(_field),
+    def _integrate(self, field, t0, t1, y0, args, rtol, saveat=None):
+        """One Diffrax solve with this method's solver, step budget and tolerances (forward-mode
+        differentiable, never raising: failures come back in `sol.result`)."""
+        return diffrax.diffeqsolve(
+            diffrax.ODETerm(field),
             self.solver,
             t0,
             t1,
             None,
-            (Z0, tau0),
-            args=(scene, state, kappa, bound, active),
+            y0,
+            args=args,
             saveat=saveat if saveat is not None else diffrax.SaveAt(t1=True),
             stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2),
             adjoint=diffrax.ForwardMode(),
             max_steps=self.max_steps,
             throw=False,
         )
+
+    def _solve(self, scene, state, kappa, t0, t1, Z0, tau0, rtol, active, saveat=None):
+        bound = _bound(self, scene, kappa)
+        active = jnp.ones(kappa.shape, bool) if active is None else active
+        sol = self._integrate(_field, t0, t1, (Z0, tau0), (scene, state, kappa, bound, active), rtol, saveat)
         return sol, bound
 
     def residual(self, scene: Scene, state: BaseState, m, *, scan: bool = False, active=None) -> Residual:
@@ -165,7 +170,15 @@ def _finish(sol, bound, D, Zfar):
 
 
 class OuterRiccati(AbstractImpedanceMethod):
-    """Z(r_o) = 0 integrated to the inner face; residual det(Z(r_i) - Z_i) (default)."""
+    """Z(r_o) = 0 integrated to the inner face; residual det(Z(r_i) - Z_i) (default).
+
+    Default solver Dopri8 (the other methods default to Tsit5): on the work-precision chart
+    (benchmarks/results/work_precision.csv) it reaches errors <= 1e-10 of the critical ratio
+    1.4-1.7x faster than Tsit5 in all three benchmark scenes (e.g. Ro = 2, m = 40: 2e-11 in 0.14 s
+    against 3e-11 in 0.20 s at rtol 1e-10).
+    """
+
+    solver: diffrax.AbstractAdaptiveSolver = diffrax.Dopri8()
 
     def residual(self, scene, state, m, *, scan=False, active=None):
         kappa = jnp.sqrt(m * (m + 1.0))
@@ -219,20 +232,8 @@ class OuterOrthonormal(AbstractImpedanceMethod):
         active = jnp.ones(kappa.shape, bool) if active is None else active
         Phi0 = jnp.broadcast_to(jnp.concatenate([jnp.eye(n), jnp.zeros((n, n))]), kappa.shape + (2 * n, n))
         rtol = self.scan_rtol if scan else self.rtol
-        sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(_frame_field),
-            self.solver,
-            jnp.log(scene.Ro),
-            0.0,
-            None,
-            (Phi0, jnp.zeros(())),
-            args=(scene, state, kappa, active),
-            saveat=diffrax.SaveAt(t1=True),
-            stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2),
-            adjoint=diffrax.ForwardMode(),
-            max_steps=self.max_steps,
-            throw=False,
-        )
+        sol = self._integrate(_frame_field, jnp.log(scene.Ro), 0.0, (Phi0, jnp.zeros(())),
+                              (scene, state, kappa, active), rtol)
         Phi = sol.ys[0][-1]
         U, S = Phi[..., :n, :], Phi[..., n:, :]
         value = jnp.linalg.det(S - Zi @ U)
@@ -276,12 +277,8 @@ class LambdaRiccati(AbstractImpedanceMethod):
             f = lam**2 / (Jg - lam**3)  # dt/d lambda; times dlog_r = J_g/lambda^3 gives Eq. 54's factor
             return f * dZ, f * dtau
 
-        sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(field), self.solver, lam_o, state.lam_i, None, (jnp.zeros_like(Zi), jnp.zeros(())),
-            args=(scene, state, kappa, bound, act), saveat=diffrax.SaveAt(t1=True),
-            stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2),
-            adjoint=diffrax.ForwardMode(), max_steps=self.max_steps, throw=False,
-        )
+        sol = self._integrate(field, lam_o, state.lam_i, (jnp.zeros_like(Zi), jnp.zeros(())),
+                              (scene, state, kappa, bound, act), rtol)
         Z = sol.ys[0][-1]
         r = _finish(sol, bound, Z - Zi, Z)
         ok = r.ok & ~singular
@@ -318,12 +315,8 @@ class DeterminantShooting(AbstractImpedanceMethod):
         act = jnp.ones(kappa.shape, bool) if active is None else active
         Y0 = jnp.broadcast_to(jnp.concatenate([jnp.eye(n), jnp.zeros((n, n))]), kappa.shape + (2 * n, n))
         rtol = self.scan_rtol if scan else self.rtol
-        sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(_shoot_field), self.solver, jnp.log(scene.Ro), 0.0, None, (Y0, jnp.zeros(())),
-            args=(scene, state, kappa, act), saveat=diffrax.SaveAt(t1=True),
-            stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2),
-            adjoint=diffrax.ForwardMode(), max_steps=self.max_steps, throw=False,
-        )
+        sol = self._integrate(_shoot_field, jnp.log(scene.Ro), 0.0, (Y0, jnp.zeros(())), (scene, state, kappa, act),
+                              rtol)
         Y = sol.ys[0][-1]
         Yn = Y / jnp.linalg.norm(Y, axis=-2, keepdims=True)
         sv = jnp.linalg.svd(Yn, compute_uv=False)

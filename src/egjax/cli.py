@@ -242,7 +242,16 @@ def cmd_cgr(args) -> int:
             print(f"  extreme CGR: {ext}")
         print(f"compile {stats['compile_s']:.1f} s, run {stats['run_s']:.2f} s, "
               f"{stats['riccati_solves']} Riccati mode-solves")
+    # Physics outcomes (no_bifurcation, no_equilibrium, gent_locking) are results; a method failure
+    # (a pole, a failed refinement, ...) means the computation did not answer: exit 1.
+    failed = sorted({r["extreme"]["status"] for r in results} & METHOD_FAILURES)
+    if failed:
+        sys.stderr.write(f"egjax: computation failed for some voltages: {', '.join(failed)}\n")
+        return 1
     return 0
+
+
+METHOD_FAILURES = {"riccati_blowup", "root_failed", "singular_coordinate", "precision_loss", "ode_failed"}
 
 
 # ---------------------------------------------------------------------------------- sensitivity
@@ -383,10 +392,12 @@ def cmd_demo(args) -> int:
     from . import make_scene, status_name
 
     modes = _modes(args.modes)
-    print("Section 5.2 of the paper: Ro = 1.1, Pbar = -0.001, J_m = 20, beta = 0.1, alpha = 0, "
-          f"modes {modes[0]}-{modes[-1]}")
-    print(f"{'Gv':>5} {'Vbar':>5} {'printed':>9} {'m':>3} | {'paper convention':>16} {'m':>3} | "
-          f"consistent model (eta <= {args.eta_max:g})")
+    say = (lambda *a, **k: None) if args.json else print
+    say("Section 5.2 of the paper: Ro = 1.1, Pbar = -0.001, J_m = 20, beta = 0.1, alpha = 0, "
+        f"modes {modes[0]}-{modes[-1]}")
+    say(f"{'Gv':>5} {'Vbar':>5} {'printed':>9} {'m':>3} | {'paper convention':>16} {'m':>3} | "
+        f"consistent model (eta <= {args.eta_max:g})")
+    table = []
     total = 0.0
     worst = 0.0
     for Gv, V, cgr, mcr in PAPER_TABLE:
@@ -400,8 +411,13 @@ def cmd_demo(args) -> int:
         (rp, mp, sp), (rc, mc, scs) = row
         worst = max(worst, abs(rp - cgr) / cgr)
         cons = f"{rc:.10f} (m = {mc})" if scs == "ok" else scs
-        print(f"{Gv:5.1f} {V:5.1f} {cgr:9.5f} {mcr:3d} | {rp:16.10f} {mp:3d} | {cons}")
-    print(f"max relative deviation from the printed values: {worst:.2e} (printed to 5 digits); {total:.0f} s")
+        say(f"{Gv:5.1f} {V:5.1f} {cgr:9.5f} {mcr:3d} | {rp:16.10f} {mp:3d} | {cons}")
+        table.append({"Gv": Gv, "V": V, "printed": cgr, "printed_m": mcr,
+                      "paper": {"ratio": _f(rp), "m": mp, "status": sp},
+                      "consistent": {"ratio": _f(rc), "m": mc if scs == "ok" else None, "status": scs}})
+    say(f"max relative deviation from the printed values: {worst:.2e} (printed to 5 digits); {total:.0f} s")
+    if args.json:
+        print(json.dumps({"table": table, "max_relative_deviation": worst, "seconds": total}))
     return 0
 
 
@@ -489,6 +505,7 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("demo", help="reproduce the paper's Section 5.2 table in both conventions")
     d.add_argument("--modes", default="2-12", help="modes searched")
     d.add_argument("--eta-max", dest="eta_max", type=float, default=20.0, help="end of the growth path")
+    d.add_argument("--json", action="store_true", help="machine-readable output")
     d.set_defaults(func=cmd_demo)
 
     f = sub.add_parser("figures", help="regenerate the paper's figures (base state, perturbation, mode shapes) as PNG",
