@@ -2,7 +2,7 @@
 and a consistent-model set over ranges where that model bifurcates.
 
 Every panel is computed through `solve_points` (the sweep engine): all points of one convention
-go through one chunked, compiled pipeline, modes 2-20 (2-12 with `quick`). Parameters follow the
+go through one chunked, compiled pipeline, modes 2-20 (2-9 and a 32-point path scan with `quick`). Parameters follow the
 captions and Section 5.2 (Ro = 1.1, Pbar = -0.001, J_m = 20, beta = 0.1, alpha = 0 unless stated);
 where the paper is silent the choice is ours and printed in the panel title. Points whose status
 is not ok are left blank and counted in the title, never drawn as numbers.
@@ -116,9 +116,9 @@ def perturbation_figures(out: str, *, quick: bool = False, conventions: Sequence
     """Write Fig. Perturbation-1..4 and mode-shape pictures per convention (PNG files in `out`)."""
     os.makedirs(out, exist_ok=True)
     plt = _plt()
-    modes = range(2, 13) if quick else range(2, 21)
-    solver = dict(rtol=1e-8, eta_max=20.0, n_scan=48, chunk=8)
-    n = 5 if quick else 16
+    modes = range(2, 10) if quick else range(2, 21)
+    solver = dict(rtol=1e-8, eta_max=20.0, n_scan=32 if quick else 48, chunk=8)
+    n = 4 if quick else 16
     Vs = np.unique(np.round(np.concatenate([np.linspace(0.05, 1.0, n), list(PAPER_V.values())]), 12))
     files = []
     for conv in conventions:
@@ -359,8 +359,8 @@ def consistent_figure(path: str, *, quick: bool = False, progress: bool = True) 
     for Gv in (0.2, 0.3):
         for P in Ps:
             b.add(("P", Gv, P), Gv=Gv, Ro=2.0, V=0.0, P=P)
-    modes = range(2, 13) if quick else range(2, 21)
-    b.solve(modes, dict(rtol=1e-8, eta_max=20.0, n_scan=48, chunk=8), progress)
+    modes = range(2, 10) if quick else range(2, 21)
+    b.solve(modes, dict(rtol=1e-8, eta_max=20.0, n_scan=32 if quick else 48, chunk=8), progress)
     fig, ax = plt.subplots(1, 3, figsize=(16, 4.8))
     idx, _ = b.sel(("map",))
     Z = _ok(b.ext["extreme_ratio"][idx], b.ext["extreme_status"][idx]).reshape(k, k)

@@ -512,7 +512,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Base-state figures (Fig. P&V, Cauchy), Fig. Perturbation-1..4 and critical mode "
                        "shapes in each convention, and a consistent-model set where that model bifurcates.")
     f.add_argument("--out", default="figures", help="output directory")
-    f.add_argument("--quick", action="store_true", help="coarse grids and modes 2-12 (a few minutes on 2 cores)")
+    f.add_argument("--quick", action="store_true", help="coarse grids, modes 2-9 (see README for the time)")
     f.add_argument("--only", default="all", choices=["all", "base", "perturbation", "consistent"],
                    help="which set of figures")
     f.add_argument("--conventions", default="paper,consistent", help="perturbation figures for these conventions")
