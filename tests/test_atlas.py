@@ -78,6 +78,16 @@ def test_atlas_mechanical(regime):
         assert got["outer"][1] == OK
 
 
+def test_unloaded_critical_ratio_does_not_depend_on_the_path():
+    """P = V = 0: the state depends on gamma/eta only (scale invariance), so the critical ratio
+    eta/gamma is the same for every growth path Gv below it (found on the consistent-model figure)."""
+    a = solve(METHODS["outer"], _scene(dict(Ro=2.0, P=0.0, Gv=0.2)), 8)
+    b = solve(METHODS["outer"], _scene(dict(Ro=2.0, P=0.0, Gv=0.35)), 8)
+    assert a[1] == b[1] == OK and abs(a[0] - b[0]) <= 1e-9 * a[0]
+    c = solve(METHODS["outer"], _scene(dict(Ro=2.0, P=0.0, Gv=0.45)), 8)  # Gv above the CGR: never reached
+    assert c[1] == NOB and a[0] < 0.45
+
+
 def test_isotropic_growth_is_refused_by_every_method():
     sc = _scene(dict(Ro=2.0, P=-0.001, Gv=1.0))
     for meth in METHODS.values():

@@ -90,6 +90,11 @@ def _curve(ax, b: _Batch, head, xs, label, field="extreme_ratio", transform=None
         y = transform(y)
     nbad = int(np.sum(b.ext["extreme_status"][idx] != 0))
     ax.plot(xs, y, marker, ms=3, label=label + (f" ({nbad} not ok)" if nbad else ""))
+    if np.all(np.isnan(y)):
+        n_empty = sum(1 for line in ax.get_lines() if np.all(np.isnan(line.get_ydata())))
+        ax.text(0.02, 0.95 - 0.07 * (n_empty - 1), f"{label}: no extreme CGR ({_why(b, idx)})", fontsize=7,
+                transform=ax.transAxes, va="top")
+        ax.set_xlim(min(xs), max(xs))
     return y
 
 
@@ -373,7 +378,9 @@ def consistent_figure(path: str, *, quick: bool = False, progress: bool = True) 
                 ax[0].text(g, r, str(int(M[i, j])), ha="center", va="center", fontsize=6, color="w")
     ax[0].set_xlabel("Gv")
     ax[0].set_ylabel("Ro")
-    ax[0].set_title(f"(a) no field, Pbar=0, J_m=20 (numbers: m_cr); not ok: {_why(b, idx)}", fontsize=8)
+    ax[0].set_title(f"(a) no field, Pbar=0, J_m=20 (numbers: m_cr); statuses: {_why(b, idx)}\n"
+                    "unloaded: CGR depends on Ro only (scale invariance); blank where Gv >= CGR (never reached)",
+                    fontsize=8)
     for Gv in (0.2, 0.3):
         _curve(ax[1], b, ("V", Gv), Vs, f"Gv={Gv}")
         _curve(ax[2], b, ("P", Gv), Ps, f"Gv={Gv}")

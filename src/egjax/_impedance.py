@@ -106,7 +106,7 @@ class AbstractImpedanceMethod(eqx.Module):
 
     **Arguments:**
 
-    - `solver`: a Diffrax solver with an error estimate (default `Tsit5()`).
+    - `solver`: a Diffrax solver with an error estimate (default `Tsit5()`; `OuterRiccati`: `Dopri8()`).
     - `rtol`, `atol`: tolerances of the `PIDController` for the refinement of a root.
     - `scan_rtol`: tolerance while bracketing along the path (only signs are needed there).
       (Python floats are compile-time constants; pass JAX arrays to vary tolerances without
