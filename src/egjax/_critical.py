@@ -29,7 +29,7 @@ from jaxtyping import Array, Float, Int
 
 from ._base_state import BaseState, base_state, base_state_at, continuation_code
 from ._impedance import AbstractImpedanceMethod, OuterRiccati
-from ._results import RESULTS
+from ._results import METHOD_FAILURE_CODES, RESULTS
 from ._scene import Scene
 
 __all__ = ["Critical", "Extreme", "critical_modes", "extreme", "path_gamma", "path_eta"]
@@ -280,9 +280,7 @@ def extreme(scene: Scene, crit: Critical, modes, axis: int = -1) -> Extreme:
     any_ok = jnp.any(ok, axis=axis)
     first_code = jnp.take(crit.result, 0, axis=axis)
     # A mode that failed (blow-up, refinement failure) might hold the extreme: then there is none.
-    failed = ((crit.result == RESULTS.riccati_blowup._value) | (crit.result == RESULTS.root_failed._value)
-              | (crit.result == RESULTS.singular_coordinate._value) | (crit.result == RESULTS.precision_loss._value)
-              | (crit.result == RESULTS.ode_failed._value))
+    failed = jnp.isin(crit.result, jnp.asarray(METHOD_FAILURE_CODES))
     fail_code = jnp.max(jnp.where(failed, crit.result, 0), axis=axis)
     code = jnp.where(any_ok, RESULTS.ok._value, first_code)
     code = jnp.where(jnp.any(failed, axis=axis), fail_code, code)

@@ -144,7 +144,7 @@ def perturbation_figures(out: str, *, quick: bool = False, conventions: Sequence
                 b.add(("P2J", Gv, J), Gv=Gv, V=0.1, Jm=J)
             b.add(("P2NH", Gv), Gv=Gv, V=0.1, Jm=float("inf"))
         k = 3 if quick else 7
-        Ro_s, Gv_s = np.linspace(1.05, 1.5, k), np.array([0.6, 0.8, 0.9, 1.1, 1.3, 1.5][: k if k < 6 else 6])
+        Ro_s = np.linspace(1.05, 1.5, k)
         Gv_s = np.array([0.7, 0.9, 1.3]) if quick else np.array([0.5, 0.7, 0.8, 0.9, 1.1, 1.2, 1.3, 1.5])
         be_s, V_s, J_s = np.linspace(0.1, 0.9, k), np.linspace(0.1, 1.0, k), np.geomspace(0.02, 5.0, k)
         for Ro in Ro_s:

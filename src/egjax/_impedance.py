@@ -201,6 +201,11 @@ class InnerRiccati(AbstractImpedanceMethod):
         return _finish(sol, bound, Z, Z)
 
 
+def _outer_frame(n: int, shape) -> Float[Array, "... 2n n"]:
+    """[U; S] = [I; 0]: the n solutions with a traction-free outer face (S(r_o) = 0), per mode."""
+    return jnp.broadcast_to(jnp.concatenate([jnp.eye(n), jnp.zeros((n, n))]), shape + (2 * n, n))
+
+
 def _frame_field(t, y, args):
     scene, state, kappa, active = args
     Phi, tau = y
@@ -230,7 +235,7 @@ class OuterOrthonormal(AbstractImpedanceMethod):
         Zi = inner_impedance(scene, kappa)
         n = Zi.shape[-1]
         active = jnp.ones(kappa.shape, bool) if active is None else active
-        Phi0 = jnp.broadcast_to(jnp.concatenate([jnp.eye(n), jnp.zeros((n, n))]), kappa.shape + (2 * n, n))
+        Phi0 = _outer_frame(n, kappa.shape)
         rtol = self.scan_rtol if scan else self.rtol
         sol = self._integrate(_frame_field, jnp.log(scene.Ro), 0.0, (Phi0, jnp.zeros(())),
                               (scene, state, kappa, active), rtol)
@@ -313,7 +318,7 @@ class DeterminantShooting(AbstractImpedanceMethod):
         Zi = inner_impedance(scene, kappa)
         n = Zi.shape[-1]
         act = jnp.ones(kappa.shape, bool) if active is None else active
-        Y0 = jnp.broadcast_to(jnp.concatenate([jnp.eye(n), jnp.zeros((n, n))]), kappa.shape + (2 * n, n))
+        Y0 = _outer_frame(n, kappa.shape)
         rtol = self.scan_rtol if scan else self.rtol
         sol = self._integrate(_shoot_field, jnp.log(scene.Ro), 0.0, (Y0, jnp.zeros(())), (scene, state, kappa, act),
                               rtol)

@@ -41,3 +41,7 @@ STATUS_NAMES = {
 def status_name(code) -> str:
     """Short string for an integer status code (as stored in sweeps and JSON output)."""
     return STATUS_NAMES[int(code)]
+
+# Failures of a numerical method (not physics outcomes): the method could not answer there.
+METHOD_FAILURES = ("riccati_blowup", "root_failed", "singular_coordinate", "precision_loss", "ode_failed")
+METHOD_FAILURE_CODES = tuple(k for k, v in STATUS_NAMES.items() if v in METHOD_FAILURES)

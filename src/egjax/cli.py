@@ -244,14 +244,13 @@ def cmd_cgr(args) -> int:
               f"{stats['riccati_solves']} Riccati mode-solves")
     # Physics outcomes (no_bifurcation, no_equilibrium, gent_locking) are results; a method failure
     # (a pole, a failed refinement, ...) means the computation did not answer: exit 1.
-    failed = sorted({r["extreme"]["status"] for r in results} & METHOD_FAILURES)
+    from ._results import METHOD_FAILURES
+
+    failed = sorted({r["extreme"]["status"] for r in results} & set(METHOD_FAILURES))
     if failed:
         sys.stderr.write(f"egjax: computation failed for some voltages: {', '.join(failed)}\n")
         return 1
     return 0
-
-
-METHOD_FAILURES = {"riccati_blowup", "root_failed", "singular_coordinate", "precision_loss", "ode_failed"}
 
 
 # ---------------------------------------------------------------------------------- sensitivity
