@@ -163,7 +163,7 @@ def test_tolerance_convergence():
 
 
 def test_vmap_over_modes_and_voltages_equals_loop_and_does_not_recompile():
-    from egjax import _api
+    from egjax import _programs
 
     sc = paper_scene(0.5, 0.8)
     Vs = jnp.array([0.6, 0.8])
@@ -173,11 +173,13 @@ def test_vmap_over_modes_and_voltages_equals_loop_and_does_not_recompile():
         for j, m in enumerate(ms):
             one = critical_ratios(eqx.tree_at(lambda s: s.V, sc, V), jnp.array([m]), jnp.array([V]))
             np.testing.assert_allclose(one.critical.eta[0, 0], batched.critical.eta[i, j], rtol=1e-12)
-    n = _api.TRACE_COUNT[0]
+    n = dict(_programs.TRACES)
     critical_ratios(sc, ms, jnp.array([0.7, 0.9]))  # new voltages
     critical_ratios(eqx.tree_at(lambda s: (s.P, s.electric.beta), sc, (jnp.asarray(-0.002), jnp.asarray(0.12))),
                     ms, jnp.array([0.7, 0.9]))  # new parameter values
-    assert _api.TRACE_COUNT[0] == n
+    critical_ratios(sc, jnp.arange(2, 6), jnp.array([0.8]))  # another mode count in the same bucket (4)
+    critical_ratios(eqx.tree_at(lambda s: s.Gv, sc, 1.3), ms, jnp.array([0.2]))  # a Python float for Gv
+    assert _programs.TRACES == n
 
 
 def test_bad_modes_are_refused():

@@ -11,6 +11,7 @@ from ._base_state import (  # noqa: E402
     BaseState as BaseState,
     base_state as base_state,
     base_state_at as base_state_at,
+    base_state_for_stretch as base_state_for_stretch,
     pressure_voltage as pressure_voltage,
     profile as profile,
     voltage_for_stretch as voltage_for_stretch,
@@ -18,6 +19,7 @@ from ._base_state import (  # noqa: E402
 from ._critical import (  # noqa: E402
     Critical as Critical,
     Extreme as Extreme,
+    GrowthSearch as GrowthSearch,
     critical_modes as critical_modes,
     extreme as extreme,
     path_eta as path_eta,
@@ -56,6 +58,7 @@ from ._sweep import (  # noqa: E402
     load_sweep_config as load_sweep_config,
     sweep as sweep,
 )
+from ._rootfind import Chandrupatla as Chandrupatla  # noqa: E402
 from ._results import RESULTS as RESULTS, status_name as status_name  # noqa: E402
 from ._scene import (  # noqa: E402
     AbstractConvention as AbstractConvention,

@@ -1,48 +1,137 @@
-"""The batched public entry point: critical ratios over voltages x modes in one compiled call.
+"""The batched public entry point: critical ratios over voltages x modes.
 
-`critical_ratios(scene, modes, voltages)` vmaps `critical_modes` over the voltages (and shares
-the base state between all modes at each voltage). The scalar case is the same function with
-one voltage and one mode. Parameters travel as arrays, so new values reuse the compiled code;
-only the shapes, the scene's structure (material, electric or not, convention) and the solver
-settings are compile-time constants.
+`critical_ratios(scene, modes, voltages)` solves every (voltage, mode) pair with one compiled
+program per scene structure (`_programs.py`): all modes of one voltage share the base state and
+one Riccati ODE (`_search.py`); the mode axis is padded to a bucket size so that other mode
+ranges reuse the program, and every parameter is an array leaf, so new values never recompile.
+
+Voltages: on a CPU each voltage is one call of the single-point program (a vmapped adaptive
+solve runs until its slowest lane finishes, so lanes in lockstep cost more than they save:
+measured 2x on the Section 5.2 map); on an accelerator, or with `batch=k`, the point is
+`jax.vmap`ped over the voltages, k at a time.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float, Int
 
 from ._critical import Critical, Extreme, critical_modes, extreme
 from ._impedance import AbstractImpedanceMethod, OuterRiccati
+from ._programs import mode_bucket, run
 from ._scene import Scene
+from ._search import GrowthSearch
 
-__all__ = ["CGRSolution", "critical_ratios"]
+__all__ = ["CGRSolution", "critical_ratios", "solve_point", "solve_points", "check_modes"]
 
 
 class CGRSolution(eqx.Module):
-    """Critical states for voltages x modes and the extreme CGR per voltage (Eq. 63)."""
+    """Critical states for voltages x modes and the extreme CGR per voltage (Eq. 63).
+
+    `stats` sums the work over all voltages (Riccati solves, mode evaluations, Diffrax steps,
+    refinement steps) and names the compiled program's trace/compile/run seconds."""
 
     voltages: Float[Array, " V"]
     modes: Int[Array, " M"]
     critical: Critical  # fields shaped (V, M)
     extreme: Extreme  # fields shaped (V,)
+    stats: dict = eqx.field(default_factory=dict)
 
 
-TRACE_COUNT = [0]  # incremented when `_solve` is traced (tests check that sweeps do not recompile)
+_CRIT = ("eta", "gamma", "ratio", "lam_i", "lam_o", "result")
+_EXT = ("ratio", "m", "result", "gap")
+_STATS = ("riccati_solves", "mode_solves", "diffrax_steps", "scan_points", "refine_steps", "iterations")
 
 
-@eqx.filter_jit
-def _solve(scene, modes, voltages, method, n_scan, eta_max, chunk, rtol, batch):
-    TRACE_COUNT[0] += 1
-    def one(V):
-        sc = eqx.tree_at(lambda s: s.V, scene, V)
-        crit = critical_modes(sc, modes, method=method, n_scan=n_scan, eta_max=eta_max, chunk=chunk, rtol=rtol)
-        return crit, extreme(sc, crit, modes)
+def _point(scene: Scene, modes, active, method, search) -> dict:
+    """One scene, all (padded) modes: the body of every critical-ratio program."""
+    crit = critical_modes(scene, modes, method=method, search=search, active=active)
+    ext = extreme(scene, crit, modes, active=active)
+    out = {k: getattr(crit, k) for k in _CRIT}
+    out.update({f"extreme_{k}": getattr(ext, k) for k in _EXT})
+    out.update({f"stats_{k}": v for k, v in crit.stats.items()})
+    return out
 
-    crit, ext = jax.lax.map(one, voltages, batch_size=batch)
-    return CGRSolution(voltages=voltages, modes=modes, critical=crit, extreme=ext)
+
+def _points(scenes: Scene, modes, active, method, search) -> dict:
+    return jax.vmap(lambda s: _point(s, modes, active, method, search))(scenes)
+
+
+def check_modes(modes) -> np.ndarray:
+    m = np.atleast_1d(np.asarray(modes))
+    if m.ndim != 1 or not np.issubdtype(m.dtype, np.integer):
+        raise ValueError(f"modes must be a 1-D array of integers >= 2; got {modes!r}")
+    if m.size == 0 or int(m.min()) < 2:
+        raise ValueError("modes must be integers >= 2 (m = 1 is a rigid translation with det Z identically 0); "
+                         f"got {m.tolist()}")
+    return m
+
+
+def _pad_modes(m: np.ndarray):
+    b = mode_bucket(m.size)
+    padded = np.concatenate([m, np.full(b - m.size, m[-1])]).astype(np.int32)
+    return jnp.asarray(padded), jnp.asarray(np.arange(b) < m.size)
+
+
+def canonical_scene(scene: Scene) -> Scene:
+    """Leaves as float64 arrays (no weak types, no Python floats)."""
+    return jax.tree.map(lambda x: jnp.asarray(x, jnp.float64) if eqx.is_inexact_array_like(x)
+                        and not isinstance(x, bool) else x, scene)
+
+
+def solve_point(scene: Scene, modes, *, method: AbstractImpedanceMethod = OuterRiccati(),
+                search: GrowthSearch = GrowthSearch(), progress: Callable[[str], None] | None = None) -> dict:
+    """All modes of one scene with the shared compiled program; a dict of NumPy arrays, per-mode
+    fields shaped like `modes`."""
+    m = check_modes(modes)
+    mp, act = _pad_modes(m)
+    out = run("critical", _point, canonical_scene(scene), mp, act, method, search, progress=progress)
+    M = m.size
+    return {k: np.asarray(v)[:M] if v.ndim == 1 and k in _CRIT else np.asarray(v) for k, v in out.items()}
+
+
+def solve_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod = OuterRiccati(),
+                 search: GrowthSearch = GrowthSearch(), batch: int | None = None,
+                 progress: Callable[[str], None] | None = None, on_point: Callable[[int], None] | None = None,
+                 devices=None) -> dict:
+    """Scenes of one structure, all modes each: a dict of arrays with a leading point axis.
+
+    `batch=None`: one point at a time on a CPU, all at once (vmapped) elsewhere. With `devices`
+    (several), each batch is sharded over them along the point axis (`batch` a multiple of
+    their number)."""
+    if batch is None:
+        batch = 1 if jax.default_backend() == "cpu" else len(scenes)
+    m = check_modes(modes)
+    outs = []
+    if batch == 1:
+        for i, sc in enumerate(scenes):
+            outs.append(solve_point(sc, m, method=method, search=search, progress=progress if i == 0 else None))
+            if on_point is not None:
+                on_point(i)
+        return {k: np.stack([o[k] for o in outs]) for k in outs[0]}
+    mp, act = _pad_modes(m)
+    for s in range(0, len(scenes), batch):
+        group = [canonical_scene(sc) for sc in scenes[s:s + batch]]
+        n = len(group)
+        group += [group[-1]] * (batch - n)
+        stacked = jax.tree.map(lambda *x: jnp.stack(x), *group)
+        sharding = None
+        if devices is not None and len(devices) > 1:
+            mesh = jax.sharding.Mesh(np.array(devices), ("points",))
+            sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("points"))
+            stacked = jax.tree.map(lambda x: jax.device_put(x, sharding) if eqx.is_array(x) else x, stacked)
+        out = run(f"critical_x{batch}", _points, stacked, mp, act, method, search, progress=progress,
+                  in_memory=sharding is not None)
+        outs.append({k: np.asarray(v)[:n] for k, v in out.items()})
+        if on_point is not None:
+            on_point(s + n - 1)
+    out = {k: np.concatenate([o[k] for o in outs]) for k in outs[0]}
+    return {k: v[:, : m.size] if k in _CRIT else v for k, v in out.items()}
 
 
 def critical_ratios(
@@ -51,48 +140,43 @@ def critical_ratios(
     voltages=None,
     *,
     method: AbstractImpedanceMethod = OuterRiccati(),
-    n_scan: int = 48,
-    eta_max: float = 20.0,
-    chunk: int = 4,
-    rtol: float = 1e-11,
+    search: GrowthSearch | None = None,
     batch: int | None = None,
+    progress: Callable[[str], None] | None = None,
+    **settings,
 ) -> CGRSolution:
     """Critical growth ratio eta/gamma for every (voltage, mode), and the extreme CGR.
 
     **Arguments:**
 
     - `scene`: the `Scene` (its `V` is replaced by each of `voltages`).
-    - `modes`: 1-D integer modes, each >= 2 (m = 1 is a rigid translation, NOTES.md).
+    - `modes`: 1-D integer modes, each >= 2 (m = 1 is a rigid translation: det Z vanishes
+      identically).
     - `voltages`: 1-D array of Vbar; default `[scene.V]`.
-    - `method`, `n_scan`, `eta_max`, `chunk`, `rtol`: see `critical_modes`.
-    - `batch`: voltages vmapped together (`jax.lax.map(..., batch_size=batch)`); default 1 on
-      CPU, all at once on an accelerator.
+    - `method`: the bifurcation residual (`OuterRiccati()` by default).
+    - `search`: a `GrowthSearch`; keyword `settings` (e.g. `eta_max=100.0`) replace its fields.
+    - `batch`: voltages vmapped together; default 1 on CPU, all at once on an accelerator.
+    - `progress`: called with a line of text before compiling (the CLI prints it on stderr).
 
     **Returns:** a `CGRSolution`; `critical` fields have shape (len(voltages), len(modes)).
     """
-    modes = jnp.atleast_1d(jnp.asarray(modes))
-    if modes.ndim != 1 or not jnp.issubdtype(modes.dtype, jnp.integer):
-        raise ValueError(f"modes must be a 1-D array of integers >= 2; got {modes!r}")
-    if int(jnp.min(modes)) < 2:
-        raise ValueError(
-            "modes must be integers >= 2 (m = 1 is a rigid translation with det Z identically 0); "
-            f"got min {int(jnp.min(modes))}"
-        )
-    if batch is None:
-        # On a CPU a vmapped adaptive solve runs until its slowest lane finishes, so voltages are
-        # taken one at a time (each stops its scan as soon as its modes are resolved: 2x faster
-        # on the Section 5.2 map); accelerators prefer the whole batch at once.
-        batch = 1 if jax.default_backend() == "cpu" else None
+    m = check_modes(modes)
+    search = GrowthSearch() if search is None else search
+    if settings:
+        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
     if voltages is None:
-        voltages = jnp.atleast_1d(scene.V)
-    voltages = jnp.atleast_1d(jnp.asarray(voltages, jnp.float64))
-    if voltages.ndim != 1:
+        voltages = np.atleast_1d(np.asarray(scene.V, np.float64))
+    Vs = np.atleast_1d(np.asarray(voltages, np.float64))
+    if Vs.ndim != 1:
         raise ValueError("voltages must be a 1-D array")
-    if not bool(jnp.all(voltages >= 0)):
-        raise ValueError(f"V must be >= 0; got {voltages}")
-    if scene.electric is None and bool(jnp.any(voltages != 0)):
+    if not bool(np.all(Vs >= 0)):
+        raise ValueError(f"V must be >= 0; got {Vs}")
+    if scene.electric is None and bool(np.any(Vs != 0)):
         raise ValueError("V must be 0 in a scene without electric coupling (give alpha/beta)")
-    # Canonical dtypes (no weak types), so that new parameter values never retrace.
-    scene = jax.tree.map(lambda x: jnp.asarray(x, jnp.result_type(x, jnp.float64)) if eqx.is_inexact_array_like(x)
-                         and not isinstance(x, bool) else x, scene)
-    return _solve(scene, modes, voltages, method, n_scan, eta_max, chunk, rtol, batch)
+    scenes = [eqx.tree_at(lambda s: s.V, scene, jnp.asarray(V)) for V in Vs]
+    on_point = (lambda i: progress(f"solved voltage {i + 1} of {len(Vs)}")) if progress and len(Vs) > 1 else None
+    out = solve_points(scenes, m, method=method, search=search, batch=batch, progress=progress, on_point=on_point)
+    crit = Critical(**{k: jnp.asarray(out[k]) for k in _CRIT}, stats={})
+    ext = Extreme(**{k: jnp.asarray(out[f"extreme_{k}"]) for k in _EXT})
+    stats = {k: int(np.sum(out[f"stats_{k}"])) for k in _STATS}
+    return CGRSolution(voltages=jnp.asarray(Vs), modes=jnp.asarray(m), critical=crit, extreme=ext, stats=stats)

@@ -38,6 +38,7 @@ __all__ = [
     "profile",
     "local_state",
     "voltage_for_stretch",
+    "base_state_for_stretch",
 ]
 
 
@@ -233,13 +234,13 @@ def base_state(scene: Scene, gamma=1.0, eta=1.0, *, steps: int = 8) -> BaseState
                      locking=st.locking, result=code)
 
 
-def profile(scene: Scene, state: BaseState, n: int = 41):
-    """Fields on n reference radii from the inner to the outer face.
+def profile(scene: Scene, state: BaseState, n: int = 41, *, R=None):
+    """Fields on n reference radii from the inner to the outer face (or at the radii `R`).
 
     Returns a dict of arrays: R, r, lambda, a (= lambda/eta), tau_rr, tau_tt, D_r, D_R.
     tau_rr(R) = -P + int_{R_i}^{R} 2 (tau_tt - tau_rr) dr/r (Eq. 28), tau_tt = tau_rr + hoop.
     """
-    R = jnp.linspace(1.0, scene.Ro, n)
+    R = jnp.linspace(1.0, scene.Ro, n) if R is None else R
     loc = jax.vmap(lambda Rk: local_state(scene, Rk, state.lam_i, state.gamma, state.eta, state.c))(R)
     cum = jax.vmap(lambda Rk: _pressure_from_state(scene, state.lam_i, state.gamma, state.eta, state.c, upper=Rk))(R)
     tau_rr = cum - scene.P
@@ -268,3 +269,22 @@ def voltage_for_stretch(scene: Scene, lam_i, gamma=1.0, eta=1.0):
     p1 = pressure_voltage(eqx.tree_at(lambda s: s.V, scene, jnp.ones(())), lam_i, gamma, eta)
     x = (p0 - scene.P) / (p0 - p1)
     return jnp.where(x >= 0, jnp.sqrt(jnp.abs(x)), jnp.nan)
+
+
+def base_state_for_stretch(scene: Scene, lam_i, gamma=1.0, eta=1.0) -> tuple[Float[Array, ""], BaseState]:
+    """The state with inner stretch `lam_i` under the scene's pressure, and the Vbar that holds it.
+
+    Returns `(Vbar, state)`; the state's `result` is `no_equilibrium` where no real voltage holds
+    `lam_i` (and `gent_locking` checks apply as in `base_state`). The scene's own V is unused."""
+    lam_i = jnp.asarray(lam_i, jnp.float64)
+    gamma = jnp.asarray(gamma, jnp.float64)
+    eta = jnp.asarray(eta, jnp.float64)
+    V = voltage_for_stretch(scene, lam_i, gamma, eta)
+    sc = eqx.tree_at(lambda s: s.V, scene, jnp.where(jnp.isfinite(V), V, 0.0))
+    st = _finish(sc, lam_i, gamma, eta, jnp.isfinite(V))
+    # a prescribed stretch at or past the locking stretch is Gent locking, not a missing voltage
+    st = eqx.tree_at(lambda s: s.result, st, jnp.where(st.locking >= 1.0, RESULTS.gent_locking._value, st.result))
+    ok = st.result == 0
+    return jnp.where(ok, V, jnp.nan), eqx.tree_at(lambda s: (s.lam_i, s.lam_o, s.c), st,
+                                                   (jnp.where(ok, st.lam_i, jnp.nan), jnp.where(ok, st.lam_o, jnp.nan),
+                                                    jnp.where(ok, st.c, jnp.nan)))

@@ -149,7 +149,7 @@ class AbstractImpedanceMethod(eqx.Module):
     def residual(self, scene: Scene, state: BaseState, m, *, scan: bool = False, active=None) -> Residual:
         """det of the boundary impedance mismatch for modes `m` (1-D array).
 
-        `scan=True` uses `scan_rtol`; modes where `active` is False are not integrated (their
+        `scan=True` uses `scan_rtol` (`scan` may be a traced boolean); modes where `active` is False are not integrated (their
         value is meaningless), which lets a batched scan skip modes it has already resolved.
         """
         raise NotImplementedError
@@ -183,7 +183,7 @@ class OuterRiccati(AbstractImpedanceMethod):
     def residual(self, scene, state, m, *, scan=False, active=None):
         kappa = jnp.sqrt(m * (m + 1.0))
         Zi = inner_impedance(scene, kappa)
-        rtol = self.scan_rtol if scan else self.rtol
+        rtol = jnp.where(scan, self.scan_rtol, self.rtol)
         sol, bound = self._solve(scene, state, kappa, jnp.log(scene.Ro), 0.0, jnp.zeros_like(Zi), jnp.zeros(()), rtol, active)
         Z = sol.ys[0][-1]
         return _finish(sol, bound, Z - Zi, Z)
@@ -195,7 +195,7 @@ class InnerRiccati(AbstractImpedanceMethod):
     def residual(self, scene, state, m, *, scan=False, active=None):
         kappa = jnp.sqrt(m * (m + 1.0))
         Zi = inner_impedance(scene, kappa)
-        rtol = self.scan_rtol if scan else self.rtol
+        rtol = jnp.where(scan, self.scan_rtol, self.rtol)
         sol, bound = self._solve(scene, state, kappa, 0.0, jnp.log(scene.Ro), Zi, -scene.P, rtol, active)
         Z = sol.ys[0][-1]
         return _finish(sol, bound, Z, Z)
@@ -236,7 +236,7 @@ class OuterOrthonormal(AbstractImpedanceMethod):
         n = Zi.shape[-1]
         active = jnp.ones(kappa.shape, bool) if active is None else active
         Phi0 = _outer_frame(n, kappa.shape)
-        rtol = self.scan_rtol if scan else self.rtol
+        rtol = jnp.where(scan, self.scan_rtol, self.rtol)
         sol = self._integrate(_frame_field, jnp.log(scene.Ro), 0.0, (Phi0, jnp.zeros(())),
                               (scene, state, kappa, active), rtol)
         Phi = sol.ys[0][-1]
@@ -267,7 +267,7 @@ class LambdaRiccati(AbstractImpedanceMethod):
     def residual(self, scene, state, m, *, scan=False, active=None):
         kappa = jnp.sqrt(m * (m + 1.0))
         Zi = inner_impedance(scene, kappa)
-        rtol = self.scan_rtol if scan else self.rtol
+        rtol = jnp.where(scan, self.scan_rtol, self.rtol)
         Jg = state.gamma * state.eta**2
         singular = jnp.abs(state.lam_o - state.lam_i) <= self.singular_tol * state.lam_i
         c3 = jnp.where(singular, 1.0, state.lam_i**3 - Jg)
@@ -319,7 +319,7 @@ class DeterminantShooting(AbstractImpedanceMethod):
         n = Zi.shape[-1]
         act = jnp.ones(kappa.shape, bool) if active is None else active
         Y0 = _outer_frame(n, kappa.shape)
-        rtol = self.scan_rtol if scan else self.rtol
+        rtol = jnp.where(scan, self.scan_rtol, self.rtol)
         sol = self._integrate(_shoot_field, jnp.log(scene.Ro), 0.0, (Y0, jnp.zeros(())), (scene, state, kappa, act),
                               rtol)
         Y = sol.ys[0][-1]
@@ -332,7 +332,7 @@ class DeterminantShooting(AbstractImpedanceMethod):
         solved = (sol.result == diffrax.RESULTS.successful) & jnp.isfinite(value) & jnp.isfinite(cond)
         # Refinement: relative error cond * rtol of the determinant at most max_loss; scan: only the
         # sign is used, so an error below 0.1 of the value suffices.
-        precise = cond * rtol <= (0.1 if scan else self.max_loss)
+        precise = cond * rtol <= jnp.where(scan, 0.1, self.max_loss)
         ok = solved & precise
         code = jnp.where(ok, 0, jnp.where(solved, RESULTS.precision_loss._value, RESULTS.ode_failed._value))
         Z = S @ jnp.linalg.pinv(U)

@@ -23,11 +23,16 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
+import numpy as np
+
+from ._api import _pad_modes, canonical_scene, check_modes
 from ._base_state import base_state_at
-from ._critical import critical_modes, extreme, path_gamma
+from ._critical import critical_modes, extreme
 from ._impedance import AbstractImpedanceMethod, OuterRiccati
+from ._programs import run
 from ._results import RESULTS
 from ._scene import Gent, Scene, make_scene
+from ._search import GrowthSearch, path_gamma
 
 __all__ = [
     "ExtremeSensitivity",
@@ -43,8 +48,8 @@ __all__ = [
 PARAMETERS = ("beta", "Jm", "alpha", "V", "P", "Ro")
 
 
-def _forward(scene: Scene, m, method, eta_max):
-    c = critical_modes(scene, jnp.asarray(m)[None], method=method, eta_max=eta_max)
+def _forward(scene: Scene, m, method, search):
+    c = critical_modes(scene, jnp.asarray(m)[None], method=method, search=search)
     return c.eta[0], c.lam_i[0], c.result[0]
 
 
@@ -72,38 +77,35 @@ def _named(grad_scene: Scene) -> dict:
     return out
 
 
-def _make(method, eta_max):
-    @jax.custom_jvp
-    def eta_cr(scene, m):
-        return _forward(scene, m, method, eta_max)
-
-    @eta_cr.defjvp
-    def _jvp(primals, tangents):
-        scene, m = primals
-        dscene, _ = tangents
-        eta, lam, code = _forward(scene, m, method, eta_max)
-        g_eta, g_sc = _root_jacobian(scene, m, eta, lam, method)
-        leaves_j = jax.tree.leaves(eqx.filter(g_sc, eqx.is_inexact_array))
-        leaves_t = jax.tree.leaves(eqx.filter(dscene, eqx.is_inexact_array))
-        dg = sum(jnp.sum(a * b) for a, b in zip(leaves_j, leaves_t, strict=True))
-        ok = code == 0
-        deta = jnp.where(ok, -dg / g_eta, jnp.nan)
-        return (eta, lam, code), (deta, jnp.zeros_like(lam), jax.custom_derivatives.zero_from_primal(code))
-
-    return eta_cr
+@jax.custom_jvp
+def _eta_cr(scene, m, method, search):
+    return _forward(scene, m, method, search)
 
 
-_CACHE: dict = {}
+@_eta_cr.defjvp
+def _eta_cr_jvp(primals, tangents):
+    scene, m, method, search = primals
+    dscene = tangents[0]
+    eta, lam, code = _forward(scene, m, method, search)
+    g_eta, g_sc = _root_jacobian(scene, m, eta, lam, method)
+    leaves_j = jax.tree.leaves(eqx.filter(g_sc, eqx.is_inexact_array))
+    leaves_t = jax.tree.leaves(eqx.filter(dscene, eqx.is_inexact_array))
+    dg = sum(jnp.sum(a * b) for a, b in zip(leaves_j, leaves_t, strict=True))
+    deta = jnp.where(code == 0, -dg / g_eta, jnp.nan)
+    return (eta, lam, code), (deta, jnp.zeros_like(lam), jax.custom_derivatives.zero_from_primal(code))
 
 
-def critical_eta(scene: Scene, m, *, method=OuterRiccati(), eta_max: float = 20.0):
+def critical_eta(scene: Scene, m, *, method=OuterRiccati(), search: GrowthSearch | None = None, **settings):
     """(eta_cr, lambda_i, status) of mode m; differentiable in the scene's array leaves.
 
-    Only eta_cr carries derivatives (lambda_i is returned for information)."""
-    key = (method, float(eta_max))
-    if key not in _CACHE:
-        _CACHE[key] = _make(method, eta_max)
-    return _CACHE[key](scene, jnp.asarray(m, jnp.float64))
+    Only eta_cr carries derivatives (lambda_i is returned for information). The derivative is the
+    implicit-function-theorem rule of the module docstring (forward and reverse mode)."""
+    search = GrowthSearch() if search is None else search
+    if settings:
+        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    method = jax.tree.map(jax.lax.stop_gradient, method)
+    search = jax.tree.map(jax.lax.stop_gradient, search)
+    return _eta_cr(scene, jnp.asarray(m, jnp.float64), method, search)
 
 
 def critical_ratio(scene: Scene, m, **kw):
@@ -120,25 +122,35 @@ def _scene_from(params, base: dict):
     return make_scene(Jm=Jm, electric=True, **p)
 
 
+def _sensitivity_job(scene: Scene, m, method, search) -> dict:
+    """Critical ratio of mode m and its derivative with respect to every scene parameter."""
+
+    def f(sc):
+        r, code = critical_ratio(sc, m, method=method, search=search)
+        return r, (r, code)
+
+    g, (r, code) = jax.jacfwd(f, has_aux=True)(scene)
+    return dict(ratio=r, status=code, **{f"d_{k}": v for k, v in _named(g).items()})
+
+
 def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5, convention="consistent",
-                method=OuterRiccati(), eta_max: float = 20.0):
+                method=OuterRiccati(), search: GrowthSearch | None = None, progress=None, **settings):
     """Critical ratio of mode m and its derivatives with respect to beta, J_m, alpha, V, P, Ro.
+
+    One compiled program (cached like every egjax program, `_programs.py`).
 
     **Returns:** dict with `ratio`, `status` (int code) and `grad` (a dict over `PARAMETERS`; the
     `Jm` entry is absent for a neo-Hookean material, `Jm=None`). Derivatives are at fixed values
     of the other parameters, in the given convention; NaN where the status is not ok.
     """
-    names = [k for k in PARAMETERS if not (k == "Jm" and Jm is None)]
-    values = dict(Jm=Jm, alpha=alpha, beta=beta, V=V, P=P, Ro=Ro)
-    x = {k: jnp.asarray(values[k], jnp.float64) for k in names}
-    fixed = dict(Gv=Gv, convention=convention, Jm=None) if Jm is None else dict(Gv=Gv, convention=convention)
-
-    def f(x):
-        r, code = critical_ratio(_scene_from(x, fixed), m, method=method, eta_max=eta_max)
-        return r, (r, code)
-
-    grads, (r, code) = jax.jacfwd(f, has_aux=True)(x)
-    return {"ratio": r, "status": code, "grad": grads}
+    search = GrowthSearch() if search is None else search
+    if settings:
+        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    scene = canonical_scene(make_scene(Jm=Jm, alpha=alpha, beta=beta, V=V, P=P, Ro=Ro, Gv=Gv, convention=convention,
+                                       electric=True))
+    out = run("sensitivity", _sensitivity_job, scene, jnp.asarray(float(m)), method, search, progress=progress)
+    grad = {k: out[f"d_{k}"] for k in PARAMETERS if f"d_{k}" in out}
+    return {"ratio": out["ratio"], "status": out["status"], "grad": grad}
 
 
 class ExtremeSensitivity(eqx.Module):
@@ -158,12 +170,11 @@ class ExtremeSensitivity(eqx.Module):
     grad: dict  # parameter name -> d(extreme ratio)/d(parameter); NaN where result is not ok
 
 
-def _extreme_sensitivity(scene, modes, method, n_scan, eta_max, tie_rtol):
-    modes = jnp.asarray(modes)
-    crit = critical_modes(scene, modes, method=method, n_scan=n_scan, eta_max=eta_max)
-    ext = extreme(scene, crit, modes)
+def _extreme_job(scene, modes, active, method, search, tie_rtol) -> dict:
+    crit = critical_modes(scene, modes, method=method, search=search, active=active)
+    ext = extreme(scene, crit, modes, active=active)
     ok = ext.result == RESULTS.ok._value
-    i = jnp.argmax(jnp.where(ok, modes == ext.m, jnp.arange(modes.shape[0]) == 0))
+    i = jnp.argmax(jnp.where(ok, (modes == ext.m) & active, jnp.arange(modes.shape[0]) == 0))
     eta, lam, m = crit.eta[i], crit.lam_i[i], modes[i].astype(jnp.float64)
     g_eta, g_sc = _root_jacobian(scene, m, eta, lam, method)
     e0 = jnp.where(ok, eta, 1.5)
@@ -175,11 +186,17 @@ def _extreme_sensitivity(scene, modes, method, n_scan, eta_max, tie_rtol):
     # d rho/d theta = rho_eta d eta/d theta + rho_theta, with d eta/d theta = -g_theta/g_eta (IFT).
     d = jax.tree.map(lambda gs, rs: jnp.where(ok, -r_eta * gs / g_eta + rs, jnp.nan),
                      eqx.filter(g_sc, eqx.is_inexact_array), eqx.filter(r_sc, eqx.is_inexact_array))
-    return ExtremeSensitivity(ratio=ext.ratio, m=ext.m, result=ext.result, gap=ext.gap,
-                              near_tie=ok & (ext.gap < tie_rtol * jnp.abs(ext.ratio)), grad=_named(d))
+    out = dict(ratio=ext.ratio, m=ext.m, result=ext.result, gap=ext.gap,
+               near_tie=ok & (ext.gap < tie_rtol * jnp.abs(ext.ratio)))
+    out.update({f"d_{k}": v for k, v in _named(d).items()})
+    return out
 
 
-_extreme_sensitivity_jit = eqx.filter_jit(_extreme_sensitivity)
+def _extreme(scene, modes, method, search, tie_rtol, progress=None) -> dict:
+    m = check_modes(modes)
+    mp, act = _pad_modes(m)
+    return run("extreme_sensitivity", _extreme_job, canonical_scene(scene), mp, act, method, search,
+               jnp.asarray(tie_rtol, jnp.float64), progress=progress)
 
 
 def extreme_sensitivity(
@@ -187,16 +204,23 @@ def extreme_sensitivity(
     modes,
     *,
     method: AbstractImpedanceMethod = OuterRiccati(),
-    n_scan: int = 48,
-    eta_max: float = 20.0,
+    search: GrowthSearch | None = None,
     tie_rtol: float = 1e-3,
+    progress=None,
+    **settings,
 ) -> ExtremeSensitivity:
     """Extreme CGR over `modes` and its derivatives (all scene parameters), in one compiled call.
 
     The critical states of all modes come from `critical_modes`; the derivative is taken at m_cr
     by the implicit function theorem (module docstring). See `ExtremeSensitivity` for `near_tie`.
     """
-    return _extreme_sensitivity_jit(scene, jnp.atleast_1d(jnp.asarray(modes)), method, n_scan, eta_max, tie_rtol)
+    search = GrowthSearch() if search is None else search
+    if settings:
+        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    out = _extreme(scene, modes, method, search, tie_rtol, progress)
+    grad = {k[2:]: out[k] for k in out if k.startswith("d_")}
+    return ExtremeSensitivity(ratio=out["ratio"], m=out["m"], result=out["result"], gap=out["gap"],
+                              near_tie=out["near_tie"], grad=grad)
 
 
 class SensitivityMap(eqx.Module):
@@ -213,20 +237,6 @@ class SensitivityMap(eqx.Module):
     dratio_dJm: Float[Array, "nb nJ"]
 
 
-@eqx.filter_jit
-def _map(scene, modes, betas, Jms, method, n_scan, eta_max, tie_rtol, batch):
-    B, J = jnp.meshgrid(betas, Jms, indexing="ij")
-
-    def one(bj):
-        sc = eqx.tree_at(lambda s: (s.electric.beta, s.material.Jm), scene, (bj[0], bj[1]))
-        return _extreme_sensitivity(sc, modes, method, n_scan, eta_max, tie_rtol)
-
-    out = jax.lax.map(one, jnp.stack([B.ravel(), J.ravel()], -1), batch_size=batch)
-    out = jax.tree.map(lambda x: x.reshape(B.shape), out)
-    return SensitivityMap(beta=betas, Jm=Jms, ratio=out.ratio, m=out.m, result=out.result, gap=out.gap,
-                          near_tie=out.near_tie, dratio_dbeta=out.grad["beta"], dratio_dJm=out.grad["Jm"])
-
-
 def sensitivity_map(
     scene: Scene,
     modes,
@@ -234,28 +244,37 @@ def sensitivity_map(
     Jms,
     *,
     method: AbstractImpedanceMethod = OuterRiccati(),
-    n_scan: int = 48,
-    eta_max: float = 20.0,
+    search: GrowthSearch | None = None,
     tie_rtol: float = 1e-3,
-    batch: int | None = None,
+    progress=None,
+    **settings,
 ) -> SensitivityMap:
     """d(extreme CGR)/d(beta) and d(extreme CGR)/d(J_m) over the grid `betas` x `Jms`.
 
     `scene` fixes the other parameters; it must be electric (a `beta` to vary) with a Gent
-    material (a `J_m` to vary). Grid points are vmapped `batch` at a time (`jax.lax.map`; default
-    1 on CPU, where a vmapped adaptive solve waits for its slowest lane, all at once elsewhere).
+    material (a `J_m` to vary). Every grid point runs the program of `extreme_sensitivity`
+    (compiled once; new values never recompile).
     """
     if scene.electric is None:
         raise ValueError("sensitivity_map needs an electric scene (beta is varied): give V > 0 or electric=True")
     if not isinstance(scene.material, Gent):
         raise ValueError("sensitivity_map needs a Gent material (J_m is varied); got a neo-Hookean scene")
-    betas = jnp.atleast_1d(jnp.asarray(betas, jnp.float64))
-    Jms = jnp.atleast_1d(jnp.asarray(Jms, jnp.float64))
-    if not bool(jnp.all(betas >= 0)):
+    betas = np.atleast_1d(np.asarray(betas, np.float64))
+    Jms = np.atleast_1d(np.asarray(Jms, np.float64))
+    if not bool(np.all(betas >= 0)):
         raise ValueError(f"betas must be >= 0; got {betas}")
-    if not bool(jnp.all(Jms > 0)):
+    if not bool(np.all(Jms > 0)):
         raise ValueError(f"Jms must be > 0; got {Jms}")
-    if batch is None:
-        batch = 1 if jax.default_backend() == "cpu" else None
-    modes = jnp.atleast_1d(jnp.asarray(modes))
-    return _map(scene, modes, betas, Jms, method, n_scan, eta_max, tie_rtol, batch)
+    search = GrowthSearch() if search is None else search
+    if settings:
+        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    rows = []
+    for b in betas:
+        for J in Jms:
+            sc = eqx.tree_at(lambda s: (s.electric.beta, s.material.Jm), scene, (jnp.asarray(b), jnp.asarray(J)))
+            rows.append(_extreme(sc, modes, method, search, tie_rtol, progress if not rows else None))
+    shape = (betas.size, Jms.size)
+    grid = lambda k: jnp.asarray(np.array([np.asarray(r[k]) for r in rows]).reshape(shape))  # noqa: E731
+    return SensitivityMap(beta=jnp.asarray(betas), Jm=jnp.asarray(Jms), ratio=grid("ratio"), m=grid("m"),
+                          result=grid("result"), gap=grid("gap"), near_tie=grid("near_tie"),
+                          dratio_dbeta=grid("d_beta"), dratio_dJm=grid("d_Jm"))

@@ -4,78 +4,107 @@ The Stroh vector is Y = [U, V, r D_r; r S_rr, r S_rt, Xi] (Eq. 48, 52) and dY/dr
 blocks are assembled from the moduli of `_moduli` (never hand-typed), the base-state radial
 stress tau_rr and kappa = sqrt(m (m + 1)). q-bar is taken from Eq. A2,
 q = A0_1212 - A0_1221 - tau_rr; with moduli at the Eulerian D this is the Lagrange multiplier of
-the base state (NOTES.md). A mechanical scene uses the 4x4 system (U, V; r S_rr, r S_rt): the
-same formulas with the electric rows and columns absent.
+the base state. A mechanical scene uses the 4x4 system (U, V; r S_rr, r S_rt): the same
+formulas with the electric rows and columns absent (and Gamma0 = 0, which makes rho = T = 0).
 
-`kappa` may be an array: the matrices are then stacked over its shape (all modes share one set
-of moduli, which do not depend on m).
+Every entry of Eq. A1 is a constant, a constant times kappa or a constant times kappa^2, so
+
+    G(kappa) = C0 + kappa C1 + kappa^2 C2,
+
+with C0, C1, C2 independent of the mode. `stroh_coefficients` assembles (C0, C1, C2) once per
+radius (a few dozen scalar expressions placed into three small matrices),
+and `stroh_at` evaluates G for any array of kappa (all modes share the moduli).
 """
 
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
-__all__ = ["stroh_mechanical", "stroh_electroelastic", "stroh_blocks"]
+__all__ = ["stroh_coefficients", "stroh_at", "stroh_mechanical", "stroh_electroelastic", "stroh_blocks"]
+
+# (row, column, power of kappa) of every non-zero entry of Eq. A1 (6x6), in the order of
+# `_entries`' values. Indices: 0 U, 1 V, 2 r D_r | 3 r S_rr, 4 r S_rt, 5 Xi.
+_SLOTS = (
+    (0, 0, 0), (0, 1, 1),
+    (1, 0, 1), (1, 1, 0), (1, 4, 0), (1, 5, 1),
+    (2, 0, 2), (2, 1, 1), (2, 2, 0), (2, 4, 1), (2, 5, 2),
+    (3, 0, 2), (3, 0, 0), (3, 1, 1), (3, 2, 0), (3, 3, 0), (3, 4, 1), (3, 5, 2),
+    (4, 0, 1), (4, 1, 2), (4, 1, 0), (4, 2, 1), (4, 3, 1), (4, 4, 0), (4, 5, 1),
+    (5, 0, 0), (5, 1, 1), (5, 2, 0),
+)
+_MECH = (0, 1, 3, 4)  # rows/columns of the 4x4 mechanical system
 
 
-def _mech_coefficients(A0, tau):
+def _layout(index: tuple[int, ...]) -> list[list[list[int | None]]]:
+    """For each power p and entry (i, j) of the n x n matrix, the position in `_SLOTS` or None."""
+    where = {k: i for i, k in enumerate(index)}
+    n = len(index)
+    out = [[[None] * n for _ in range(n)] for _ in range(3)]
+    for e, (i, j, p) in enumerate(_SLOTS):
+        if i in where and j in where:
+            out[p][where[i]][where[j]] = e
+    return out
+
+
+_L6 = _layout(tuple(range(6)))
+_L4 = _layout(_MECH)
+
+
+def _entries(A0, G0, K0, tau):
+    """Values of the entries listed in `_SLOTS` (Eq. A1-A2)."""
     q = A0[0, 1, 0, 1] - A0[0, 1, 1, 0] - tau
     Lam = 2 * A0[0, 0, 0, 0] - 4 * A0[0, 0, 1, 1] + A0[1, 1, 1, 1] + A0[1, 1, 2, 2] + 3 * q
     Delta = 2 * A0[0, 0, 1, 1] - A0[0, 0, 0, 0] - A0[1, 1, 1, 1] - 2 * q
     Ups = A0[1, 1, 1, 1] - A0[1, 1, 2, 2] + q
-    return Lam, Delta, Ups
+    if G0 is None:  # mechanical scene: no electric unknowns, Gamma0 = 0
+        K22 = jnp.ones_like(tau)
+        rho = T = K11 = jnp.zeros_like(tau)
+        w, s = A0[0, 1, 0, 1], A0[1, 0, 1, 0]
+    else:
+        K22, K11 = K0[1, 1], K0[0, 0]
+        rho = G0[0, 1, 1] / K22
+        w = A0[0, 1, 0, 1] - G0[0, 1, 1] ** 2 / K22
+        s = A0[1, 0, 1, 0] - G0[0, 1, 1] ** 2 / K22
+        T = G0[1, 1, 0] - G0[0, 0, 0]
+    d = (w - tau) ** 2 / w
+    one = jnp.ones_like(tau)
+    return [
+        -2.0 * one, one,
+        (tau - w) / w, (w - tau) / w, 1.0 / w, rho / w,
+        -tau * rho / w, tau * rho / w, -one, -rho / w, -(rho**2) / w - 1.0 / K22,
+        s - d, 2 * Lam, d - s - Lam, 2 * T, one, (w - tau) / w, -tau * rho / w,
+        d - s - Lam, -Delta, -(Ups - s + d), -T, -one, (tau - 2 * w) / w, tau * rho / w,
+        -2 * T, T, -K11,
+    ]
 
 
-def _mat(rows, k):
-    """Stack a nested list of scalars/arrays broadcast to k's shape into (..., n, n)."""
-    rows = [jnp.stack([jnp.broadcast_to(e, k.shape) for e in row], axis=-1) for row in rows]
-    return jnp.stack(rows, axis=-2)
+def stroh_coefficients(A0, G0, K0, tau) -> Float[Array, "3 n n"]:
+    """(C0, C1, C2) with G(kappa) = C0 + kappa C1 + kappa^2 C2 (Eq. A1-A2); `G0 = K0 = None` for
+    a mechanical scene (4x4)."""
+    L = _L4 if G0 is None else _L6
+    v = _entries(A0, G0, K0, tau)
+    zero = jnp.zeros_like(v[0])
+    n = len(L[0])
+    flat = [zero if e is None else v[e] for p in range(3) for row in L[p] for e in row]
+    return jnp.stack(flat).reshape(3, n, n)
+
+
+def stroh_at(C: Float[Array, "3 n n"], kappa) -> Float[Array, "... n n"]:
+    """G(kappa) = C0 + kappa C1 + kappa^2 C2, stacked over the shape of `kappa`."""
+    k = jnp.asarray(kappa, jnp.float64)[..., None, None]
+    return C[0] + k * (C[1] + k * C[2])
 
 
 def stroh_mechanical(A0: Float[Array, "3 3 3 3"], tau, kappa) -> Float[Array, "... 4 4"]:
-    """4x4 Stroh matrix of a scene without electric field (Eq. A1 without row/column 3)."""
-    k = jnp.asarray(kappa, jnp.float64)
-    w = A0[0, 1, 0, 1]
-    s = A0[1, 0, 1, 0]
-    Lam, Delta, Ups = _mech_coefficients(A0, tau)
-    d = (w - tau) ** 2 / w
-    one, zero = jnp.ones(()), jnp.zeros(())
-    return _mat(
-        [
-            [-2.0 * one, k, zero, zero],
-            [(tau - w) * k / w, (w - tau) / w, zero, 1.0 / w],
-            [(s - d) * k**2 + 2 * Lam, (d - s - Lam) * k, one, (w - tau) * k / w],
-            [(d - s - Lam) * k, -(k**2 * Delta + Ups - s + d), -k, (tau - 2 * w) / w],
-        ],
-        k,
-    )
+    """4x4 Stroh matrix of a scene without electric field (Eq. A1 without rows/columns 3, 6)."""
+    return stroh_at(stroh_coefficients(A0, None, None, tau), kappa)
 
 
 def stroh_electroelastic(A0, G0, K0, tau, kappa) -> Float[Array, "... 6 6"]:
     """6x6 Stroh matrix (Eq. A1, A2)."""
-    k = jnp.asarray(kappa, jnp.float64)
-    K22 = K0[1, 1]
-    rho = G0[0, 1, 1] / K22
-    w = A0[0, 1, 0, 1] - G0[0, 1, 1] ** 2 / K22
-    s = A0[1, 0, 1, 0] - G0[0, 1, 1] ** 2 / K22
-    Lam, Delta, Ups = _mech_coefficients(A0, tau)
-    T = G0[1, 1, 0] - G0[0, 0, 0]
-    d = (w - tau) ** 2 / w
-    one, z = jnp.ones(()), jnp.zeros(())
-    return _mat(
-        [
-            # G11 | G12
-            [-2.0 * one, k, z, z, z, z],
-            [(tau - w) * k / w, (w - tau) / w, z, z, 1.0 / w, rho * k / w],
-            [-tau * rho * k**2 / w, tau * rho * k / w, -one, z, -rho * k / w, (-(rho**2) / w - 1.0 / K22) * k**2],
-            # G21 | G22
-            [(s - d) * k**2 + 2 * Lam, (d - s - Lam) * k, 2 * T, one, (w - tau) * k / w, -tau * rho * k**2 / w],
-            [(d - s - Lam) * k, -(k**2 * Delta + Ups - s + d), -k * T, -k, (tau - 2 * w) / w, tau * k * rho / w],
-            [-2 * T, k * T, -K0[0, 0], z, z, z],
-        ],
-        k,
-    )
+    return stroh_at(stroh_coefficients(A0, G0, K0, tau), kappa)
 
 
 def stroh_blocks(G):

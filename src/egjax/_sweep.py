@@ -35,8 +35,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._critical import critical_modes, extreme
+from ._api import solve_points as api_solve_points
 from ._impedance import AbstractImpedanceMethod
+from ._search import GrowthSearch
 from ._results import STATUS_NAMES
 from ._scene import make_scene
 
@@ -244,31 +245,6 @@ def _with(template, x):
     return sc
 
 
-@eqx.filter_jit
-def _chunk_solve(template, X, modes, method, n_scan, eta_max, rtol, mesh, batch):
-    def one(x):
-        sc = _with(template, x)
-        c = critical_modes(sc, modes, method=method, n_scan=n_scan, eta_max=eta_max, rtol=rtol)
-        e = extreme(sc, c, modes)
-        return dict(ratio=c.ratio, eta=c.eta, gamma=c.gamma, lambda_i=c.lam_i, lambda_o=c.lam_o, status=c.result,
-                    extreme_ratio=e.ratio, m_cr=e.m, extreme_status=e.result, gap=e.gap)
-
-    def local(Xl):
-        return jax.lax.map(one, Xl, batch_size=batch)
-
-    if mesh is None:
-        return local(X)
-    # One lane per device: the device axis is vmapped and sharded, each device maps over its own
-    # points. (jax.shard_map would be the direct route, but the closure conversion inside
-    # Optimistix/Lineax rejects its manual-axis types in this JAX version.)
-    nd = mesh.devices.size
-    spec = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("points"))
-    Xd = jax.lax.with_sharding_constraint(X.reshape(nd, -1, X.shape[-1]), spec)
-    out = jax.vmap(local)(Xd)
-    out = jax.tree.map(lambda a: jax.lax.with_sharding_constraint(a, spec), out)
-    return jax.tree.map(lambda a: a.reshape(-1, *a.shape[2:]), out)
-
-
 def plan_chunks(points: Sequence[Mapping], chunk: int) -> list[tuple[int, tuple, list[int]]]:
     """(group, structure, point indices) per chunk; groups in order of first appearance."""
     groups: dict[tuple, list[int]] = {}
@@ -280,6 +256,16 @@ def plan_chunks(points: Sequence[Mapping], chunk: int) -> list[tuple[int, tuple,
 
 def make_method(solver: Mapping) -> AbstractImpedanceMethod:
     return _methods()[solver["method"]](rtol=solver["rtol"])
+
+
+def make_search(solver: Mapping) -> GrowthSearch:
+    """The growth-path search of a solver table: the root is refined to min(rtol, 1e-9)/10."""
+    return GrowthSearch(n_scan=solver["n_scan"], eta_max=solver["eta_max"], rtol=min(solver["rtol"], 1e-9) / 10.0)
+
+
+def _scene_of(template, p: Mapping):
+    x = np.array([p[v] if not (v == "Jm" and math.isinf(p[v])) else 1.0 for v in VARYING])
+    return _with(template, jnp.asarray(x))
 
 
 def solve_points(
@@ -296,36 +282,33 @@ def solve_points(
 ):
     """Solve a list of points (dicts with every scene name) for `modes`, chunk by chunk.
 
-    Without `save`, returns (per-mode dict of arrays (n, M), per-point dict of arrays (n,));
-    with it, each chunk's results go to `save(k, indices, out)` and chunks with `skip(k)` true
-    are not computed (the resumable sweep). Returns the method used as the first element then.
+    Every point of one structure runs the same compiled program (`_api.solve_points`): one point
+    at a time on one CPU device; with several devices, `len(devices)` points at a time, vmapped
+    and sharded over the devices. Without `save`, returns (per-mode dict of arrays (n, M),
+    per-point dict of arrays (n,)); with it, each chunk's results go to `save(k, indices, out)`
+    and chunks with `skip(k)` true are not computed (the resumable sweep), and the method used is
+    returned.
     """
     solver = dict(DEFAULT_SOLVER, **(solver or {}))
     jobs = plan_chunks(points, solver["chunk"])
-    modes_j = jnp.asarray(sorted(modes))
+    modes_s = sorted(modes)
     devices = list(jax.devices() if devices is None else devices)
-    nd = len(devices)
-    mesh = jax.sharding.Mesh(np.array(devices), ("points",)) if nd > 1 else None
-    batch = 1 if devices[0].platform == "cpu" else None
-    method = make_method(solver)
-    rtol = min(solver["rtol"], 1e-9) / 10.0
-    width = -(-solver["chunk"] // nd) * nd  # every chunk is padded to this many points: one compile per group
+    method, search = make_method(solver), make_search(solver)
     from tqdm.auto import tqdm
 
     done = sum(bool(skip(k)) for k in range(len(jobs))) if skip else 0
     collected = {}
     bar = tqdm(total=len(jobs), initial=done, desc=desc, unit="chunk", disable=not progress, file=sys.stderr)
+    say = (lambda msg: bar.write(f"egjax: {msg}", file=sys.stderr)) if progress else None
     for k, (g, key, idx) in enumerate(jobs):
         if skip is not None and skip(k):
             continue
-        X = np.array([[points[i][v] if not (v == "Jm" and math.isinf(points[i][v])) else 1.0 for v in VARYING]
-                      for i in idx])
-        X = np.concatenate([X, np.repeat(X[-1:], width - len(idx), 0)])
-        Xj = jnp.asarray(X)
-        if mesh is not None:
-            Xj = jax.device_put(Xj, jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("points")))
-        out = _chunk_solve(_template(key), Xj, modes_j, method, solver["n_scan"], solver["eta_max"], rtol, mesh, batch)
-        out = {n: np.asarray(v)[: len(idx)] for n, v in out.items()}
+        template = _template(key)
+        scenes = [_scene_of(template, points[i]) for i in idx]
+        res = api_solve_points(scenes, modes_s, method=method, search=search, progress=say,
+                               batch=1 if len(devices) == 1 else len(devices),
+                               devices=devices if len(devices) > 1 else None)
+        out = {f: res[_API_NAME[f]] for f in FIELDS + EXTREME}
         if save is not None:
             save(k, idx, out)
         else:
@@ -337,7 +320,7 @@ def solve_points(
     bar.close()
     if save is not None:
         return method
-    n, M = len(points), modes_j.shape[0]
+    n, M = len(points), len(modes_s)
     per_mode = {f: np.full((n, M), np.nan) for f in FIELDS}
     per_point = {f: np.full((n,), np.nan) for f in EXTREME}
     for idx, out in collected.values():
@@ -346,6 +329,10 @@ def solve_points(
         for f in EXTREME:
             per_point[f][idx] = out[f]
     return per_mode, per_point
+
+
+_API_NAME = dict(ratio="ratio", eta="eta", gamma="gamma", lambda_i="lam_i", lambda_o="lam_o", status="result",
+                 extreme_ratio="extreme_ratio", m_cr="extreme_m", extreme_status="extreme_result", gap="extreme_gap")
 
 
 def _atomic_save(path: str, **arrays) -> None:

@@ -76,14 +76,15 @@ def _setup_jax():
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    cache = os.environ.get("EGJAX_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "egjax", "xla"))
-    if not cache:  # EGJAX_CACHE="" switches the persistent compilation cache off (the tests do)
-        return
-    try:
-        jax.config.update("jax_compilation_cache_dir", cache)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
-    except Exception:  # pragma: no cover - cache is an optimisation only
-        pass
+
+
+def _progress(args):
+    """A progress callback printing on stderr (stdout stays clean for --json); None with --quiet."""
+    if getattr(args, "quiet", False):
+        return None
+    from ._programs import say
+
+    return say
 
 
 def _scene_flags(p, *, growth: bool):
@@ -95,6 +96,7 @@ def _scene_flags(p, *, growth: bool):
     p.add_argument("--convention", default="consistent", choices=["consistent", "paper"],
                    help="consistent model (default) or the paper as published (NOTES.md)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
 
 
 def _make(args, V, Gv=0.5):
@@ -115,86 +117,101 @@ def _f(x):
 
 
 # ----------------------------------------------------------------------------------------- base
+def _base_job(scene, gamma, eta, R):
+    from ._base_state import base_state, profile
+
+    st = base_state(scene, gamma, eta)
+    prof = profile(scene, st, R=R)
+    return dict(lam_i=st.lam_i, lam_o=st.lam_o, V=scene.V, result=st.result, **prof)
+
+
+def _stretch_job(scene, lam_i, gamma, eta, R):
+    from ._base_state import base_state_for_stretch, profile
+
+    V, st = base_state_for_stretch(scene, lam_i, gamma, eta)
+    sc = eqx_tree_at_V(scene, V)
+    prof = profile(sc, st, R=R)
+    return dict(lam_i=st.lam_i, lam_o=st.lam_o, V=V, result=st.result, **prof)
+
+
+def eqx_tree_at_V(scene, V):
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    return eqx.tree_at(lambda s: s.V, scene, jnp.where(jnp.isfinite(V), V, 0.0))
+
+
 def cmd_base(args) -> int:
     gamma, eta = _num("gamma", args.gamma), _num("eta", args.eta)
     V = _num("V", args.V)
+    if args.points < 2:
+        raise InputError(f"--points must be an integer >= 2; got {args.points}")
     _setup_jax()
     import jax.numpy as jnp
 
-    from . import base_state, profile, status_name, voltage_for_stretch
-    from ._base_state import BaseState, _field_constant
+    from . import status_name
+    from ._api import canonical_scene
+    from ._programs import run
 
-    scene = _make(args, V)
+    R = jnp.linspace(1.0, _num("Ro", args.Ro), args.points)
+    t0 = time.perf_counter()
     if args.lambda_i is not None:
-        import equinox as eqx
-
-        lam_i = jnp.asarray(_num("lambda-i", args.lambda_i))
-        g, e = jnp.asarray(gamma), jnp.asarray(eta)
-        electric = _make(args, 1.0)  # V = 1 keeps the coupling; V is replaced below
-        if electric.electric is None:  # pragma: no cover - _make with V = 1 is always electric
-            raise InputError("--lambda-i needs an electric scene")
-        Vout = float(voltage_for_stretch(electric, lam_i, g, e))
-        status = "ok" if math.isfinite(Vout) else "no_equilibrium"
-        sc = eqx.tree_at(lambda s: s.V, electric, jnp.asarray(Vout if status == "ok" else 0.0))
-        P = float(scene.P)
-        c = _field_constant(sc, lam_i, g, e)
-        r_o = jnp.cbrt(lam_i**3 + gamma * eta**2 * (sc.Ro**3 - 1.0))
-        st = BaseState(lam_i=lam_i, lam_o=r_o / sc.Ro, gamma=g, eta=e, c=c, locking=jnp.asarray(0.0),
-                       result=jnp.asarray(0))
+        scene = canonical_scene(_make(args, 1.0))  # V = 1 keeps the coupling; the voltage is solved for
+        out = run("base_for_stretch", _stretch_job, scene, jnp.asarray(_num("lambda-i", args.lambda_i)),
+                  jnp.asarray(gamma), jnp.asarray(eta), R, progress=_progress(args))
     else:
-        st = base_state(scene, gamma, eta)
-        sc, P, Vout, status = scene, float(scene.P), V, status_name(st.result)
-    prof = profile(sc, st, n=args.points) if status == "ok" else None
-    out = {
-        "lambda_i": _f(st.lam_i), "lambda_o": _f(st.lam_o), "Pbar": P, "Vbar": _f(Vout),
+        scene = canonical_scene(_make(args, V))
+        out = run("base", _base_job, scene, jnp.asarray(gamma), jnp.asarray(eta), R, progress=_progress(args))
+    status = status_name(out["result"])
+    ok = status == "ok"
+    Jm = _num("Jm", args.Jm)
+    res = {
+        "lambda_i": _f(out["lam_i"]), "lambda_o": _f(out["lam_o"]), "Pbar": _num("P", args.P), "Vbar": _f(out["V"]),
         "gamma": gamma, "eta": eta, "status": status, "convention": args.convention,
-        "material": "neo-Hookean" if math.isinf(_num("Jm", args.Jm)) else f"Gent(Jm={_num('Jm', args.Jm)})",
-        "profile": None if prof is None else {k: [float(v) for v in np.asarray(prof[k])]
-                                              for k in ("R", "lambda", "tau_rr", "tau_tt", "D_R")},
+        "material": "neo-Hookean" if math.isinf(Jm) else f"Gent(Jm={Jm})",
+        "profile": None if not ok else {k: [float(v) for v in np.asarray(out[k])]
+                                        for k in ("R", "lambda", "tau_rr", "tau_tt", "D_R")},
+        "seconds": time.perf_counter() - t0,
     }
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(res))
     else:
-        print(f"base state  ({out['material']}, {args.convention} convention, gamma={gamma:g}, eta={eta:g}, "
-              f"Ro={float(sc.Ro):g})")
+        print(f"base state  ({res['material']}, {args.convention} convention, gamma={gamma:g}, eta={eta:g}, "
+              f"Ro={_num('Ro', args.Ro):g})")
         print(f"  status    {status}")
         for k in ("lambda_i", "lambda_o", "Pbar", "Vbar"):
-            v = out[k]
+            v = res[k]
             print(f"  {k:<9} {'nan' if v is None else f'{v:.10g}'}")
-        if prof is not None:
+        if ok:
             print(f"  {'R':>8} {'lambda':>12} {'tau_rr':>13} {'tau_tt':>13} {'D_R':>12}")
-            P_ = out["profile"]
+            P_ = res["profile"]
             for i in range(len(P_["R"])):
                 print(f"  {P_['R'][i]:8.4f} {P_['lambda'][i]:12.8f} {P_['tau_rr'][i]:13.6e} {P_['tau_tt'][i]:13.6e} "
                       f"{P_['D_R'][i]:12.6e}")
-    return 0 if status == "ok" else 1
+    return 0 if ok else 1
 
 
 # ------------------------------------------------------------------------------------------ cgr
-def run_cgr(scene, modes, voltages, *, rtol, eta_max):
-    """Compile, run and time the batched critical-ratio solve; returns (solution, stats)."""
+def run_cgr(scene, modes, voltages, *, rtol, eta_max, progress=None):
+    """The batched critical-ratio solve of `egjax cgr` / `egjax demo`; returns (solution, stats).
+
+    The Riccati equation at `rtol`, the root refined to min(rtol, 1e-9)/10, through the public
+    `critical_ratios` (one cached program per scene structure: `_programs.py`)."""
     import jax
-    import jax.numpy as jnp
 
-    from ._api import _solve
-    from ._impedance import OuterRiccati
+    from . import GrowthSearch, OuterRiccati, critical_ratios
+    from ._programs import stats as program_stats
 
-    method = OuterRiccati(rtol=rtol)
-    m = jnp.asarray(modes)
-    Vs = jnp.asarray(voltages, jnp.float64)
-    batch = 1 if jax.default_backend() == "cpu" else None
-    args = (scene, m, Vs, method, 48, eta_max, 4, min(rtol, 1e-9) / 10, batch)
     t0 = time.perf_counter()
-    compiled = _solve.lower(*args).compile()
-    t1 = time.perf_counter()
-    sol = jax.block_until_ready(compiled(*args))
-    t2 = time.perf_counter()
-    stats = {
-        "compile_s": t1 - t0, "run_s": t2 - t1,
-        "riccati_solves": int(np.sum(np.asarray(sol.critical.stats["riccati_solves"]))),
-        "diffrax_steps": int(np.sum(np.asarray(sol.critical.stats["diffrax_steps"]))),
-        "device": str(jax.devices()[0]),
-    }
+    search = GrowthSearch(eta_max=eta_max, rtol=min(rtol, 1e-9) / 10)
+    sol = critical_ratios(scene, modes, list(voltages), method=OuterRiccati(rtol=rtol), search=search, progress=progress)
+    info = program_stats("critical")
+    build = next(iter(info.values()), {})
+    stats = dict(sol.stats)
+    stats.update({"compile_s": build.get("compile_s", 0.0) + build.get("trace_s", 0.0),
+                  "trace_s": build.get("trace_s", 0.0), "program": build.get("source", ""),
+                  "seconds": time.perf_counter() - t0, "device": str(jax.devices()[0])})
+    stats["run_s"] = stats["seconds"] - stats["compile_s"]
     return sol, stats
 
 
@@ -225,7 +242,7 @@ def cmd_cgr(args) -> int:
     if len(Vs) > 1 or any(v != 0 for v in Vs):
         if scene.electric is None:
             scene = _make(args, 1.0, Gv)
-    sol, stats = run_cgr(scene, modes, Vs, rtol=rtol, eta_max=eta_max)
+    sol, stats = run_cgr(scene, modes, Vs, rtol=rtol, eta_max=eta_max, progress=_progress(args))
     results = _cgr_json(sol, modes)
     if args.json:
         print(json.dumps({"results": results, "stats": stats, "convention": args.convention, "Gv": Gv}))
@@ -240,8 +257,8 @@ def cmd_cgr(args) -> int:
             ex = r["extreme"]
             ext = f"{ex['ratio']:.10f} at m = {ex['m']}" if ex["status"] == "ok" else ex["status"]
             print(f"  extreme CGR: {ext}")
-        print(f"compile {stats['compile_s']:.1f} s, run {stats['run_s']:.2f} s, "
-              f"{stats['riccati_solves']} Riccati mode-solves")
+        print(f"{stats['seconds']:.2f} s ({stats['program']} program: compile {stats['compile_s']:.1f} s), "
+              f"{stats['riccati_solves']} Riccati solves ({stats['mode_solves']} mode evaluations)")
     # Physics outcomes (no_bifurcation, no_equilibrium, gent_locking) are results; a method failure
     # (a pole, a failed refinement, ...) means the computation did not answer: exit 1.
     from ._results import METHOD_FAILURES
@@ -281,7 +298,7 @@ def cmd_sensitivity_map(args, Gv, V, kw) -> int:
 
     scene = make_scene(electric=True, **kw)
     t0 = time.perf_counter()
-    smap = sensitivity_map(scene, jnp.asarray(modes), betas, Jms)
+    smap = sensitivity_map(scene, jnp.asarray(modes), betas, Jms, progress=_progress(args))
     seconds = time.perf_counter() - t0
     pts = []
     for i, b in enumerate(betas):
@@ -325,7 +342,7 @@ def cmd_sensitivity(args) -> int:
     from . import sensitivity, status_name
 
     t0 = time.perf_counter()
-    out = sensitivity(m[0], **kw)
+    out = sensitivity(m[0], progress=_progress(args), **kw)
     status = status_name(out["status"])
     grad = {k: _f(v) for k, v in out["grad"].items()}
     res = {"ratio": _f(out["ratio"]), "status": status, "m": m[0], "grad": grad, "convention": args.convention,
@@ -387,26 +404,27 @@ PAPER_TABLE = [  # Section 5.2 after Eq. 64; Vbar = 0.9 for Gv = 0.9 (NOTES.md: 
 
 
 def cmd_demo(args) -> int:
+    t_start = time.perf_counter()
     _setup_jax()
-    from . import make_scene, status_name
+    from . import GrowthSearch, OuterRiccati, make_scene, status_name
+    from ._api import solve_point
 
     modes = _modes(args.modes)
     say = (lambda *a, **k: None) if args.json else print
+    progress = _progress(args)
     say("Section 5.2 of the paper: Ro = 1.1, Pbar = -0.001, J_m = 20, beta = 0.1, alpha = 0, "
         f"modes {modes[0]}-{modes[-1]}")
     say(f"{'Gv':>5} {'Vbar':>5} {'printed':>9} {'m':>3} | {'paper convention':>16} {'m':>3} | "
         f"consistent model (eta <= {args.eta_max:g})")
+    method, search = OuterRiccati(rtol=1e-10), GrowthSearch(eta_max=args.eta_max, rtol=1e-11)
     table = []
-    total = 0.0
     worst = 0.0
     for Gv, V, cgr, mcr in PAPER_TABLE:
         row = []
         for conv in ("paper", "consistent"):
             sc = make_scene(Ro=1.1, P=-0.001, V=V, Gv=Gv, Jm=20.0, beta=0.1, alpha=0.0, convention=conv)
-            sol, st = run_cgr(sc, modes, [V], rtol=1e-10, eta_max=args.eta_max)
-            total += st["compile_s"] + st["run_s"]
-            e = sol.extreme
-            row.append((float(e.ratio[0]), int(e.m[0]), status_name(e.result[0])))
+            out = solve_point(sc, modes, method=method, search=search, progress=progress)
+            row.append((float(out["extreme_ratio"]), int(out["extreme_m"]), status_name(out["extreme_result"])))
         (rp, mp, sp), (rc, mc, scs) = row
         worst = max(worst, abs(rp - cgr) / cgr)
         cons = f"{rc:.10f} (m = {mc})" if scs == "ok" else scs
@@ -414,9 +432,44 @@ def cmd_demo(args) -> int:
         table.append({"Gv": Gv, "V": V, "printed": cgr, "printed_m": mcr,
                       "paper": {"ratio": _f(rp), "m": mp, "status": sp},
                       "consistent": {"ratio": _f(rc), "m": mc if scs == "ok" else None, "status": scs}})
-    say(f"max relative deviation from the printed values: {worst:.2e} (printed to 5 digits); {total:.0f} s")
+    total = time.perf_counter() - t_start
+    say(f"max relative deviation from the printed values: {worst:.2e} (printed to 5 digits); {total:.1f} s")
     if args.json:
         print(json.dumps({"table": table, "max_relative_deviation": worst, "seconds": total}))
+    return 0
+
+
+# --------------------------------------------------------------------------------------- warmup
+def cmd_warmup(args) -> int:
+    """Compile (or load) the programs of the common scene structures into the cache."""
+    t0 = time.perf_counter()
+    _setup_jax()
+    from . import GrowthSearch, OuterRiccati, make_scene
+    from ._api import solve_point
+    from ._programs import cache_dir, stats
+
+    if cache_dir() is None:
+        raise InputError("EGJAX_CACHE is empty: there is no cache to warm")
+    progress = _progress(args)
+    modes = _modes(args.modes)
+    method, search = OuterRiccati(rtol=1e-10), GrowthSearch(rtol=1e-11)
+    kinds = []
+    for conv in ("paper", "consistent"):
+        for Jm in (20.0, None):
+            for V in (0.1, 0.0):
+                if conv == "paper" and V == 0.0:
+                    continue  # without a field the two conventions are one model
+                sc = make_scene(Ro=1.1, P=-0.001, V=V, Gv=0.5, Jm=Jm, beta=0.1, convention=conv)
+                solve_point(sc, modes, method=method, search=search, progress=progress)
+                kinds.append(f"{conv}/{'neo-Hookean' if Jm is None else 'Gent'}/{'electric' if V else 'mechanical'}")
+    info = stats("critical")
+    out = {"cache": str(cache_dir()), "structures": kinds, "programs": len(info),
+           "seconds": time.perf_counter() - t0}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"warmed {len(kinds)} scene structures ({', '.join(kinds)}) for modes up to {len(modes)} "
+              f"in {out['seconds']:.1f} s; cache {out['cache']}")
     return 0
 
 
@@ -505,7 +558,15 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--modes", default="2-12", help="modes searched")
     d.add_argument("--eta-max", dest="eta_max", type=float, default=20.0, help="end of the growth path")
     d.add_argument("--json", action="store_true", help="machine-readable output")
+    d.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
     d.set_defaults(func=cmd_demo)
+
+    u = sub.add_parser("warmup", help="compile the programs of the common scene structures into the cache "
+                       "(~/.cache/egjax or $EGJAX_CACHE), e.g. once per cluster node before sweeps")
+    u.add_argument("--modes", default="2-20", help="mode range whose bucket is compiled (default 2-20)")
+    u.add_argument("--json", action="store_true", help="machine-readable output")
+    u.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
+    u.set_defaults(func=cmd_warmup)
 
     f = sub.add_parser("figures", help="regenerate the paper's figures (base state, perturbation, mode shapes) as PNG",
                        description="Base-state figures (Fig. P&V, Cauchy), Fig. Perturbation-1..4 and critical mode "

@@ -1,0 +1,198 @@
+"""Compiled programs: one per job, scene structure and shape bucket, reused across commands,
+calls and processes.
+
+A user times egjax from pressing enter to the answer, so compilation counts. Three layers keep
+it off the critical path:
+
+1. **In memory.** A program is keyed by its name, the tree structure of its arguments (the
+   scene's structure: material, electric coupling or none, convention; the method and search
+   settings that are compile-time constants) and the shapes of the array leaves. Every number
+   (P, V, J_m, tolerances, ...) is an array leaf, so new values never recompile, and the mode
+   axis is padded to a few bucket sizes (`mode_bucket`) so that different mode ranges share a
+   program.
+2. **Exported programs on disk.** On first use the program is traced once and saved with
+   `jax.export` (StableHLO, `<cache>/programs/`); a later process deserializes it instead of
+   tracing the Python code again (tracing a solver program takes seconds).
+3. **XLA's persistent compilation cache** (`<cache>/xla/`) holds the compiled executables, so
+   a later process loads instead of compiling.
+
+The cache directory is `$EGJAX_CACHE`, default `~/.cache/egjax`; `EGJAX_CACHE=""` switches
+layers 2 and 3 off. Keys include the egjax, JAX and jaxlib versions, a hash of egjax's source
+files and the backend, so an upgrade or an edit never loads a stale program. `egjax warmup`
+fills the cache for the common structures (useful on clusters before a sweep).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pathlib
+import sys
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = ["cache_dir", "mode_bucket", "run", "stats", "TRACES"]
+
+# name -> number of times the Python function of that program was traced (tests read this)
+TRACES: dict[str, int] = {}
+_MEMO: dict[str, Any] = {}
+_LOCK = threading.Lock()
+_STATE = {"configured": False}
+BUCKETS = (4, 24, 64, 128, 256, 512, 1024)
+
+
+def mode_bucket(n: int) -> int:
+    """Padded length of a mode axis of n modes (a few sizes, so programs are shared)."""
+    for b in BUCKETS:
+        if n <= b:
+            return b
+    return int(2 ** np.ceil(np.log2(n)))
+
+
+def cache_dir() -> pathlib.Path | None:
+    """The cache directory (`$EGJAX_CACHE`, default `~/.cache/egjax`), or None when disabled."""
+    d = os.environ.get("EGJAX_CACHE")
+    if d is None:
+        d = os.path.join(os.path.expanduser("~"), ".cache", "egjax")
+    return pathlib.Path(d) if d else None
+
+
+def _configure() -> None:
+    """Point JAX's persistent compilation cache at `<cache>/xla` unless the user set one."""
+    if _STATE["configured"]:
+        return
+    _STATE["configured"] = True
+    d = cache_dir()
+    if d is None or jax.config.jax_compilation_cache_dir:
+        return
+    (d / "xla").mkdir(parents=True, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", str(d / "xla"))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+def _source_hash() -> str:
+    if "source" not in _STATE:
+        h = hashlib.sha256()
+        for p in sorted(pathlib.Path(__file__).parent.glob("*.py")):
+            h.update(p.read_bytes())
+        _STATE["source"] = h.hexdigest()[:16]
+    return _STATE["source"]
+
+
+def _versions() -> str:
+    if "versions" not in _STATE:
+        from importlib.metadata import version
+
+        _STATE["versions"] = ",".join(f"{p}={version(p)}" for p in
+                                      ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax"))
+    return _STATE["versions"]
+
+
+def _canonical(x):
+    """Array leaves with fixed dtypes (no weak types), so values never change the program."""
+    if isinstance(x, (bool, np.bool_)):
+        return jnp.asarray(x, bool)
+    if isinstance(x, (int, np.integer)):
+        return jnp.asarray(x, jnp.int32)
+    if isinstance(x, (float, np.floating)):
+        return jnp.asarray(x, jnp.float64)
+    if isinstance(x, (jax.Array, np.ndarray)):
+        dt = x.dtype
+        if jnp.issubdtype(dt, jnp.floating):
+            return jnp.asarray(x, jnp.float64)
+        if jnp.issubdtype(dt, jnp.integer):
+            return jnp.asarray(x, jnp.int32)
+        return jnp.asarray(x)
+    return x
+
+
+class _Program:
+    def __init__(self, name, fn, treedef, specs, key):
+        self.name, self.fn, self.treedef, self.specs, self.key = name, fn, treedef, specs, key
+        self.compiled = None
+        self.info: dict[str, Any] = {}
+
+    def _flat(self, *leaves):
+        TRACES[self.name] = TRACES.get(self.name, 0) + 1
+        return self.fn(*jax.tree.unflatten(self.treedef, leaves))
+
+    def build(self, progress: Callable[[str], None] | None):
+        t0 = time.perf_counter()
+        d = cache_dir()
+        path = None if d is None else d / "programs" / f"{self.name}-{self.key}.exported"
+        exported = None
+        if path is not None and path.exists():
+            try:
+                exported = jax.export.deserialize(bytearray(path.read_bytes()))
+                self.info["source"] = "disk"
+            except Exception:  # a damaged or foreign file: trace again
+                exported = None
+        if exported is None:
+            if progress:
+                progress(f"tracing {self.name}")
+            if path is not None:
+                try:
+                    exported = jax.export.export(jax.jit(self._flat))(*self.specs)
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    tmp = path.with_suffix(f".tmp{os.getpid()}")
+                    tmp.write_bytes(exported.serialize())
+                    os.replace(tmp, path)
+                except Exception:  # not exportable here: compile in memory only
+                    exported = None
+            self.info["source"] = "traced"
+        t1 = time.perf_counter()
+        if progress:
+            progress(f"compiling {self.name}" if self.info["source"] == "traced" else f"loading {self.name}")
+        target = jax.jit(exported.call) if exported is not None else jax.jit(self._flat)
+        self.compiled = target.lower(*self.specs).compile()
+        t2 = time.perf_counter()
+        self.info.update(trace_s=t1 - t0, compile_s=t2 - t1)
+
+
+def run(name: str, fn: Callable, *args, progress: Callable[[str], None] | None = None,
+        in_memory: bool = False) -> dict:
+    """Run `fn(*args)` (a pure function returning a dict of arrays) as a cached compiled program.
+
+    Every leaf of `args` becomes an array argument; the tree structure (which holds the static
+    fields of scenes, methods and searches) and the leaf shapes select the program.
+    `in_memory=True` (sharded arguments) uses `jax.jit` only: no export, placement as given."""
+    _configure()
+    leaves, treedef = jax.tree.flatten(args)
+    leaves = [x if in_memory and isinstance(x, jax.Array) else _canonical(x) for x in leaves]
+    specs = tuple(jax.ShapeDtypeStruct(np.shape(x), x.dtype) for x in leaves)
+    ident = "|".join([name, str(treedef), repr([(s.shape, str(s.dtype)) for s in specs]), _versions(),
+                      _source_hash(), jax.default_backend(), str(jax.config.jax_enable_x64), str(in_memory)])
+    key = hashlib.sha256(ident.encode()).hexdigest()[:20]
+    with _LOCK:
+        prog = _MEMO.get(key)
+        if prog is None:
+            prog = _MEMO[key] = _Program(name, fn, treedef, specs, key)
+        if in_memory:
+            if prog.compiled is None:
+                prog.compiled = jax.jit(prog._flat)
+                prog.info["source"] = "jit"
+        elif prog.compiled is None:
+            prog.build(progress)
+    t0 = time.perf_counter()
+    out = prog.compiled(*leaves)
+    out = jax.block_until_ready(out)
+    prog.info["run_s"] = time.perf_counter() - t0
+    return out
+
+
+def stats(name: str | None = None) -> dict:
+    """Build information of the programs used in this process (trace/compile seconds, source)."""
+    return {p.name: dict(p.info) for p in _MEMO.values() if name is None or p.name == name}
+
+
+def say(msg: str) -> None:
+    """Progress line on stderr (stdout stays clean for --json)."""
+    sys.stderr.write(f"egjax: {msg}\n")
+    sys.stderr.flush()

@@ -1,0 +1,267 @@
+"""The growth-path search for the first critical eta of every mode (Section 5.1, Eq. 59).
+
+Path: eta > 1, gamma = (eta - 1)/Gv + 1. The ratio rho = eta/gamma runs monotonically from 1
+(eta = 1) towards Gv (eta -> infinity) and inverts as eta = rho (1 - Gv)/(rho - Gv); the scan
+grid is uniform in rho from 1 to rho(eta_max).
+
+The search is one loop with **one** base-state solve and **one** bifurcation-residual evaluation
+(one Riccati ODE solve) per iteration; each iteration is one of
+
+1. *ramp* (`ramp` steps): the loads (P, V) ramped from zero at gamma = eta = 1; base state only;
+2. *scan* (grid point k): the base state by continuation from the previous grid point (Newton
+   from lambda_i scaled by eta: at zero voltage the state depends on gamma/eta only), then the
+   residual of every mode not yet resolved, all modes in one ODE at the loose `scan_rtol` (only
+   signs are used). A mode is resolved at its first sign change between two valid points (a
+   bracket) or at its first invalid point (a Riccati blow-up, a failed ODE, or the end of the
+   base-state branch), so a root is never reported past a point where the method could not
+   look; unresolved modes at the end of the grid have `no_bifurcation`;
+3. *refine* (mode by mode): Chandrupatla's bracketing method (an Optimistix root finder,
+   `_rootfind.py`) at the method's tight `rtol`, each trial point one base-state Newton solve
+   (started from the linear interpolation of lambda_i across the bracket) and one single-mode
+   Riccati solve. A root is accepted only if |residual| dropped below `pole_factor` times its
+   size at the bracket ends: a sign change through a pole of the residual keeps it large, and is
+   reported `root_failed`.
+
+Why one loop rather than a scan followed by a vmapped `optimistix.root_find` per mode: the
+compiled program then holds one copy of the base-state solve and of the ODE solve instead of
+two, which halves its compile time (the time a user waits on a cold start; measured in
+`benchmarks/README.md`), and on a CPU a single lane is faster than vmapped lanes that run in
+lockstep until the slowest finishes. The same residual and root finder are available through
+`optimistix.root_find` (`_rootfind.bracket_root`), which the tests use as an independent check.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Bool, Float, Int
+
+from ._base_state import BaseState, base_state_at, continuation_code
+from ._impedance import AbstractImpedanceMethod
+from ._results import RESULTS
+from ._rootfind import Chandrupatla, ChandrupatlaState, secant
+from ._scene import Scene
+
+__all__ = ["GrowthSearch", "path_gamma", "path_eta", "search_modes"]
+
+_RAMP, _SCAN, _REFINE, _DONE = 0, 1, 2, 3
+
+
+def path_gamma(scene: Scene, eta):
+    """gamma on the growth path (Section 5.1)."""
+    return (eta - 1.0) / scene.Gv + 1.0
+
+
+def path_eta(scene: Scene, rho):
+    """eta at which eta/gamma = rho on the path."""
+    return rho * (1.0 - scene.Gv) / (rho - scene.Gv)
+
+
+class GrowthSearch(eqx.Module):
+    """Settings of the growth-path search (the strategy object passed as `search=`).
+
+    **Arguments:**
+
+    - `n_scan`: grid points, uniform in eta/gamma from 1 to its value at `eta_max`.
+    - `eta_max`: end of the growth path; no root before it gives `no_bifurcation`.
+    - `rtol`: relative tolerance of the root in eta (bracket width).
+    - `pole_factor`: a root must bring |residual| below this fraction of its bracket-end size.
+    - `ramp`: load steps from the unloaded shell before the growth path.
+    - `max_refine`: root-finder steps per mode (reaching it is `root_failed`).
+    """
+
+    n_scan: int = eqx.field(static=True, default=48)
+    eta_max: float = 20.0
+    rtol: float = 1e-11
+    pole_factor: float = 1e-5
+    ramp: int = eqx.field(static=True, default=8)
+    max_refine: int = eqx.field(static=True, default=48)
+
+    def grid(self, scene: Scene):
+        eta_max = jnp.asarray(self.eta_max, jnp.float64)
+        rho_end = eta_max / path_gamma(scene, eta_max)
+        rho = 1.0 + (rho_end - 1.0) * jnp.linspace(0.0, 1.0, self.n_scan)
+        return path_eta(scene, rho).at[0].set(1.0)
+
+
+class _Carry(eqx.Module):
+    it: Int[Array, ""]
+    phase: Int[Array, ""]
+    k: Int[Array, ""]
+    # the base-state path
+    lam: Float[Array, ""]
+    eta_prev: Float[Array, ""]
+    lock: Float[Array, ""]
+    # per mode
+    v_prev: Float[Array, " M"]
+    ok_prev: Bool[Array, " M"]
+    resolved: Bool[Array, " M"]
+    found: Bool[Array, " M"]
+    code: Int[Array, " M"]
+    eta_lo: Float[Array, " M"]
+    eta_hi: Float[Array, " M"]
+    g_lo: Float[Array, " M"]
+    g_hi: Float[Array, " M"]
+    lam_lo: Float[Array, " M"]
+    lam_hi: Float[Array, " M"]
+    eta_cr: Float[Array, " M"]
+    lam_i_cr: Float[Array, " M"]
+    lam_o_cr: Float[Array, " M"]
+    # the root finder of the mode being refined
+    j: Int[Array, ""]
+    steps_j: Int[Array, ""]
+    fail_j: Int[Array, ""]
+    root: ChandrupatlaState
+    # statistics
+    solves: Int[Array, ""]
+    mode_solves: Int[Array, ""]
+    diffrax_steps: Int[Array, ""]
+    refine_steps: Int[Array, ""]
+
+
+def _next_found(found, after):
+    idx = jnp.arange(found.shape[0])
+    cand = found & (idx > after)
+    return jnp.where(jnp.any(cand), jnp.argmax(cand), -1).astype(jnp.int32)
+
+
+def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, search: GrowthSearch):
+    """First critical state of every mode in `m` (1-D float array) on the scene's growth path.
+
+    `active` (bool, like `m`) marks the modes to search (padding lanes are left alone).
+    Returns a dict of per-mode arrays (eta, lambda_i, lambda_o, result) and statistics.
+    """
+    M = m.shape[0]
+    no_growth = scene.Gv == 1.0
+    sc = eqx.tree_at(lambda s: s.Gv, scene, jnp.where(no_growth, 0.5, scene.Gv))  # status set below
+    etas = search.grid(sc)
+    n = search.n_scan
+    root = Chandrupatla(rtol=search.rtol, atol=0.0)
+    f64 = lambda v: jnp.full((M,), v, jnp.float64)  # noqa: E731
+    aux0 = (jnp.zeros(()), jnp.zeros(()))
+
+    def residual_of(st, mask, scan):
+        return method.residual(sc, st, m, scan=scan, active=mask)
+
+    st0 = jax.eval_shape(lambda: base_state_at(sc, 1.0, 1.0, 1.0))
+    res_struct = jax.eval_shape(lambda s: residual_of(s, jnp.ones((M,), bool), True), st0)
+    skip_res = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), res_struct)
+
+    def body(c: _Carry) -> _Carry:
+        in_ramp, in_scan, in_ref = c.phase == _RAMP, c.phase == _SCAN, c.phase == _REFINE
+        j = jnp.maximum(c.j, 0)
+        # The task of this iteration: a point on the load ramp, a grid point, or a trial point.
+        xt = Chandrupatla.next_point(c.root)
+        eta_grid = etas[jnp.minimum(c.k, n - 1)]
+        eta = jnp.where(in_ramp, 1.0, jnp.where(in_scan, eta_grid, xt))
+        frac = (xt - c.eta_lo[j]) / (c.eta_hi[j] - c.eta_lo[j])
+        guess = jnp.where(in_ref, c.lam_lo[j] + (c.lam_hi[j] - c.lam_lo[j]) * frac, c.lam * eta / c.eta_prev)
+        load = jnp.where(in_ramp, (c.k + 1.0) / search.ramp, 1.0)
+        sc_k = eqx.tree_at(lambda q: (q.P, q.V), sc, (sc.P * load, sc.V * load))
+        st = base_state_at(sc_k, path_gamma(sc, eta), eta, guess)
+        mask = jnp.where(in_scan, ~c.resolved, in_ref & (jnp.arange(M) == j))
+        res = jax.lax.cond(jnp.any(mask), lambda: residual_of(st, mask, in_scan), lambda: skip_res)
+
+        # --- ramp and scan: follow the branch from the unloaded state
+        path_code = continuation_code(st, c.lam * eta / c.eta_prev, c.lock)
+        path_ok = path_code == 0
+        on_path = in_ramp | in_scan
+        accept = on_path & path_ok
+        lam = jnp.where(accept, st.lam_i, c.lam)
+        eta_prev = jnp.where(accept, eta, c.eta_prev)
+        lock = jnp.where(accept, st.locking, c.lock)
+        # A ramp failure ends every mode (no equilibrium / locking before any growth).
+        end_all = on_path & ~path_ok & ~c.resolved
+        # scan: the first sign change among valid points, before any invalid point
+        valid = path_ok & res.ok & jnp.isfinite(res.value)
+        open_ = ~c.resolved
+        change = (c.v_prev * res.value <= 0.0) & c.ok_prev & valid & (c.k > 0)
+        new_found = in_scan & open_ & change
+        bad = in_scan & open_ & ~valid
+        bad_code = jnp.where(~path_ok, path_code,
+                             jnp.where(res.code != 0, res.code, RESULTS.riccati_blowup._value))
+        code = jnp.where(end_all, path_code, jnp.where(bad, bad_code, c.code))
+        prev_eta = etas[jnp.maximum(c.k - 1, 0)]
+        pick = lambda new, old: jnp.where(new_found, new, old)  # noqa: E731
+        eta_lo, eta_hi = pick(prev_eta, c.eta_lo), pick(eta, c.eta_hi)
+        g_lo, g_hi = pick(c.v_prev, c.g_lo), pick(res.value, c.g_hi)
+        lam_lo, lam_hi = pick(c.lam, c.lam_lo), pick(st.lam_i, c.lam_hi)
+        found = c.found | new_found
+        resolved = c.resolved | new_found | bad | end_all
+        upd = in_scan & open_
+        v_prev = jnp.where(upd, res.value, c.v_prev)
+        ok_prev = jnp.where(upd, valid, c.ok_prev)
+        k = jnp.where(on_path, c.k + 1, c.k)
+        ramp_done = in_ramp & (k >= search.ramp)
+        scan_done = in_scan & ((k >= n) | jnp.all(resolved))
+        # modes still open when the grid ends: no bifurcation up to eta_max
+        tail = scan_done & ~resolved
+        code = jnp.where(tail, RESULTS.no_bifurcation._value, code)
+        resolved = resolved | tail
+
+        # --- refine: one Chandrupatla step of mode j
+        usable = (st.result == 0) & res.ok[j] & jnp.isfinite(res.value[j])
+        f = jnp.where(usable, res.value[j], jnp.nan)
+        stepped = root.update(c.root, xt, f, (st.lam_i, st.lam_o))
+        fail_j = jnp.where(in_ref & ~usable & (c.fail_j == 0),
+                           jnp.where(res.code[j] != 0, res.code[j], RESULTS.root_failed._value), c.fail_j)
+        steps_j = c.steps_j + in_ref
+        finished = in_ref & (stepped.done | (steps_j >= search.max_refine))
+        scale = jnp.maximum(jnp.abs(c.g_lo[j]), jnp.abs(c.g_hi[j]))
+        converged = stepped.done & jnp.isfinite(stepped.f_best) & (jnp.abs(stepped.f_best) <= search.pole_factor * scale)
+        converged = converged & (fail_j == 0)
+        j_code = jnp.where(converged, RESULTS.ok._value, jnp.where(fail_j != 0, fail_j, RESULTS.root_failed._value))
+        at_j = finished & (jnp.arange(M) == j)
+        code = jnp.where(at_j, j_code, code)
+        eta_cr = jnp.where(at_j, stepped.x_best, c.eta_cr)
+        lam_i_cr = jnp.where(at_j, stepped.aux_best[0], c.lam_i_cr)
+        lam_o_cr = jnp.where(at_j, stepped.aux_best[1], c.lam_o_cr)
+
+        # --- next phase / next mode
+        all_resolved = jnp.all(resolved)
+        leave_path = (in_ramp & all_resolved) | scan_done
+        start_refine = leave_path | finished
+        j_next = jnp.where(finished, _next_found(found, j), _next_found(found, -1))
+        j_new = jnp.where(start_refine, j_next, c.j)
+        jn = jnp.maximum(j_new, 0)
+        fresh = root.start(secant(eta_lo[jn], eta_hi[jn], g_lo[jn], g_hi[jn]), eta_lo[jn], eta_hi[jn], g_lo[jn],
+                           g_hi[jn], aux0)
+        root_state = jax.tree.map(lambda a, b: jnp.where(start_refine, a, b), fresh, stepped)
+        after = jnp.where(j_new >= 0, _REFINE, _DONE)
+        phase = jnp.where(ramp_done & ~all_resolved, _SCAN, c.phase)
+        phase = jnp.where(start_refine, after, phase)
+        k = jnp.where(ramp_done, 0, k)
+        n_active = jnp.sum(mask).astype(jnp.int32)
+        return _Carry(
+            it=c.it + 1, phase=phase, k=k, lam=lam, eta_prev=eta_prev, lock=lock,
+            v_prev=v_prev, ok_prev=ok_prev, resolved=resolved, found=found, code=code,
+            eta_lo=eta_lo, eta_hi=eta_hi, g_lo=g_lo, g_hi=g_hi, lam_lo=lam_lo, lam_hi=lam_hi,
+            eta_cr=eta_cr, lam_i_cr=lam_i_cr, lam_o_cr=lam_o_cr,
+            j=j_new, steps_j=jnp.where(start_refine, 0, steps_j), fail_j=jnp.where(start_refine, 0, fail_j),
+            root=root_state,
+            solves=c.solves + (n_active > 0), mode_solves=c.mode_solves + n_active,
+            diffrax_steps=c.diffrax_steps + jnp.where(n_active > 0, res.num_steps, 0).astype(jnp.int32),
+            refine_steps=c.refine_steps + in_ref,
+        )
+
+    zero = jnp.zeros((), jnp.float64)
+    init = _Carry(
+        it=jnp.zeros((), jnp.int32), phase=jnp.where(no_growth, _DONE, _RAMP).astype(jnp.int32),
+        k=jnp.zeros((), jnp.int32), lam=jnp.ones(()), eta_prev=jnp.ones(()), lock=zero,
+        v_prev=f64(jnp.nan), ok_prev=jnp.zeros((M,), bool), resolved=~active, found=jnp.zeros((M,), bool),
+        code=jnp.zeros((M,), jnp.int32), eta_lo=f64(1.0), eta_hi=f64(2.0), g_lo=f64(-1.0), g_hi=f64(1.0),
+        lam_lo=f64(1.0), lam_hi=f64(1.0), eta_cr=f64(jnp.nan), lam_i_cr=f64(jnp.nan), lam_o_cr=f64(jnp.nan),
+        j=jnp.asarray(-1, jnp.int32), steps_j=jnp.zeros((), jnp.int32), fail_j=jnp.zeros((), jnp.int32),
+        root=root.start(jnp.asarray(1.5), jnp.asarray(1.0), jnp.asarray(2.0), jnp.asarray(-1.0), jnp.asarray(1.0), aux0),
+        solves=jnp.zeros((), jnp.int32), mode_solves=jnp.zeros((), jnp.int32),
+        diffrax_steps=jnp.zeros((), jnp.int32), refine_steps=jnp.zeros((), jnp.int32),
+    )
+    limit = search.ramp + n + M * search.max_refine + 2
+    out = jax.lax.while_loop(lambda c: (c.phase != _DONE) & (c.it < limit), body, init)
+    code = jnp.where(no_growth, RESULTS.no_differential_growth._value, out.code)
+    good = code == RESULTS.ok._value
+    nan = lambda v: jnp.where(good, v, jnp.nan)  # noqa: E731
+    return dict(eta=nan(out.eta_cr), lam_i=nan(out.lam_i_cr), lam_o=nan(out.lam_o_cr), result=code.astype(jnp.int32),
+                stats=dict(riccati_solves=out.solves, mode_solves=out.mode_solves, diffrax_steps=out.diffrax_steps,
+                           scan_points=out.k, refine_steps=out.refine_steps, iterations=out.it))
