@@ -1,76 +1,108 @@
-"""egjax: differentiable JAX solver for growth and electroelastic instabilities of soft shells."""
+"""egjax: differentiable JAX solver for growth and electroelastic instabilities of soft shells.
+
+The public names are imported on first use (PEP 562), so that `import egjax` and the command line
+start fast: a command loads only the modules it needs.
+"""
 
 import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
+from importlib import import_module as _import_module  # noqa: E402
 from importlib.metadata import PackageNotFoundError as _PNF, version as _version  # noqa: E402
+from typing import TYPE_CHECKING as _TYPE_CHECKING  # noqa: E402
 
-from ._api import CGRSolution as CGRSolution, critical_ratios as critical_ratios  # noqa: E402
-from ._base_state import (  # noqa: E402
-    BaseState as BaseState,
-    base_state as base_state,
-    base_state_at as base_state_at,
-    base_state_for_stretch as base_state_for_stretch,
-    pressure_voltage as pressure_voltage,
-    profile as profile,
-    voltage_for_stretch as voltage_for_stretch,
-)
-from ._critical import (  # noqa: E402
-    Critical as Critical,
-    Extreme as Extreme,
-    GrowthSearch as GrowthSearch,
-    critical_modes as critical_modes,
-    extreme as extreme,
-    path_eta as path_eta,
-    path_gamma as path_gamma,
-)
-from ._energy import omega as omega, omega_elastic as omega_elastic  # noqa: E402
-from ._impedance import (  # noqa: E402
-    AbstractImpedanceMethod as AbstractImpedanceMethod,
-    DeterminantShooting as DeterminantShooting,
-    LambdaRiccati as LambdaRiccati,
-    METHOD_NAMES as METHOD_NAMES,
-    InnerRiccati as InnerRiccati,
-    OuterOrthonormal as OuterOrthonormal,
-    OuterRiccati as OuterRiccati,
-    inner_impedance as inner_impedance,
-    stroh_matrix as stroh_matrix,
-)
-from ._modes import ModeShape as ModeShape, mode_shape as mode_shape  # noqa: E402
-from ._moduli import (  # noqa: E402
-    elastic_moduli as elastic_moduli,
-    electroelastic_moduli as electroelastic_moduli,
-    moduli_principal as moduli_principal,
-)
-from ._sensitivity import (  # noqa: E402
-    ExtremeSensitivity as ExtremeSensitivity,
-    SensitivityMap as SensitivityMap,
-    extreme_sensitivity as extreme_sensitivity,
-    sensitivity_map as sensitivity_map,
-    critical_eta as critical_eta,
-    critical_ratio as critical_ratio,
-    sensitivity as sensitivity,
-)
-from ._sweep import (  # noqa: E402
-    ConfigError as ConfigError,
-    SweepConfig as SweepConfig,
-    load_sweep_config as load_sweep_config,
-    sweep as sweep,
-)
-from ._rootfind import Chandrupatla as Chandrupatla  # noqa: E402
-from ._results import RESULTS as RESULTS, status_name as status_name  # noqa: E402
-from ._scene import (  # noqa: E402
-    AbstractConvention as AbstractConvention,
-    AbstractMaterial as AbstractMaterial,
-    Consistent as Consistent,
-    Electric as Electric,
-    Gent as Gent,
-    NeoHookean as NeoHookean,
-    Paper as Paper,
-    Scene as Scene,
-    make_scene as make_scene,
-)
+# public name -> private module that defines it
+_EXPORTS = {
+    "CGRSolution": "_api",
+    "critical_ratios": "_api",
+    "BaseState": "_base_state",
+    "base_state": "_base_state",
+    "base_state_at": "_base_state",
+    "base_state_for_stretch": "_base_state",
+    "pressure_voltage": "_base_state",
+    "profile": "_base_state",
+    "voltage_for_stretch": "_base_state",
+    "Critical": "_critical",
+    "Extreme": "_critical",
+    "GrowthSearch": "_critical",
+    "critical_modes": "_critical",
+    "extreme": "_critical",
+    "path_eta": "_critical",
+    "path_gamma": "_critical",
+    "omega": "_energy",
+    "omega_elastic": "_energy",
+    "AbstractImpedanceMethod": "_impedance",
+    "DeterminantShooting": "_impedance",
+    "LambdaRiccati": "_impedance",
+    "METHOD_NAMES": "_impedance",
+    "InnerRiccati": "_impedance",
+    "OuterOrthonormal": "_impedance",
+    "OuterRiccati": "_impedance",
+    "inner_impedance": "_impedance",
+    "stroh_matrix": "_impedance",
+    "ModeShape": "_modes",
+    "mode_shape": "_modes",
+    "elastic_moduli": "_moduli",
+    "electroelastic_moduli": "_moduli",
+    "moduli_principal": "_moduli",
+    "ExtremeSensitivity": "_sensitivity",
+    "SensitivityMap": "_sensitivity",
+    "extreme_sensitivity": "_sensitivity",
+    "sensitivity_map": "_sensitivity",
+    "critical_eta": "_sensitivity",
+    "critical_ratio": "_sensitivity",
+    "sensitivity": "_sensitivity",
+    "ConfigError": "_sweep",
+    "SweepConfig": "_sweep",
+    "load_sweep_config": "_sweep",
+    "sweep": "_sweep",
+    "Chandrupatla": "_rootfind",
+    "RESULTS": "_results",
+    "status_name": "_results",
+    "AbstractConvention": "_scene",
+    "AbstractMaterial": "_scene",
+    "Consistent": "_scene",
+    "Electric": "_scene",
+    "Gent": "_scene",
+    "NeoHookean": "_scene",
+    "Paper": "_scene",
+    "Scene": "_scene",
+    "make_scene": "_scene",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        value = getattr(_import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    if name.startswith("_") and not name.startswith("__"):  # a private submodule, e.g. egjax._stroh
+        try:
+            return _import_module(f".{name}", __name__)
+        except ModuleNotFoundError:
+            pass
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))
+
+
+if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
+    from ._api import CGRSolution as CGRSolution, critical_ratios as critical_ratios  # noqa: F401
+    from ._base_state import BaseState as BaseState, base_state as base_state, base_state_at as base_state_at, base_state_for_stretch as base_state_for_stretch, pressure_voltage as pressure_voltage, profile as profile, voltage_for_stretch as voltage_for_stretch  # noqa: F401
+    from ._critical import Critical as Critical, Extreme as Extreme, GrowthSearch as GrowthSearch, critical_modes as critical_modes, extreme as extreme, path_eta as path_eta, path_gamma as path_gamma  # noqa: F401
+    from ._energy import omega as omega, omega_elastic as omega_elastic  # noqa: F401
+    from ._impedance import AbstractImpedanceMethod as AbstractImpedanceMethod, DeterminantShooting as DeterminantShooting, LambdaRiccati as LambdaRiccati, METHOD_NAMES as METHOD_NAMES, InnerRiccati as InnerRiccati, OuterOrthonormal as OuterOrthonormal, OuterRiccati as OuterRiccati, inner_impedance as inner_impedance, stroh_matrix as stroh_matrix  # noqa: F401
+    from ._modes import ModeShape as ModeShape, mode_shape as mode_shape  # noqa: F401
+    from ._moduli import elastic_moduli as elastic_moduli, electroelastic_moduli as electroelastic_moduli, moduli_principal as moduli_principal  # noqa: F401
+    from ._sensitivity import ExtremeSensitivity as ExtremeSensitivity, SensitivityMap as SensitivityMap, extreme_sensitivity as extreme_sensitivity, sensitivity_map as sensitivity_map, critical_eta as critical_eta, critical_ratio as critical_ratio, sensitivity as sensitivity  # noqa: F401
+    from ._sweep import ConfigError as ConfigError, SweepConfig as SweepConfig, load_sweep_config as load_sweep_config, sweep as sweep  # noqa: F401
+    from ._rootfind import Chandrupatla as Chandrupatla  # noqa: F401
+    from ._results import RESULTS as RESULTS, status_name as status_name  # noqa: F401
+    from ._scene import AbstractConvention as AbstractConvention, AbstractMaterial as AbstractMaterial, Consistent as Consistent, Electric as Electric, Gent as Gent, NeoHookean as NeoHookean, Paper as Paper, Scene as Scene, make_scene as make_scene  # noqa: F401
 
 try:
     __version__ = _version("egjax")

@@ -7,13 +7,16 @@ ranges reuse the program, and every parameter is an array leaf, so new values ne
 
 Voltages: on a CPU each voltage is one call of the single-point program (a vmapped adaptive
 solve runs until its slowest lane finishes, so lanes in lockstep cost more than they save:
-measured 2x on the Section 5.2 map); on an accelerator, or with `batch=k`, the point is
+measured 2x on the Section 5.2 map), the calls spread over the cores by a thread pool
+(`$EGJAX_THREADS`, default all cores); on an accelerator, or with `batch=k`, the point is
 `jax.vmap`ped over the voltages, k at a time.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
 import equinox as eqx
 import jax
@@ -60,6 +63,12 @@ def _point(scene: Scene, modes, active, method, search) -> dict:
 
 def _points(scenes: Scene, modes, active, method, search) -> dict:
     return jax.vmap(lambda s: _point(s, modes, active, method, search))(scenes)
+
+
+def _workers() -> int:
+    """Points solved at once on a CPU: `$EGJAX_THREADS`, default the number of cores."""
+    n = os.environ.get("EGJAX_THREADS", "")
+    return max(1, int(n)) if n.strip().isdigit() else (os.cpu_count() or 1)
 
 
 def check_modes(modes) -> np.ndarray:
@@ -109,10 +118,25 @@ def solve_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod 
     m = check_modes(modes)
     outs = []
     if batch == 1:
-        for i, sc in enumerate(scenes):
-            outs.append(solve_point(sc, m, method=method, search=search, progress=progress if i == 0 else None))
-            if on_point is not None:
-                on_point(i)
+        # The first point compiles (or loads) the program; the others run on a thread pool, one
+        # point per core: XLA releases the GIL, and a point's program is single-threaded.
+        first = solve_point(scenes[0], m, method=method, search=search, progress=progress)
+        if on_point is not None:
+            on_point(0)
+        outs = [first]
+        workers = min(_workers(), len(scenes) - 1)
+        if workers > 1:
+            with ThreadPoolExecutor(workers) as pool:
+                futures = [pool.submit(solve_point, sc, m, method=method, search=search) for sc in scenes[1:]]
+                for i, fut in enumerate(futures, start=1):
+                    outs.append(fut.result())
+                    if on_point is not None:
+                        on_point(i)
+        else:
+            for i, sc in enumerate(scenes[1:], start=1):
+                outs.append(solve_point(sc, m, method=method, search=search))
+                if on_point is not None:
+                    on_point(i)
         return {k: np.stack([o[k] for o in outs]) for k in outs[0]}
     mp, act = _pad_modes(m)
     for s in range(0, len(scenes), batch):

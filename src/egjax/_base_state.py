@@ -198,39 +198,36 @@ def continuation_code(st: BaseState, predicted, prev_locking):
 def base_state(scene: Scene, gamma=1.0, eta=1.0, *, steps: int = 8) -> BaseState:
     """Solve lambda_i for (gamma, eta, P, V) on the branch connected to the unloaded state.
 
-    Continuation: the loads (P, V) are ramped at gamma = eta = 1 from zero, then the growth from
-    (1, 1) to (gamma, eta), `steps` Newton solves each; a failed step marks the state
-    `no_equilibrium` (for example beyond electric pull-in) or `gent_locking`.
+    Continuation in one `lax.scan` (one Newton solve in the compiled program): the loads (P, V)
+    are ramped at gamma = eta = 1 from zero in `steps` steps, then the growth from (1, 1) to
+    (gamma, eta) in `steps` steps, each Newton solve started from the previous lambda_i scaled
+    by the growth of eta; a failed step marks the state `no_equilibrium` (for example beyond
+    electric pull-in) or `gent_locking`, and its numbers NaN.
     """
     gamma = jnp.asarray(gamma, jnp.float64)
     eta = jnp.asarray(eta, jnp.float64)
     s = jnp.linspace(0.0, 1.0, steps + 1)[1:]
+    load = jnp.concatenate([s, jnp.ones(steps)])
+    grow = jnp.concatenate([jnp.zeros(steps), s])
 
-    def update(carry, st, pred):
-        lam, code, lock = carry
-        new = continuation_code(st, pred, lock)
-        code = jnp.where(code != 0, code, new)
+    def step(carry, x):
+        lam, e_prev, code, lock = carry
+        sl, sg = x
+        g, e = 1.0 + sg * (gamma - 1.0), 1.0 + sg * (eta - 1.0)
+        sc = eqx.tree_at(lambda q: (q.P, q.V), scene, (scene.P * sl, scene.V * sl))
+        pred = lam * e / e_prev
+        st = base_state_at(sc, g, e, pred)
+        code = jnp.where(code != 0, code, continuation_code(st, pred, lock))
         good = code == 0
-        return (jnp.where(good, st.lam_i, lam), code, jnp.where(good, st.locking, lock))
+        carry = (jnp.where(good, st.lam_i, lam), jnp.where(good, e, e_prev), code, jnp.where(good, st.locking, lock))
+        return carry, None
 
-    def ramp(carry, sk):
-        sc = eqx.tree_at(lambda x: (x.P, x.V), scene, (scene.P * sk, scene.V * sk))
-        st = base_state_at(sc, jnp.ones(()), jnp.ones(()), carry[0])
-        return update(carry, st, carry[0]), None
-
-    def grow(carry, sk):
-        g, e = 1.0 + sk * (gamma - 1.0), 1.0 + sk * (eta - 1.0)
-        pred = carry[0] * (e / (1.0 + (sk - 1.0 / steps) * (eta - 1.0)))
-        st = base_state_at(scene, g, e, pred)
-        return update(carry, st, pred), None
-
-    init = (jnp.ones(()), jnp.zeros((), jnp.int32), jnp.zeros(()))
-    carry, _ = jax.lax.scan(ramp, init, s)
-    (lam, code, lock), _ = jax.lax.scan(grow, carry, s)
-    st = base_state_at(scene, gamma, eta, lam)
+    init = (jnp.ones(()), jnp.ones(()), jnp.zeros((), jnp.int32), jnp.zeros(()))
+    (lam, _, code, _), _ = jax.lax.scan(step, init, (load, grow))
+    st = _finish(scene, lam, gamma, eta, code == 0)
     code = jnp.where(code != 0, code, st.result)
     nan = lambda v: jnp.where(code == 0, v, jnp.nan)  # noqa: E731  a failed state is not a number
-    return BaseState(lam_i=nan(st.lam_i), lam_o=nan(st.lam_o), gamma=st.gamma, eta=st.eta, c=nan(st.c),
+    return BaseState(lam_i=nan(st.lam_i), lam_o=nan(st.lam_o), gamma=gamma, eta=eta, c=nan(st.c),
                      locking=st.locking, result=code)
 
 

@@ -33,10 +33,10 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from ._base_state import BaseState, local_state
-from ._moduli import moduli_principal
+from ._moduli import principal_components
 from ._results import RESULTS
 from ._scene import Paper, Scene
-from ._stroh import stroh_blocks, stroh_electroelastic, stroh_mechanical
+from ._stroh import stroh_at, stroh_blocks, stroh_from_components
 
 __all__ = [
     "METHOD_NAMES",
@@ -57,13 +57,12 @@ def stroh_matrix(scene: Scene, state: BaseState, R, tau_rr, kappa):
     the shape of `kappa`), and the local base state."""
     loc = local_state(scene, R, state.lam_i, state.gamma, state.eta, state.c)
     a = jnp.stack([loc.a**-2, loc.a, loc.a])
-    if scene.electric is None:
-        A0 = moduli_principal(scene.material, None, a, None)
-        return stroh_mechanical(A0, tau_rr, kappa), loc
-    # The paper's printed values come from Eq. 57 evaluated at D_R = lambda^2 D_r (NOTES.md).
-    D = loc.D * loc.lam**2 if isinstance(scene.convention, Paper) else loc.D
-    A0, G0, K0 = moduli_principal(scene.material, scene.electric, a, D)
-    return stroh_electroelastic(A0, G0, K0, tau_rr, kappa), loc
+    D = None
+    if scene.electric is not None:
+        # The paper's printed values come from Eq. 57 evaluated at D_R = lambda^2 D_r (NOTES.md).
+        D = loc.D * loc.lam**2 if isinstance(scene.convention, Paper) else loc.D
+    c = principal_components(scene.material, scene.electric, a, D)
+    return stroh_at(stroh_from_components(c, tau_rr), kappa), loc
 
 
 def inner_impedance(scene: Scene, kappa) -> Float[Array, "... n n"]:

@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-__all__ = ["stroh_coefficients", "stroh_at", "stroh_mechanical", "stroh_electroelastic", "stroh_blocks"]
+__all__ = ["stroh_coefficients", "stroh_from_components", "stroh_at", "stroh_mechanical", "stroh_electroelastic", "stroh_blocks"]
 
 # (row, column, power of kappa) of every non-zero entry of Eq. A1 (6x6), in the order of
 # `_entries`' values. Indices: 0 U, 1 V, 2 r D_r | 3 r S_rr, 4 r S_rt, 5 Xi.
@@ -52,22 +52,24 @@ _L6 = _layout(tuple(range(6)))
 _L4 = _layout(_MECH)
 
 
-def _entries(A0, G0, K0, tau):
-    """Values of the entries listed in `_SLOTS` (Eq. A1-A2)."""
-    q = A0[0, 1, 0, 1] - A0[0, 1, 1, 0] - tau
-    Lam = 2 * A0[0, 0, 0, 0] - 4 * A0[0, 0, 1, 1] + A0[1, 1, 1, 1] + A0[1, 1, 2, 2] + 3 * q
-    Delta = 2 * A0[0, 0, 1, 1] - A0[0, 0, 0, 0] - A0[1, 1, 1, 1] - 2 * q
-    Ups = A0[1, 1, 1, 1] - A0[1, 1, 2, 2] + q
-    if G0 is None:  # mechanical scene: no electric unknowns, Gamma0 = 0
+def _entries(c: dict, tau):
+    """Values of the entries listed in `_SLOTS` (Eq. A1-A2) from the moduli components `c`
+    (`_moduli.COMPONENTS`; without the Gamma/K ones for a mechanical scene)."""
+    tau = jnp.asarray(tau, jnp.float64)
+    q = c["A1212"] - c["A1221"] - tau
+    Lam = 2 * c["A1111"] - 4 * c["A1122"] + c["A2222"] + c["A2233"] + 3 * q
+    Delta = 2 * c["A1122"] - c["A1111"] - c["A2222"] - 2 * q
+    Ups = c["A2222"] - c["A2233"] + q
+    if "G122" not in c:  # mechanical scene: no electric unknowns, Gamma0 = 0
         K22 = jnp.ones_like(tau)
         rho = T = K11 = jnp.zeros_like(tau)
-        w, s = A0[0, 1, 0, 1], A0[1, 0, 1, 0]
+        w, s = c["A1212"], c["A2121"]
     else:
-        K22, K11 = K0[1, 1], K0[0, 0]
-        rho = G0[0, 1, 1] / K22
-        w = A0[0, 1, 0, 1] - G0[0, 1, 1] ** 2 / K22
-        s = A0[1, 0, 1, 0] - G0[0, 1, 1] ** 2 / K22
-        T = G0[1, 1, 0] - G0[0, 0, 0]
+        K22, K11 = c["K22"], c["K11"]
+        rho = c["G122"] / K22
+        w = c["A1212"] - c["G122"] ** 2 / K22
+        s = c["A2121"] - c["G122"] ** 2 / K22
+        T = c["G221"] - c["G111"]
     d = (w - tau) ** 2 / w
     one = jnp.ones_like(tau)
     return [
@@ -80,15 +82,22 @@ def _entries(A0, G0, K0, tau):
     ]
 
 
-def stroh_coefficients(A0, G0, K0, tau) -> Float[Array, "3 n n"]:
-    """(C0, C1, C2) with G(kappa) = C0 + kappa C1 + kappa^2 C2 (Eq. A1-A2); `G0 = K0 = None` for
-    a mechanical scene (4x4)."""
-    L = _L4 if G0 is None else _L6
-    v = _entries(A0, G0, K0, tau)
+def stroh_from_components(c: dict, tau) -> Float[Array, "3 n n"]:
+    """(C0, C1, C2) with G(kappa) = C0 + kappa C1 + kappa^2 C2 (Eq. A1-A2) from the moduli
+    components (`_moduli.principal_components`); 4x4 when `c` has no electric components."""
+    L = _L4 if "G122" not in c else _L6
+    v = _entries(c, tau)
     zero = jnp.zeros_like(v[0])
     n = len(L[0])
     flat = [zero if e is None else v[e] for p in range(3) for row in L[p] for e in row]
     return jnp.stack(flat).reshape(3, n, n)
+
+
+def stroh_coefficients(A0, G0, K0, tau) -> Float[Array, "3 n n"]:
+    """(C0, C1, C2) from full moduli tensors; `G0 = K0 = None` for a mechanical scene (4x4)."""
+    from ._moduli import components_from_tensors
+
+    return stroh_from_components(components_from_tensors(A0, G0, K0), tau)
 
 
 def stroh_at(C: Float[Array, "3 n n"], kappa) -> Float[Array, "... n n"]:

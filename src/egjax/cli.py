@@ -100,7 +100,7 @@ def _scene_flags(p, *, growth: bool):
 
 
 def _make(args, V, Gv=0.5):
-    from . import make_scene
+    from ._scene import make_scene
 
     Jm = _num("Jm", args.Jm)
     return make_scene(
@@ -149,18 +149,17 @@ def cmd_base(args) -> int:
     _setup_jax()
     import jax.numpy as jnp
 
-    from . import status_name
-    from ._api import canonical_scene
     from ._programs import run
+    from ._results import status_name
 
     R = jnp.linspace(1.0, _num("Ro", args.Ro), args.points)
     t0 = time.perf_counter()
     if args.lambda_i is not None:
-        scene = canonical_scene(_make(args, 1.0))  # V = 1 keeps the coupling; the voltage is solved for
+        scene = _make(args, 1.0)  # V = 1 keeps the coupling; the voltage is solved for
         out = run("base_for_stretch", _stretch_job, scene, jnp.asarray(_num("lambda-i", args.lambda_i)),
                   jnp.asarray(gamma), jnp.asarray(eta), R, progress=_progress(args))
     else:
-        scene = canonical_scene(_make(args, V))
+        scene = _make(args, V)
         out = run("base", _base_job, scene, jnp.asarray(gamma), jnp.asarray(eta), R, progress=_progress(args))
     status = status_name(out["result"])
     ok = status == "ok"
@@ -406,8 +405,10 @@ PAPER_TABLE = [  # Section 5.2 after Eq. 64; Vbar = 0.9 for Gv = 0.9 (NOTES.md: 
 def cmd_demo(args) -> int:
     t_start = time.perf_counter()
     _setup_jax()
+    from concurrent.futures import ThreadPoolExecutor
+
     from . import GrowthSearch, OuterRiccati, make_scene, status_name
-    from ._api import solve_point
+    from ._api import solve_points
 
     modes = _modes(args.modes)
     say = (lambda *a, **k: None) if args.json else print
@@ -417,15 +418,20 @@ def cmd_demo(args) -> int:
     say(f"{'Gv':>5} {'Vbar':>5} {'printed':>9} {'m':>3} | {'paper convention':>16} {'m':>3} | "
         f"consistent model (eta <= {args.eta_max:g})")
     method, search = OuterRiccati(rtol=1e-10), GrowthSearch(eta_max=args.eta_max, rtol=1e-11)
+
+    def column(conv):  # the six rows of one convention: one program, rows on the thread pool
+        scenes = [make_scene(Ro=1.1, P=-0.001, V=V, Gv=Gv, Jm=20.0, beta=0.1, alpha=0.0, convention=conv)
+                  for Gv, V, _, _ in PAPER_TABLE]
+        return solve_points(scenes, modes, method=method, search=search, progress=progress)
+
+    # The two conventions are two programs; compiling them side by side uses both cores.
+    with ThreadPoolExecutor(2) as pool:
+        paper, consistent = pool.map(column, ("paper", "consistent"))
     table = []
     worst = 0.0
-    for Gv, V, cgr, mcr in PAPER_TABLE:
-        row = []
-        for conv in ("paper", "consistent"):
-            sc = make_scene(Ro=1.1, P=-0.001, V=V, Gv=Gv, Jm=20.0, beta=0.1, alpha=0.0, convention=conv)
-            out = solve_point(sc, modes, method=method, search=search, progress=progress)
-            row.append((float(out["extreme_ratio"]), int(out["extreme_m"]), status_name(out["extreme_result"])))
-        (rp, mp, sp), (rc, mc, scs) = row
+    for i, (Gv, V, cgr, mcr) in enumerate(PAPER_TABLE):
+        (rp, mp, sp), (rc, mc, scs) = [(float(c["extreme_ratio"][i]), int(c["extreme_m"][i]),
+                                        status_name(c["extreme_result"][i])) for c in (paper, consistent)]
         worst = max(worst, abs(rp - cgr) / cgr)
         cons = f"{rc:.10f} (m = {mc})" if scs == "ok" else scs
         say(f"{Gv:5.1f} {V:5.1f} {cgr:9.5f} {mcr:3d} | {rp:16.10f} {mp:3d} | {cons}")
