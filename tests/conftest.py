@@ -1,7 +1,9 @@
 import os
 
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
-os.environ["EGJAX_CACHE"] = ""  # no persistent compilation cache inside the test process
+# The program cache: `tests/run_all.sh` points EGJAX_CACHE at one fresh directory for the whole run,
+# so test files share compiled programs (as a user's commands do); run alone, pytest uses none.
+os.environ.setdefault("EGJAX_CACHE", "")
 
 import jax  # noqa: E402
 

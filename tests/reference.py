@@ -107,7 +107,7 @@ class Model:
         for _ in range(40):
             flo, fhi = f(lo), f(hi)
             if np.isfinite(flo) and np.isfinite(fhi) and flo * fhi <= 0:
-                return so.brentq(f, lo, hi, xtol=1e-15, rtol=4e-16)
+                return so.brentq(f, lo, hi, xtol=1e-15, rtol=1e-15)
             lo, hi = lo * (1 - width), hi * (1 + width)
         raise RuntimeError("no equilibrium bracketed")
 
@@ -162,7 +162,7 @@ class Model:
         Dl = 2 * M["A1122"] - M["A1111"] - M["A2222"] - 2 * q
         Up = M["A2222"] - M["A2233"] + q
         T = M["G221"] - M["G111"]
-        K11, K22 = M["K11"], M["K22"]
+        K11, K22 = (M["K11"], M["K22"]) if self.electric else (0.0, 1.0)  # rows 3, 6 are dropped below
         d = (w - tau) ** 2 / w
         G11 = np.array([[-2, k, 0], [(tau - w) * k / w, (w - tau) / w, 0],
                         [-tau * rho * k * k / w, tau * rho * k / w, -1]])
@@ -219,12 +219,11 @@ class Model:
 
     # ------------------------------------------------------------------ Stroh system itself (mode shapes)
     def integrate_stroh(self, li, g, e, m, Y0, r_eval):
-        """Y(r) for dY/dr = G Y / r from Y(r_i) = Y0."""
+        """Y(r) at the radii `r_eval` for dY/dr = G Y / r from Y(r_eval[0]) = Y0 (either direction)."""
         c = self.field_constant(li, g, e)
         tau_of = self.stress_ode(li, g, e, c, dense=True).sol
-        ro = self.r_outer(li, g, e)
-        sol = si.solve_ivp(lambda r, y: self.stroh(r, li, g, e, c, tau_of(r)[0], m) @ y / r, (li, ro), Y0,
-                           method="DOP853", rtol=1e-12, atol=1e-14, t_eval=r_eval)
+        sol = si.solve_ivp(lambda r, y: self.stroh(r, li, g, e, c, tau_of(r)[0], m) @ y / r, (r_eval[0], r_eval[-1]),
+                           Y0, method="DOP853", rtol=1e-12, atol=1e-14, t_eval=r_eval)
         return sol.y
 
     def inner_start_impedance(self, li, g, e, m):

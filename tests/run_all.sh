@@ -4,11 +4,14 @@
 # One long pytest process that compiles every solver variant once crashed inside XLA's compiler
 # (abort while compiling the reverse-mode sensitivity function late in the run); each file in a
 # fresh process does not. Exit code: non-zero if any file fails; pytest's 5 (no tests collected)
-# counts as a failure. Extra arguments go to pytest (e.g. -m slow).
+# counts as a failure. Extra arguments go to pytest (e.g. -m slow). The files share one fresh
+# program cache (EGJAX_CACHE) for the run.
 set -u
 cd "$(dirname "$0")/.."
 jobs="${EGJAX_TEST_JOBS:-2}"
 logs="$(mktemp -d)"
+# One fresh program cache for the run: files share compiled programs, nothing from earlier runs.
+export EGJAX_CACHE="${EGJAX_TEST_CACHE:-$logs/cache}"
 run_one() {
   f="$1"; shift
   log="$logs/$(basename "$f").log"

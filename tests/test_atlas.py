@@ -1,10 +1,13 @@
 """Failure atlas: where each bifurcation method fails, and what it then reports.
 
-Every method, in every regime, either returns the reference critical ratio (to 1e-9 relative) or a
-non-ok status with a NaN ratio; never a wrong number. The reference is the lambda-form Riccati
-(Eq. 54) with Dopri8 at rtol 1e-12 - a different coordinate and solver from the default - and,
-where the lambda form is singular, the orthonormal frame. The expected statuses are the atlas
-itself (README, "Methods and where they fail"); they were measured, and each has a reason:
+Every method, in every regime, either returns the reference critical ratio or a non-ok status
+with a NaN ratio; never a wrong number. The reference is the independent NumPy/SciPy model of
+`reference.py` (closed-form moduli, Stroh matrix typed from Appendix B, Riccati in r with DOP853,
+base state by shooting, brentq), good to ~1e-10; methods are checked against it to 2e-9 (the
+methods' own tolerance is rtol 1e-10 on the ODE). Where every method reports `no_bifurcation`,
+the reference residual is checked to keep its sign along the path (so a model that never
+bifurcates could not pass). The expected statuses are the atlas itself (README, "Methods and
+where they fail"); they were measured, and each has a reason:
 
 - inner start (paper's route): a pole of Z inside thick, area-growing shells -> riccati_blowup;
 - determinant shooting: the r^(m+1) and r^-m solutions make the shot columns parallel for thick
@@ -16,11 +19,11 @@ itself (README, "Methods and where they fail"); they were measured, and each has
 - J_m = 0.02 and 0.5: the base state reaches Gent locking before any bifurcation -> gent_locking.
 """
 
-import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from reference import Model
 
 import egjax
 from egjax._critical import critical_modes
@@ -32,15 +35,40 @@ METHODS = {
     "shooting": egjax.DeterminantShooting(),
     "orthonormal": egjax.OuterOrthonormal(),
 }
-REF = egjax.LambdaRiccati(solver=diffrax.Dopri8(), rtol=1e-12, atol=1e-14)
 _F = {}
 
 
 def solve(method, scene, m):
+    """(ratio, status, eta, lambda_i) of mode m."""
     if method not in _F:
         _F[method] = jax.jit(lambda s, mm: critical_modes(s, mm, method=method, eta_max=20.0))
     c = _F[method](scene, jnp.asarray([m]))
-    return float(c.ratio[0]), egjax.status_name(c.result[0])
+    return float(c.ratio[0]), egjax.status_name(c.result[0]), float(c.eta[0]), float(c.lam_i[0])
+
+
+def model(kw) -> Model:
+    kw = dict(kw)
+    electric = kw.get("V", 0.0) != 0.0
+    return Model(**{k: v for k, v in kw.items()}, electric=electric)
+
+
+def reference(kw, m, eta, li):
+    """The independent model's root in [eta (1 - 2e-3), eta (1 + 2e-3)] (brentq: raises without a
+    sign change there, so it also confirms the bracket)."""
+    return model(kw).critical_ratio(m, eta * (1 - 2e-3), eta * (1 + 2e-3), li * (1 - 2e-3))
+
+
+def reference_never_changes_sign(kw, m, eta_max=20.0, n=16):
+    """The reference residual of mode m on n points of the growth path up to eta_max, one sign."""
+    md = model(kw)
+    li, e_prev, signs = md.follow(1.0, 1.0, steps=8), 1.0, set()
+    rho_end = eta_max / md.gamma_of(eta_max)
+    for rho in 1 + (rho_end - 1) * np.linspace(0, 1, n):
+        e = rho * (1 - md.Gv) / (rho - md.Gv) if rho < 1 else 1.0
+        li = md.base_state(md.gamma_of(e), e, li * e / e_prev, width=0.01)
+        e_prev = e
+        signs.add(np.sign(md.residual(li, md.gamma_of(e), e, m, rtol=1e-8)))
+    return len(signs) == 1
 
 
 OK, BLOW, LOSS, SING, ODE, LOCK, NOB = ("ok", "riccati_blowup", "precision_loss", "singular_coordinate", "ode_failed",
@@ -56,42 +84,47 @@ ATLAS = {
 }
 
 
+def _kw(kw):
+    return dict(dict(V=0.0, Jm=20.0), **kw)
+
+
 def _scene(kw):
-    return egjax.make_scene(**dict(dict(V=0.0, Jm=20.0), **kw))
+    return egjax.make_scene(**_kw(kw))
 
 
 @pytest.mark.parametrize("regime", list(ATLAS))
 def test_atlas_mechanical(regime):
     kw, m, expected = ATLAS[regime]
     sc = _scene(kw)
-    ref, ref_status = solve(REF, sc, m)
-    if ref_status != OK:
-        ref, ref_status = solve(egjax.OuterOrthonormal(rtol=1e-12, atol=1e-14), sc, m)
     got = {name: solve(meth, sc, m) for name, meth in METHODS.items()}
-    for (name, (r, status)), want in zip(got.items(), expected):
+    default = got["outer"]
+    ref = None
+    if default[1] == OK:
+        ref = reference(_kw(kw), m, default[2], default[3])
+    elif set(expected) == {NOB}:
+        assert reference_never_changes_sign(_kw(kw), m)
+    for (name, (r, status, _, _)), want in zip(got.items(), expected):
         assert status == want, (regime, name, status, want)
         if status == OK:
-            assert ref_status == OK and abs(r - ref) <= 1e-9 * abs(ref), (regime, name, r, ref)
+            assert ref is not None and abs(r - ref) <= 2e-9 * abs(ref), (regime, name, r, ref)
         else:
             assert np.isnan(r)
-    if ref_status == OK:  # the default never fails where a bifurcation exists
-        assert got["outer"][1] == OK
 
 
 def test_unloaded_critical_ratio_does_not_depend_on_the_path():
     """P = V = 0: the state depends on gamma/eta only (scale invariance), so the critical ratio
     eta/gamma is the same for every growth path Gv below it (found on the consistent-model figure)."""
-    a = solve(METHODS["outer"], _scene(dict(Ro=2.0, P=0.0, Gv=0.2)), 8)
-    b = solve(METHODS["outer"], _scene(dict(Ro=2.0, P=0.0, Gv=0.35)), 8)
+    a = solve(METHODS["outer"], _scene(dict(Ro=2.0, P=0.0, Gv=0.2)), 8)[:2]
+    b = solve(METHODS["outer"], _scene(dict(Ro=2.0, P=0.0, Gv=0.35)), 8)[:2]
     assert a[1] == b[1] == OK and abs(a[0] - b[0]) <= 1e-9 * a[0]
-    c = solve(METHODS["outer"], _scene(dict(Ro=2.0, P=0.0, Gv=0.45)), 8)  # Gv above the CGR: never reached
+    c = solve(METHODS["outer"], _scene(dict(Ro=2.0, P=0.0, Gv=0.45)), 8)[:2]  # Gv above the CGR: never reached
     assert c[1] == NOB and a[0] < 0.45
 
 
 def test_isotropic_growth_is_refused_by_every_method():
     sc = _scene(dict(Ro=2.0, P=-0.001, Gv=1.0))
     for meth in METHODS.values():
-        r, status = solve(meth, sc, 8)
+        r, status, _, _ = solve(meth, sc, 8)
         assert status == "no_differential_growth" and np.isnan(r)
 
 
@@ -109,42 +142,68 @@ def test_lambda_form_equals_outer_riccati_residual_where_regular():
     assert not bool(jnp.any(r.ok)) and {egjax.status_name(c) for c in np.asarray(r.code)} == {SING}
 
 
+def pull_in_voltage(kw):
+    """Vbar at the fold of the ungrown shell's V(lambda_i) curve at P = 0, from the reference model:
+    P(lambda_i, V) = p0 - (p0 - p1) V^2 (E linear in D), maximised over lambda_i."""
+    import scipy.optimize as so
+
+    md = model(dict(kw, V=1.0))
+
+    def V_of(li):
+        p0 = md.outer_traction(li, 1.0, 1.0, P=0.0, V=0.0)
+        p1 = md.outer_traction(li, 1.0, 1.0, P=0.0, V=1.0)
+        return np.sqrt(p0 / (p0 - p1))
+
+    res = so.minimize_scalar(lambda li: -V_of(li), bounds=(1.05, 3.0), method="bounded", options=dict(xatol=1e-9))
+    return -res.fun
+
+
+PULL_IN = dict(Ro=2.0, P=0.0, Gv=0.2, beta=0.5, convention="consistent")
 ELECTRIC = {
-    # paper convention, Section 5.2 settings
-    "thin_Ro1.02_paper": (dict(Ro=1.02, P=-0.001, Gv=0.5, V=0.8, convention="paper"), 4, (OK, OK, OK, OK, OK)),
+    # paper convention, Section 5.2 settings, thin shell
+    "thin_Ro1.02_paper": (dict(Ro=1.02, P=-0.001, Gv=0.5, V=0.8, convention="paper"), 4, (OK, OK, OK, OK, OK), False),
+    # consistent model, Ro = 2, beta = 0.5, at 0.95 of the ungrown shell's pull-in voltage (the
+    # reference's fold: 0.48419), a thick shell with the field
+    "near_pull_in": (dict(PULL_IN, V="0.95 pull-in"), 8, (OK, BLOW, OK, LOSS, OK), False),
     "high_m_40_paper": (dict(Ro=1.1, P=-0.001, Gv=0.5, V=0.8, convention="paper"), 40,
-                        (OK, BLOW, OK, "root_failed", ODE)),
-    "Jm0.02_paper": (dict(Ro=1.1, P=-0.001, Gv=1.1, V=0.1, Jm=0.02, convention="paper"), 6, (OK,) * 5),
-    # consistent model, Ro = 2, beta = 0.5: the ungrown shell's pull-in voltage is 0.46215
-    "near_pull_in": (dict(Ro=2.0, P=0.0, Gv=0.2, V=0.999 * 0.46215, beta=0.5, convention="consistent"), 8,
-                     (OK, BLOW, OK, LOSS, OK)),
+                        (OK, BLOW, OK, "root_failed", ODE), True),
+    "Jm0.02_paper": (dict(Ro=1.1, P=-0.001, Gv=1.1, V=0.1, Jm=0.02, convention="paper"), 6, (OK,) * 5, True),
 }
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("regime", list(ELECTRIC))
+def test_pull_in_voltage_of_the_reference():
+    """The fold the near-pull-in case is placed against (lambda_i = 1.7508 at Vbar = 0.48419)."""
+    assert abs(pull_in_voltage(dict(PULL_IN, Jm=20.0, alpha=0.0)) - 0.48419) < 5e-5
+
+
+@pytest.mark.parametrize("regime", [pytest.param(k, marks=pytest.mark.slow) if v[3] else k
+                                    for k, v in ELECTRIC.items()])
 def test_atlas_electric(regime):
-    kw, m, expected = ELECTRIC[regime]
-    sc = egjax.make_scene(**dict(dict(Jm=20.0, beta=0.1), **kw))
-    ref, ref_status = solve(REF, sc, m)
-    assert ref_status == OK
-    for (name, meth), want in zip(METHODS.items(), expected):
-        r, status = solve(meth, sc, m)
+    kw, m, expected, _ = ELECTRIC[regime]
+    kw = dict(dict(Jm=20.0, beta=0.1, alpha=0.0), **kw)
+    if kw["V"] == "0.95 pull-in":
+        kw["V"] = 0.95 * pull_in_voltage(kw)
+    sc = egjax.make_scene(**kw)
+    got = {name: solve(meth, sc, m) for name, meth in METHODS.items()}
+    assert got["outer"][1] == OK
+    ref = reference(kw, m, got["outer"][2], got["outer"][3])
+    for (name, (r, status, _, _)), want in zip(got.items(), expected):
         assert status == want, (regime, name, status, want)
         if status == OK:
-            assert abs(r - ref) <= 1e-9 * abs(ref), (regime, name, r, ref)
+            assert abs(r - ref) <= 2e-9 * abs(ref), (regime, name, r, ref)
+        else:
+            assert np.isnan(r)
 
 
 def test_default_near_pull_in_reports_ok_or_no_equilibrium():
     """Just below / above the ungrown shell's pull-in voltage (consistent, Ro = 1.1, beta = 0.1):
     below, the default gives the reference number; above, `no_equilibrium` - never a number."""
     for V, want in ((0.16, None), (0.4, "no_equilibrium")):
-        sc = egjax.make_scene(Ro=1.1, P=-0.001, V=V, Gv=0.5, Jm=20.0, beta=0.1, convention="consistent")
-        r, status = solve(METHODS["outer"], sc, 4)
+        kw = dict(Ro=1.1, P=-0.001, V=V, Gv=0.5, Jm=20.0, beta=0.1, convention="consistent")
+        r, status, eta, li = solve(METHODS["outer"], egjax.make_scene(**kw), 4)
         if want is not None:
             assert status == want and np.isnan(r)
         else:
             assert status in (OK, NOB)
             if status == OK:
-                ref, rs = solve(REF, sc, 4)
-                assert rs == OK and abs(r - ref) <= 1e-9 * ref
+                assert abs(r - reference(kw, 4, eta, li)) <= 2e-9 * r

@@ -77,3 +77,63 @@ def test_mode_shape_at_critical_state():
     assert abs(float(ms.K_uv) - U[-1] / V[-1]) < 1e-12
     off = egjax.mode_shape(sc, eta * 1.02, 4)  # away from the root the matrix is regular
     assert float(off.smallest_singular_value) > 1e2 * float(ms.smallest_singular_value)
+
+
+def _run_json(args, env):
+    p = subprocess.run([sys.executable, "-m", "egjax.cli", *args], capture_output=True, text=True, timeout=900,
+                       env=env)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert all(line.startswith("egjax: ") for line in p.stderr.splitlines() if line.strip())  # progress only
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def cache_env(tmp_path_factory):
+    import os
+
+    return dict(os.environ, EGJAX_CACHE=str(tmp_path_factory.mktemp("cache")))
+
+
+def test_cgr_in_a_second_process_loads_instead_of_compiling(cache_env):
+    args = ["cgr", "--Gv", "0.5", "--V", "0.8", "--modes", "3-5", "--convention", "paper", "--json", "-q"]
+    first = _run_json(args, cache_env)
+    second = _run_json(args, cache_env)
+    assert first["stats"]["program"] == "traced" and second["stats"]["program"] == "disk"
+    assert second["stats"]["trace_s"] < 0.1 and second["stats"]["compile_s"] < 0.25 * first["stats"]["compile_s"]
+    assert second["results"] == first["results"]
+
+
+def test_success_paths_agree_with_the_api(cache_env, tmp_path):
+    """Every subcommand's JSON against the same computation through the Python API."""
+    sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    # sensitivity
+    d = _run_json(["sensitivity", "--m", "4", "--Gv", "0.5", "--V", "0.8", "--convention", "paper", "--json", "-q"],
+                  cache_env)
+    api = egjax.sensitivity(4, Gv=0.5, V=0.8, P=-0.001, beta=0.1, Jm=20.0, Ro=1.1, convention="paper")
+    assert d["status"] == "ok" and abs(d["ratio"] - float(api["ratio"])) < 1e-13
+    for k, v in api["grad"].items():
+        assert abs(d["grad"][k] - float(v)) <= 1e-10 * max(1.0, abs(float(v))), k
+    # demo (modes 3-6), the paper column
+    d = _run_json(["demo", "--modes", "3-6", "--json", "-q"], cache_env)
+    assert len(d["table"]) == 6
+    for row in d["table"]:
+        s = egjax.make_scene(Ro=1.1, P=-0.001, V=row["V"], Gv=row["Gv"], Jm=20.0, beta=0.1, convention="paper")
+        ext = egjax.critical_ratios(s, [3, 4, 5, 6], method=egjax.OuterRiccati(rtol=1e-10)).extreme
+        assert row["paper"]["status"] == "ok" and abs(row["paper"]["ratio"] - float(ext.ratio[0])) < 1e-12
+        assert row["paper"]["m"] == int(ext.m[0])
+    # sweep
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('[scene]\nGv = 0.5\nP = -0.001\nbeta = 0.1\nJm = 20.0\nRo = 1.1\nconvention = "paper"\n'
+                   '[grid]\nV = [0.7, 0.8]\nm = [4, 5]\n[output]\npath = "s.nc"\n')
+    d = _run_json(["sweep", str(cfg), "--json", "--no-progress"], cache_env)
+    assert d["dims"] == {"V": 2, "m": 2} and d["points_ok"] == 4
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "s.nc", engine="h5netcdf") as ds:
+        sol = egjax.critical_ratios(sc, [4, 5], [0.7, 0.8])
+        np.testing.assert_allclose(ds.ratio.values, np.asarray(sol.critical.ratio), rtol=1e-12)
+    # base
+    d = _run_json(["base", "--gamma", "1.2", "--eta", "1.1", "--Ro", "1.5", "--P", "0.05", "--V", "0.05", "--json",
+                   "-q"], cache_env)
+    st = egjax.base_state(egjax.make_scene(Ro=1.5, P=0.05, V=0.05, Jm=20.0, beta=0.1), 1.2, 1.1)
+    assert d["status"] == "ok" and abs(d["lambda_i"] - float(st.lam_i)) < 1e-13

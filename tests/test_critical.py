@@ -5,7 +5,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import shooting_critical_eta
 
 import egjax
 from egjax import InnerRiccati, OuterRiccati, critical_ratios, make_scene, status_name
@@ -63,7 +62,7 @@ def test_thick_shell_bifurcates_and_inner_start_reports_its_poles():
     modes = jnp.arange(2, 13)
     out = critical_ratios(make_scene(**THICK), modes)
     assert np.all(np.asarray(out.critical.result) == 0)
-    assert abs(float(out.extreme.ratio[0]) - 0.410) < 1e-3 and int(out.extreme.m[0]) == 8  # NOTES.md
+    assert int(out.extreme.m[0]) == 8  # the value itself: test_reference (independent model, 1e-8)
     inn = critical_ratios(make_scene(**THICK), modes, method=InnerRiccati())
     res = np.asarray(inn.critical.result[0])
     ok = res == 0
@@ -87,25 +86,6 @@ def test_isotropic_growth_never_bifurcates():
     vals = np.array(vals)
     np.testing.assert_allclose(vals, np.broadcast_to(vals[0], vals.shape), rtol=1e-7)
     assert np.all(np.abs(vals) > 1e-3)
-
-
-@pytest.mark.parametrize(
-    "kw,m",
-    [
-        (dict(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper"), 4),
-        (dict(Ro=2.0, P=0.0, V=0.02, Gv=0.2, Jm=20.0, alpha=0.3, beta=0.5), 6),  # alpha != 0, electric
-        (dict(Ro=2.0, P=0.05, V=0.0, Gv=0.2, Jm=None), 5),  # Pbar != 0, neo-Hookean
-    ],
-)
-def test_independent_shooting_route(kw, m):
-    """Direct shooting with closed-form moduli (SciPy DOP853 + brentq) agrees to 1e-8 relative."""
-    sc = make_scene(**kw)
-    sol = critical_ratios(sc, jnp.array([m]))
-    assert int(sol.critical.result[0, 0]) == 0
-    eta = float(sol.critical.eta[0, 0])
-    st = egjax.base_state(sc, egjax.path_gamma(sc, eta), eta)
-    eta_ref = shooting_critical_eta(sc, m, eta * (1 - 2e-3), eta * (1 + 2e-3), float(st.lam_i) * (1 - 2e-3))
-    assert abs(eta - eta_ref) <= 1e-8 * eta_ref
 
 
 def test_mechanical_4x4_agrees_with_6x6_at_zero_voltage():

@@ -87,3 +87,22 @@ def test_make_scene_under_jit_with_python_constants():
     assert isinstance(sc.material, egjax.Gent) and sc.electric is not None
     nh = jax.jit(lambda b: egjax.make_scene(Jm=float("inf"), V=0.0, beta=b))(0.1)
     assert isinstance(nh.material, egjax.NeoHookean) and nh.electric is None
+
+
+@pytest.mark.parametrize("electric", [True, False])
+@pytest.mark.parametrize("Jm", [None, 6.0])
+def test_principal_components_equal_the_closed_form_tensors(electric, Jm):
+    """The solver's 7-direction Hessian (`principal_components`) against Eq. 57 in closed form, at
+    a principal state with a radial field."""
+    from egjax._moduli import components_from_tensors, principal_components
+
+    a = np.array([0.83**-2, 0.83, 0.83])
+    D = np.array([0.37, 0.0, 0.0])
+    mat = egjax.NeoHookean() if Jm is None else egjax.Gent(Jm)
+    el = egjax.Electric(0.25, 0.6) if electric else None
+    got = principal_components(mat, el, jnp.asarray(a), jnp.asarray(D) if electric else None)
+    A0c, G0c, K0c = closed_form_moduli(np.diag(a), D if electric else np.zeros(3), Jm, 0.25, 0.6)
+    want = components_from_tensors(A0c, G0c, K0c) if electric else components_from_tensors(A0c)
+    assert sorted(got) == sorted(want)
+    for k in want:
+        assert abs(float(got[k]) - float(want[k])) <= 1e-12 * max(1.0, abs(float(want[k]))), k

@@ -48,7 +48,7 @@ def test_gradients_match_central_differences(fixed, params, m, checked):
     r, code = f(x, m)
     assert int(code) == 0
     J = jac(x, m)
-    G = grad(x, m) if fixed is not NH else J  # reverse mode through the same implicit rule
+    G = grad(x, m)  # reverse mode through the same implicit rule
     for k in checked:
         h = 1e-5 if k == "P" else 1e-4 * max(1.0, abs(params[k]))
         xp = dict(x, **{k: x[k] + h})

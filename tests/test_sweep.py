@@ -115,3 +115,38 @@ def test_interrupted_sweep_resumes_to_an_identical_store(tmp_path):
     with pytest.raises(ConfigError, match="different sweep"):
         egjax.sweep(other, progress=False)
     np.testing.assert_array_equal(res.ratio.values, ref.ratio.values)
+
+
+def test_labels_with_unsorted_modes_and_several_structures(tmp_path):
+    """grid.m in the config's order [5, 3, 4]; a grid that spans four program structures (V = 0
+    is mechanical, V > 0 electric; Gent and neo-Hookean): every stored value, looked up by its
+    labels, equals a single-point `critical_ratios` call for that mode."""
+    cfg = dict(scene=dict(Gv=0.2, P=-0.001, beta=0.5, Ro=2.0, convention="consistent"),
+               grid=dict(V=[0.0, 0.05], Jm=[20.0, "inf"], m=[5, 3, 4]),
+               solver=dict(chunk=1), output=dict(path=str(tmp_path / "labels.nc")))
+    ds = egjax.sweep(cfg, progress=False)
+    assert ds.ratio.dims == ("V", "Jm", "m")
+    for V in (0.0, 0.05):
+        for Jm in (20.0, float("inf")):
+            sc = egjax.make_scene(Ro=2.0, P=-0.001, V=V, Gv=0.2, Jm=None if Jm == float("inf") else Jm, beta=0.5)
+            assert (sc.electric is None) == (V == 0.0)
+            for m in (5, 3, 4):
+                one = egjax.critical_ratios(sc, [m])
+                pt = ds.sel(V=V, Jm=Jm, m=m)
+                assert int(pt.status) == int(one.critical.result[0, 0]) == 0
+                np.testing.assert_allclose(float(pt.ratio), float(one.critical.ratio[0, 0]), rtol=1e-12)
+                np.testing.assert_allclose(float(pt.lambda_o), float(one.critical.lam_o[0, 0]), rtol=1e-12)
+            ext = egjax.critical_ratios(sc, [3, 4, 5]).extreme
+            assert int(ds.m_cr.sel(V=V, Jm=Jm)) == int(ext.m[0])
+            np.testing.assert_allclose(float(ds.extreme_ratio.sel(V=V, Jm=Jm)), float(ext.ratio[0]), rtol=1e-12)
+
+
+def test_changed_solver_at_an_existing_path_is_refused(tmp_path):
+    cfg = _cfg(tmp_path, "s.nc")
+    cfg["grid"] = dict(V=[0.8], m=[4])
+    egjax.sweep(cfg, progress=False)
+    other = dict(cfg, solver=dict(chunk=2, method="lambda_riccati"))
+    with pytest.raises(ConfigError, match="different sweep"):
+        egjax.sweep(other, progress=False)
+    with pytest.raises(ConfigError, match="different sweep"):
+        egjax.sweep(dict(cfg, solver=dict(chunk=2, rtol=1e-9)), progress=False)

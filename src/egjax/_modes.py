@@ -25,11 +25,18 @@ __all__ = ["ModeShape", "mode_shape"]
 
 
 class ModeShape(eqx.Module):
+    """The incremental field of mode m through the thickness, inner face first.
+
+    `Y` is the Stroh vector [U, V, r D_r; r S_rr, r S_rt, Xi] (Eq. 48, 52; [U, V; r S_rr, r S_rt]
+    without field) at the reference radii `R`, with the tractions from the outer impedance,
+    S = Z_o U (so S(r_o) = 0), normalised to max |U| = 1."""
+
     R: Float[Array, " n"]
     U: Float[Array, " n"]  # radial amplitude, max |U| = 1
     V: Float[Array, " n"]  # hoop amplitude (same normalisation)
     K_uv: Float[Array, ""]  # U(r_o)/V(r_o), Eq. 60
     smallest_singular_value: Float[Array, ""]  # of Z_o(r_i) - Z_i relative to its norm (0 at a root)
+    Y: Float[Array, "n s"] = None  # full Stroh vector at R
 
 
 def _field(t, y, args):
@@ -62,8 +69,9 @@ def mode_shape(scene: Scene, eta, m, *, n: int = 41, rtol: float = 1e-10) -> Mod
     _, s, vh = jnp.linalg.svd(Mi)
     u_i = vh[-1]
     U = jax.vmap(lambda P: P @ jnp.linalg.solve(Psi[-1], u_i))(Psi)  # ordered outer -> inner
-    U = U[::-1]
+    S = jnp.einsum("nij,nj->ni", Z, U)
+    U, S = U[::-1], S[::-1]
     scale = U[jnp.argmax(jnp.abs(U[:, 0])), 0]
-    U = U / scale
+    U, S = U / scale, S / scale
     return ModeShape(R=jnp.exp(ts[::-1]), U=U[:, 0], V=U[:, 1], K_uv=U[-1, 0] / U[-1, 1],
-                     smallest_singular_value=s[-1] / s[0])
+                     smallest_singular_value=s[-1] / s[0], Y=jnp.concatenate([U, S], axis=1))

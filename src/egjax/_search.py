@@ -43,7 +43,7 @@ from ._results import RESULTS
 from ._rootfind import Chandrupatla, ChandrupatlaState, secant
 from ._scene import Scene
 
-__all__ = ["GrowthSearch", "path_gamma", "path_eta", "search_modes"]
+__all__ = ["GrowthSearch", "accept_root", "path_gamma", "path_eta", "scan_brackets", "scan_rule", "search_modes"]
 
 _RAMP, _SCAN, _REFINE, _DONE = 0, 1, 2, 3
 
@@ -120,6 +120,47 @@ class _Carry(eqx.Module):
     refine_steps: Int[Array, ""]
 
 
+def scan_rule(v_prev, ok_prev, resolved, value, valid, first):
+    """One grid point of the scan, per mode: (bracketed here, invalid here).
+
+    A mode that is still open is bracketed at the first sign change between two *valid*
+    consecutive points, and resolved without a bracket at its first invalid point (a blow-up, a
+    failed solve, the end of the branch): a sign change is never accepted across or after a
+    point where the method could not look. `first` marks the first grid point (no predecessor).
+    """
+    open_ = ~resolved
+    change = (v_prev * value <= 0.0) & ok_prev & valid & ~first
+    return open_ & change, open_ & ~valid
+
+
+def scan_brackets(values, valid):
+    """`scan_rule` applied along the rows of (n, M) residual values: for each mode the index k
+    of its bracket [k-1, k], whether one was found, and the index where the mode was resolved
+    (n if never). Used by the tests on synthetic residuals; the search applies the same rule."""
+    n, M = values.shape
+
+    def step(carry, x):
+        v_prev, ok_prev, resolved, found, k_br, k_res = carry
+        value, ok, k = x
+        f, b = scan_rule(v_prev, ok_prev, resolved, value, ok, k == 0)
+        k_br = jnp.where(f, k, k_br)
+        k_res = jnp.where(f | b, k, k_res)
+        upd = ~resolved
+        carry = (jnp.where(upd, value, v_prev), jnp.where(upd, ok, ok_prev), resolved | f | b, found | f, k_br, k_res)
+        return carry, None
+
+    init = (jnp.full((M,), jnp.nan), jnp.zeros((M,), bool), jnp.zeros((M,), bool), jnp.zeros((M,), bool),
+            jnp.full((M,), -1), jnp.full((M,), n))
+    (_, _, _, found, k_br, k_res), _ = jax.lax.scan(step, init, (values, valid, jnp.arange(n)))
+    return k_br, found, k_res
+
+
+def accept_root(f_best, scale, pole_factor):
+    """A converged bracket holds a root only if |residual| fell below `pole_factor` times its
+    size at the bracket ends: through a pole the sign changes too, but |residual| stays large."""
+    return jnp.isfinite(f_best) & (jnp.abs(f_best) <= pole_factor * scale)
+
+
 def _next_found(found, after):
     idx = jnp.arange(found.shape[0])
     cand = found & (idx > after)
@@ -176,9 +217,9 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         # scan: the first sign change among valid points, before any invalid point
         valid = path_ok & res.ok & jnp.isfinite(res.value)
         open_ = ~c.resolved
-        change = (c.v_prev * res.value <= 0.0) & c.ok_prev & valid & (c.k > 0)
-        new_found = in_scan & open_ & change
-        bad = in_scan & open_ & ~valid
+        found_k, bad_k = scan_rule(c.v_prev, c.ok_prev, c.resolved, res.value, valid, c.k == 0)
+        new_found = in_scan & found_k
+        bad = in_scan & bad_k
         bad_code = jnp.where(~path_ok, path_code,
                              jnp.where(res.code != 0, res.code, RESULTS.riccati_blowup._value))
         code = jnp.where(end_all, path_code, jnp.where(bad, bad_code, c.code))
@@ -209,8 +250,7 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         steps_j = c.steps_j + in_ref
         finished = in_ref & (stepped.done | (steps_j >= search.max_refine))
         scale = jnp.maximum(jnp.abs(c.g_lo[j]), jnp.abs(c.g_hi[j]))
-        converged = stepped.done & jnp.isfinite(stepped.f_best) & (jnp.abs(stepped.f_best) <= search.pole_factor * scale)
-        converged = converged & (fail_j == 0)
+        converged = stepped.done & accept_root(stepped.f_best, scale, search.pole_factor) & (fail_j == 0)
         j_code = jnp.where(converged, RESULTS.ok._value, jnp.where(fail_j != 0, fail_j, RESULTS.root_failed._value))
         at_j = finished & (jnp.arange(M) == j)
         code = jnp.where(at_j, j_code, code)

@@ -1,0 +1,133 @@
+"""Mutation check: plant plausible bugs one at a time and see whether the default suite catches them.
+
+Each mutation replaces one exact piece of `src/egjax` (the text must occur exactly once) in a
+copy of the project, then runs the test files that should catch it (default markers, stopping at
+the first failure) with the copy first on `sys.path`. A mutation is *caught* when pytest fails.
+
+    python tests/mutations.py [--only NAME,NAME] [--list] [--jobs 1]
+
+Prints a table (mutation, files, caught, seconds) and exits 1 if any mutation survives.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+# name: (file, old, new, test files)
+MUTATIONS = {
+    # --- the table of the issue that asked for this script
+    "G12 rho^2/w sign": ("_stroh.py", "-(rho**2) / w - 1.0 / K22", "(rho**2) / w - 1.0 / K22", ["test_reference.py"]),
+    "paper moduli at D, not D_R": ("_impedance.py", "D = loc.D * loc.lam**2 if isinstance(scene.convention, Paper) else loc.D",
+                                   "D = loc.D", ["test_reference.py"]),
+    "tau_rr = 0 inside G": ("_impedance.py", "stroh_from_components(c, tau_rr)", "stroh_from_components(c, 0.0 * tau_rr)",
+                            ["test_reference.py"]),
+    "kappa with m + 1": ("_impedance.py", "    def residual(self, scene, state, m, *, scan=False, active=None):\n"
+                         "        kappa = jnp.sqrt(m * (m + 1.0))\n        Zi = inner_impedance(scene, kappa)\n"
+                         "        rtol = jnp.where(scan, self.scan_rtol, self.rtol)\n        sol, bound = self._solve(scene, state, kappa, jnp.log",
+                         "    def residual(self, scene, state, m, *, scan=False, active=None):\n"
+                         "        kappa = jnp.sqrt((m + 1.0) * (m + 2.0))\n        Zi = inner_impedance(scene, kappa)\n"
+                         "        rtol = jnp.where(scan, self.scan_rtol, self.rtol)\n        sol, bound = self._solve(scene, state, kappa, jnp.log",
+                         ["test_reference.py"]),
+    "sweep m labels in config order": ("_sweep.py", 'coords["m"] = np.asarray(modes)', 'coords["m"] = np.asarray(cfg.grid["m"])',
+                                       ["test_sweep.py"]),
+    "config hash ignores [solver]": ("_sweep.py", "output=dict(path=self.path), solver=self.solver)",
+                                     "output=dict(path=self.path))", ["test_sweep.py"]),
+    "pole rejection removed": ("_search.py", "return jnp.isfinite(f_best) & (jnp.abs(f_best) <= pole_factor * scale)",
+                               "return jnp.isfinite(f_best)", ["test_search.py"]),
+    "sign change after an invalid point": ("_search.py", "change = (v_prev * value <= 0.0) & ok_prev & valid & ~first",
+                                           "change = (v_prev * value <= 0.0) & valid & ~first", ["test_search.py"]),
+    "mode propagator G11 - G12 Z": ("_modes.py", "dPsi = (G11 + G12 @ Z) @ Psi", "dPsi = (G11 - G12 @ Z) @ Psi",
+                                    ["test_reference.py"]),
+    # --- further plausible slips
+    "Eq. 58 sign of -2P": ("_impedance.py", "jnp.stack([-2.0 * P, P * k], -1)", "jnp.stack([2.0 * P, P * k], -1)",
+                           ["test_reference.py"]),
+    "consistent voltage from Eq. 29": ("_base_state.py", "if isinstance(scene.convention, Paper):\n        r_o",
+                                       "if True:\n        r_o", ["test_reference.py"]),
+    "Gent J_m halved in the log": ("_scene.py", "jnp.log1p(-(I1 - 3.0) / self.Jm)", "jnp.log1p(-(I1 - 3.0) / (2 * self.Jm))",
+                                   ["test_reference.py"]),
+    "J_g = gamma eta": ("_base_state.py", "    Jg = gamma * eta**2\n    r, lam = _kinematics(R, lam_i, Jg)",
+                        "    Jg = gamma * eta\n    r, lam = _kinematics(R, lam_i, Jg)", ["test_reference.py"]),
+    "growth path gamma = (eta-1) Gv + 1": ("_search.py", "return (eta - 1.0) / scene.Gv + 1.0", "return (eta - 1.0) * scene.Gv + 1.0",
+                                           ["test_reference.py"]),
+    "extreme: max also for Gv > 1": ("_critical.py", "sign = jnp.where(scene.Gv < 1.0, 1.0, -1.0)",
+                                     "sign = jnp.where(scene.Gv < 1.0, 1.0, 1.0)", ["test_critical.py"]),
+    "Chandrupatla IQI sign": ("_rootfind.py", "t_iqi = fa / (fb - fa) * fc / (fb - fc) + (c - a)",
+                              "t_iqi = fa / (fb - fa) * fc / (fb - fc) - (c - a)", ["test_search.py"]),
+    "push-forward a0 a1 for A1212": ("_moduli.py", "A1212=H[3, 3] * a0 * a0", "A1212=H[3, 3] * a0 * a1", ["test_moduli.py"]),
+    "K4 and K5 swapped": ("_energy.py", "0.5 * (electric.alpha * K4 + electric.beta * K5)",
+                          "0.5 * (electric.alpha * K5 + electric.beta * K4)", ["test_moduli.py"]),
+    "no blow-up detection": ("_impedance.py", "return method.blowup * (1.0 + jnp.abs(scene.P)) * (1.0 + kappa**2)",
+                             "return 1e300 * (1.0 + jnp.abs(scene.P)) * (1.0 + kappa**2)", ["test_critical.py"]),
+    "Riccati quadratic term sign": ("_impedance.py", "dZ = G21 + G22 @ Z - Z @ G11 - Z @ G12 @ Z",
+                                    "dZ = G21 + G22 @ Z - Z @ G11 + Z @ G12 @ Z", ["test_reference.py"]),
+    "program key ignores the structure": ("_programs.py", 'ident = "|".join([name, str(treedef),', 'ident = "|".join([name,',
+                                          ["test_cli_modes.py"]),
+    "implicit derivative sign": ("_sensitivity.py", "deta = jnp.where(code == 0, -dg / g_eta, jnp.nan)",
+                                 "deta = jnp.where(code == 0, dg / g_eta, jnp.nan)", ["test_sensitivity.py"]),
+    "branch-jump test off": ("_base_state.py", "JUMP = 0.15", "JUMP = 1e9", ["test_base_state.py", "test_atlas.py"]),
+    "electric stress term dropped": ("_base_state.py", "        T = A @ dWA.T\n        E = Ainv.T @ dWD",
+                                     "        T = A @ dWA.T * 0 + A @ jax.grad(lambda a: omega_elastic(scene.material, a))(A).T\n"
+                                     "        E = Ainv.T @ dWD", ["test_reference.py"]),
+}
+
+
+def run_one(name, spec, keep_going=False):
+    fname, old, new, tests = spec
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="egjax-mut-"))
+    try:
+        shutil.copytree(ROOT / "src", tmp / "src")
+        shutil.copytree(ROOT / "tests", tmp / "tests", ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copy(ROOT / "pyproject.toml", tmp / "pyproject.toml")
+        shutil.copy(ROOT / "README.md", tmp / "README.md")
+        shutil.copytree(ROOT / "notebooks", tmp / "notebooks")
+        path = tmp / "src" / "egjax" / fname
+        text = path.read_text()
+        if text.count(old) != 1:
+            return name, tests, f"pattern found {text.count(old)} times", 0.0
+        path.write_text(text.replace(old, new))
+        env = dict(os.environ, PYTHONPATH=str(tmp / "src"), EGJAX_CACHE=str(tmp / "cache"))
+        t0 = time.perf_counter()
+        cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"] + ([] if keep_going else ["-x"])
+        p = subprocess.run(cmd + [str(tmp / "tests" / t) for t in tests], cwd=tmp, env=env, capture_output=True,
+                           text=True)
+        dt = time.perf_counter() - t0
+        if p.returncode == 0:
+            return name, tests, "SURVIVED", dt
+        if p.returncode in (1, 2) and ("failed" in p.stdout or "error" in p.stdout.lower()):
+            return name, tests, "caught", dt
+        return name, tests, f"pytest exit {p.returncode}", dt
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--only", default="")
+    ap.add_argument("--list", action="store_true")
+    args = ap.parse_args()
+    names = [n for n in MUTATIONS if not args.only or n in args.only.split(",")]
+    if args.list:
+        print("\n".join(names))
+        return 0
+    rows = []
+    print(f"{'mutation':<40} {'tests':<40} {'result':<10} seconds", flush=True)
+    for n in names:
+        r = run_one(n, MUTATIONS[n])
+        rows.append(r)
+        print(f"{r[0]:<40} {','.join(r[1]):<40} {r[2]:<10} {r[3]:.0f}", flush=True)
+    survived = [r for r in rows if r[2] != "caught"]
+    print(f"{len(rows) - len(survived)} of {len(rows)} caught")
+    return 1 if survived else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
