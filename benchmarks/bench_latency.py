@@ -83,6 +83,7 @@ def _timed(cmd, env=None):
 def egjax_runs(name, args, tmp, repeat):
     """(cold runs, warm runs): lists of dicts with wall seconds and the command's own stats."""
     cold, warm = [], []
+    last = None
     for r in range(repeat):
         cache = os.path.join(tmp, f"cache-{name}-{r}")
         env = dict(os.environ, EGJAX_CACHE=cache)
@@ -92,8 +93,9 @@ def egjax_runs(name, args, tmp, repeat):
             stats = out.get("stats", {}) if isinstance(out, dict) else {}
             bucket.append({"wall_s": wall, "inside_s": out.get("seconds", stats.get("seconds")),
                            "compile_s": stats.get("compile_s"), "run_s": stats.get("run_s")})
+            last = out
         shutil.rmtree(cache, ignore_errors=True)
-    return cold, warm
+    return cold, warm, last
 
 
 def scipy_runs(job, repeat, mode_by_mode=False, voltages=None):
@@ -106,8 +108,22 @@ def scipy_runs(job, repeat, mode_by_mode=False, voltages=None):
     for _ in range(repeat):
         wall, out = _timed(cmd)
         scale = 20 / len(out["rows"]) if voltages else 1.0
-        runs.append({"wall_s": wall * scale, "measured_s": wall, "scaled": voltages is not None})
+        runs.append({"wall_s": wall * scale, "measured_s": wall, "scaled": voltages is not None, "out": out})
     return runs
+
+
+def map_agreement(eg, sp):
+    """Max relative difference of the 380 ratios, and whether the statuses agree (egjax vs SciPy)."""
+    import math
+
+    worst, same = 0.0, True
+    for row in sp["rows"]:
+        mine = eg["results"][row["i"]]["modes"]
+        for r_sp, s_sp, mm in zip(row["ratios"], row["statuses"], mine):
+            same &= s_sp == mm["status"]
+            if s_sp == "ok" and mm["ratio"] is not None and r_sp is not None and not math.isnan(r_sp):
+                worst = max(worst, abs(mm["ratio"] - r_sp) / abs(r_sp))
+    return worst, same
 
 
 def best(runs, key="wall_s"):
@@ -185,7 +201,7 @@ def main():
         for name in args.only.split(","):
             eg_args, sp_job = JOBS[name]
             print(f"== {name}", flush=True)
-            cold, warm = egjax_runs(name, eg_args, tmp, args.repeat)
+            cold, warm, last = egjax_runs(name, eg_args, tmp, args.repeat)
             sp = scipy_runs(sp_job, args.repeat)
             mbm = None
             if name in ("demo", "cgr", "map", "sweep"):
@@ -197,6 +213,11 @@ def main():
                 "scipy_mode_by_mode_scaled": bool(mbm and mbm[0]["scaled"]),
                 "runs": {"egjax_cold": cold, "egjax_warm": warm, "scipy": sp, "scipy_mode_by_mode": mbm},
             }
+            if name == "map":
+                d["max_rel_disagreement"], d["same_statuses"] = map_agreement(last, sp[0]["out"])
+            for group in (sp, mbm or []):
+                for run in group:
+                    run.pop("out", None)
             d["cold_vs_scipy"] = d["scipy_s"] / d["egjax_cold_s"]
             d["warm_vs_scipy"] = d["scipy_s"] / d["egjax_warm_s"]
             if d["egjax_run_s"]:

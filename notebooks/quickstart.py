@@ -13,7 +13,7 @@ import numpy as np
 
 import egjax
 
-# The paper's Section 5.2 setting, in the paper's convention (NOTES.md).
+# The paper's Section 5.2 setting, in the paper's convention (docs/conventions.md).
 scene = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
 
 # %% [markdown]

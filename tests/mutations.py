@@ -43,8 +43,8 @@ MUTATIONS = {
                                      "output=dict(path=self.path))", ["test_sweep.py"]),
     "pole rejection removed": ("_search.py", "return jnp.isfinite(f_best) & (jnp.abs(f_best) <= pole_factor * scale)",
                                "return jnp.isfinite(f_best)", ["test_search.py"]),
-    "sign change after an invalid point": ("_search.py", "change = (v_prev * value <= 0.0) & ok_prev & valid & ~first",
-                                           "change = (v_prev * value <= 0.0) & valid & ~first", ["test_search.py"]),
+    "invalid point does not end the scan": ("_search.py", "return open_ & change, open_ & ~valid",
+                                            "return open_ & change, open_ & ~valid & first", ["test_search.py"]),
     "mode propagator G11 - G12 Z": ("_modes.py", "dPsi = (G11 + G12 @ Z) @ Psi", "dPsi = (G11 - G12 @ Z) @ Psi",
                                     ["test_reference.py"]),
     # --- further plausible slips
@@ -73,7 +73,7 @@ MUTATIONS = {
                                           ["test_cli_modes.py"]),
     "implicit derivative sign": ("_sensitivity.py", "deta = jnp.where(code == 0, -dg / g_eta, jnp.nan)",
                                  "deta = jnp.where(code == 0, dg / g_eta, jnp.nan)", ["test_sensitivity.py"]),
-    "branch-jump test off": ("_base_state.py", "JUMP = 0.15", "JUMP = 1e9", ["test_base_state.py", "test_atlas.py"]),
+    "branch-jump test off": ("_base_state.py", "JUMP = 0.15", "JUMP = 1e9", ["test_base_state.py"]),
     "electric stress term dropped": ("_base_state.py", "        T = A @ dWA.T\n        E = Ainv.T @ dWD",
                                      "        T = A @ dWA.T * 0 + A @ jax.grad(lambda a: omega_elastic(scene.material, a))(A).T\n"
                                      "        E = Ainv.T @ dWD", ["test_reference.py"]),

@@ -185,3 +185,26 @@ def test_mechanical_scene_carries_no_field():
     assert sc.electric is None
     with pytest.raises(ValueError, match="V must be 0"):
         egjax.Scene(Ro=1.2, P=0.0, V=0.1, Gv=0.5)
+
+
+def test_pressure_beyond_the_limit_point_ends_the_branch():
+    """Gent J_m = 20, Ro = 1.2, no field: the pressure-stretch curve has a maximum (then a minimum
+    and the stiffened branch). Below the maximum the state on the branch from the unloaded shell
+    is the reference's; above it that branch has ended (snap-through): `no_equilibrium`, even though
+    a state on the stiffened branch exists at that pressure (which Newton could jump to)."""
+    import scipy.optimize as so
+    from reference import Model
+
+    md = Model(Ro=1.2, P=0.0, V=0.0, Jm=20.0, electric=False)
+    need = lambda li: md.outer_traction(li, 1.0, 1.0, P=0.0)  # noqa: E731  pressure holding li
+    peak = so.minimize_scalar(lambda li: -need(li), bounds=(1.05, 2.0), method="bounded", options=dict(xatol=1e-10))
+    Pmax, lmax = -peak.fun, peak.x
+    below = egjax.base_state(make_scene(Ro=1.2, Jm=20.0, V=0.0, P=0.98 * Pmax))
+    li_ref = so.brentq(lambda li: need(li) - 0.98 * Pmax, 1.0, lmax, xtol=1e-15)
+    assert egjax.status_name(below.result) == "ok" and abs(float(below.lam_i) - li_ref) < 1e-10
+    llock = so.brentq(lambda a: a**-4 + 2 * a * a - 3 - 20.0, 1.0, 10.0)  # inner face at the locking stretch
+    lmin = so.minimize_scalar(need, bounds=(lmax, 0.999 * llock), method="bounded").x
+    stiff = so.brentq(lambda li: need(li) - 1.02 * Pmax, lmin, llock * (1 - 1e-4))  # the stiffened branch
+    assert stiff > 1.3 * lmax
+    above = egjax.base_state(make_scene(Ro=1.2, Jm=20.0, V=0.0, P=1.02 * Pmax))
+    assert egjax.status_name(above.result) == "no_equilibrium" and np.isnan(float(above.lam_i))

@@ -121,6 +121,12 @@ def test_success_paths_agree_with_the_api(cache_env, tmp_path):
         ext = egjax.critical_ratios(s, [3, 4, 5, 6], method=egjax.OuterRiccati(rtol=1e-10)).extreme
         assert row["paper"]["status"] == "ok" and abs(row["paper"]["ratio"] - float(ext.ratio[0])) < 1e-12
         assert row["paper"]["m"] == int(ext.m[0])
+        c = egjax.critical_ratios(egjax.make_scene(Ro=1.1, P=-0.001, V=row["V"], Gv=row["Gv"], Jm=20.0, beta=0.1),
+                                  [3, 4, 5, 6]).extreme
+        assert row["consistent"]["status"] == egjax.status_name(c.result[0])
+    # the consistent column is its own model (docs/conventions.md): beyond pull-in at Vbar = 0.8
+    assert d["table"][0]["consistent"]["status"] == "no_equilibrium"
+    assert {r["consistent"]["status"] for r in d["table"]} == {"no_equilibrium", "no_bifurcation"}
     # sweep
     cfg = tmp_path / "s.toml"
     cfg.write_text('[scene]\nGv = 0.5\nP = -0.001\nbeta = 0.1\nJm = 20.0\nRo = 1.1\nconvention = "paper"\n'

@@ -10,7 +10,7 @@ import egjax
 from egjax import InnerRiccati, OuterRiccati, critical_ratios, make_scene, status_name
 
 MODES = jnp.arange(2, 9)
-# Section 5.2 (after Eq. 64): (Gv, Vbar, printed CGR, printed m_cr, NOTES.md 10-digit reproduction).
+# Section 5.2 (after Eq. 64): (Gv, Vbar, printed CGR, printed m_cr, 10-digit values of an independent re-derivation).
 PAPER = [
     (0.5, 0.8, 0.57396, 4, 0.5739578344),
     (0.7, 0.9, 0.81605, 5, 0.8160495518),
@@ -32,14 +32,14 @@ def test_paper_convention_reproduces_section_5_2(Gv, V, cgr, mcr, ten):
     assert {status_name(c) for c in np.asarray(sol.critical.result).ravel()} <= {"ok", "no_bifurcation"}
     r = float(sol.extreme.ratio[0])
     assert abs(r - cgr) <= 5e-6  # the five printed digits
-    assert abs(r - ten) <= 1e-9  # NOTES.md's independent reproduction
+    assert abs(r - ten) <= 1e-9  # an independent re-derivation's 10 digits
     assert int(sol.extreme.m[0]) == mcr
 
 
 @pytest.mark.parametrize("Gv,V", [(0.5, 0.8), pytest.param(1.5, 0.3, marks=pytest.mark.slow),
                                   pytest.param(0.9, 0.9, marks=pytest.mark.slow)])
 def test_consistent_model_does_not_bifurcate_at_paper_settings(Gv, V):
-    """NOTES.md: with the consistent moduli none of the six settings bifurcates up to eta = 100, for
+    """With the consistent moduli none of the six settings bifurcates up to eta = 100, for
     either voltage definition. In the consistent convention the paper's field (Eq. 29 voltage V) is
     the potential beta V (alpha = 0)."""
     sol = critical_ratios(paper_scene(Gv, 0.1 * V, "consistent"), MODES, eta_max=100.0)
@@ -97,7 +97,7 @@ def test_mechanical_4x4_agrees_with_6x6_at_zero_voltage():
 def test_biot_surface_instability_limit():
     """Neo-Hookean, traction-free faces, strong area growth: the critical elastic hoop stretch at the
     inner (buckling) face tends to 0.666142 (a^3 = z, z^3 + z^2 + 3z - 1 = 0) like c/m. We check the
-    root z, the monotone approach, the NOTES.md deviations at m = 20 and 60, and a three-term
+    root z, the monotone approach, the deviations ~2e-2 at m = 20 and ~1e-2 at m = 60, and a three-term
     extrapolation a(m) = a_inf + B/m + C/m^2 through m = 20, 40, 60 to 3e-3."""
     z = np.roots([1, 1, 3, -1])
     z = float(np.real(z[np.abs(np.imag(z)) < 1e-12][0]))

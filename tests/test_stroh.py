@@ -33,7 +33,7 @@ def test_mechanical_system_is_the_block_of_the_electric_one_at_zero_field():
 
 @pytest.mark.parametrize("conv", ["consistent", "paper"])
 def test_symmetry_structure_with_flipped_potential(conv):
-    """NOTES.md: with the potential's sign flipped, G12 and G21 are symmetric and G22 = -G11^T - I
+    """With the potential's sign flipped, G12 and G21 are symmetric and G22 = -G11^T - I
     (for the consistent moduli; the paper's D_R moduli are still of this form, being Hessians of a
     modified energy)."""
     sc = make_scene(Ro=1.4, Jm=15.0, V=0.3, P=0.02, alpha=0.2, beta=0.5, convention=conv)

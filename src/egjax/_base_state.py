@@ -12,7 +12,7 @@ All through-thickness integrals are taken in t = ln R (dr/r = J_g/lambda^3 dt), 
 regular where lambda_i = lambda_o (the lambda form of Eq. 27/32 divides by J_g - lambda^3, zero
 for an isotropically grown free shell), with the tanh-sinh rule of `_quadrature`.
 
-Voltage (NOTES.md): `Consistent` uses V = int E_r dr with the constitutive E (Eq. 13, 64), so
+Voltage (docs/conventions.md): `Consistent` uses V = int E_r dr with the constitutive E (Eq. 13, 64), so
 c = V / int e(r) dr with e = E_r/D_r; `Paper` uses Eq. 29, V = int D_r dr = c (1/r_i - 1/r_o).
 Dimensionless V = Vbar (Ro - 1) in units of R_i (Eq. 31).
 """

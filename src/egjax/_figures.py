@@ -20,7 +20,7 @@ from ._sweep import solve_points
 
 BASE = dict(Gv=0.5, P=-0.001, V=0.8, beta=0.1, alpha=0.0, Jm=20.0, Ro=1.1)
 GV6 = (0.5, 0.7, 0.9, 1.1, 1.3, 1.5)
-PAPER_V = {0.5: 0.8, 0.7: 0.9, 0.9: 0.9, 1.1: 0.1, 1.3: 0.2, 1.5: 0.3}  # Section 5.2 (NOTES: 0.9 for Gv = 0.9)
+PAPER_V = {0.5: 0.8, 0.7: 0.9, 0.9: 0.9, 1.1: 0.1, 1.3: 0.2, 1.5: 0.3}  # Section 5.2 (0.9 for Gv = 0.9: docs/conventions.md)
 
 
 def _plt():

@@ -2,7 +2,7 @@
 
 The Riccati equation of Eq. 54 is integrated in t = ln R, where d ln r / dt = J_g / lambda^3 is
 regular; the paper's lambda form carries J_g / (lambda (J_g - lambda^3)), singular where
-lambda^3 = J_g (NOTES.md). With Z the impedance (S = Z U),
+lambda^3 = J_g. With Z the impedance (S = Z U),
 
     dZ/dt = (J_g / lambda^3) (G21 + G22 Z - Z G11 - Z G12 Z),
 
@@ -17,7 +17,7 @@ Two starts are offered, each a strategy object:
 - `OuterRiccati` (default): Z(r_o) = 0 (traction-free outer face, Eq. 61-62) integrated inwards;
   the shell bifurcates where det(Z(r_i) - Z_i) = 0, Z_i the follower-pressure impedance of
   Eq. 58. For thick shells compressed near the inner face (Gv < 1) the inner start develops a
-  pole inside the shell and misses roots; the outer start does not (NOTES.md).
+  pole inside the shell and misses roots; the outer start does not (`tests/test_critical.py`, thick shell).
 - `InnerRiccati`: the paper's route, Z(r_i) = Z_i (Eq. 58) integrated outwards, residual
   det Z(r_o) (Eq. 59).
 
@@ -59,7 +59,7 @@ def stroh_matrix(scene: Scene, state: BaseState, R, tau_rr, kappa):
     a = jnp.stack([loc.a**-2, loc.a, loc.a])
     D = None
     if scene.electric is not None:
-        # The paper's printed values come from Eq. 57 evaluated at D_R = lambda^2 D_r (NOTES.md).
+        # The paper's printed values come from Eq. 57 evaluated at D_R = lambda^2 D_r (docs/conventions.md).
         D = loc.D * loc.lam**2 if isinstance(scene.convention, Paper) else loc.D
     c = principal_components(scene.material, scene.electric, a, D)
     return stroh_at(stroh_from_components(c, tau_rr), kappa), loc
@@ -226,7 +226,7 @@ class OuterOrthonormal(AbstractImpedanceMethod):
     The residual det(Phi_S - Z_i Phi_U) at the inner face equals det(Z(r_i) - Z_i) det(Phi_U)
     and has no poles: a pole of Z inside the shell is a zero of det Phi_U, where the frame stays
     bounded. So the residual is continuous along the growth path, its sign changes are exactly
-    the bifurcations, and no blow-up can hide a root (NOTES.md, "a root can sit next to a pole").
+    the bifurcations, and no blow-up can hide a root (`tests/test_search.py`, a root next to a pole).
     """
 
     def residual(self, scene, state, m, *, scan=False, active=None):

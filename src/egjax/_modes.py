@@ -3,7 +3,7 @@
 Following Eq. 61-62, the outer-face impedance Z_o (Z_o(r_o) = 0) is integrated inwards together
 with the propagator Psi of the displacement equation dU/dt = (J_g/lambda^3)(G11 + G12 Z_o) U,
 Psi(r_o) = I. At the inner face the mode satisfies (Z_o(r_i) - Z_i) U(r_i) = 0, so U(r_i) is the
-null vector of that matrix and U(r) = Psi(r) Psi(r_i)^-1 U(r_i). (NOTES.md: Eq. 62 prints the
+null vector of that matrix and U(r) = Psi(r) Psi(r_i)^-1 U(r_i). (docs/conventions.md: Eq. 62 prints the
 third component with a wrong sign; it is not used here, the null vector is computed directly.)
 """
 

@@ -1,7 +1,7 @@
 """Electroelastic moduli by automatic differentiation, pushed forward with A (Eq. 40-43, 57).
 
 A*_{a i b k} = d^2 Omega / dA_{i a} dA_{k b},  Gamma*_{a i b} = d^2 Omega / dA_{i a} dDg_b,
-K*_{a b} = d^2 Omega / dDg_a dDg_b, and with the *elastic* deformation A (NOTES.md: the text
+K*_{a b} = d^2 Omega / dDg_a dDg_b, and with the *elastic* deformation A (docs/conventions.md: the text
 under Eq. 43 writes F; with F the moduli are wrong by O(1)):
 
     A0_{jilk} = A_{ja} A_{lb} A*_{aibk},  Gamma0_{jik} = A_{ja} (A^-1)_{bk} Gamma*_{aib},

@@ -1,7 +1,7 @@
 """Through-thickness quadrature: a double-exponential (tanh-sinh) rule on [0, T].
 
 Why not plain Gauss-Legendre: near Gent locking (1 - (I1 - 3)/J_m small) the integrands of
-Eq. 27/28 are sharply peaked at a face (NOTES.md: a 64-point Gauss rule was off by 6e-3 in
+Eq. 27/28 are sharply peaked at a face (a 64-point Gauss rule was off by 6e-3 in
 tau_rr(outer)). The tanh-sinh substitution x = tanh(pi/2 sinh u) clusters nodes double
 exponentially at both ends, converges exponentially for analytic integrands, and is a fixed rule
 of pure jnp operations, so every autodiff mode and vmap works through it.

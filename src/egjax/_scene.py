@@ -114,7 +114,7 @@ class Electric(eqx.Module):
 class AbstractConvention(eqx.Module):
     """How the voltage is defined and at which electric displacement the moduli are evaluated.
 
-    See `../shared/paper/NOTES.md`: the constitutive law (Eq. 13, 64) gives
+    See docs/conventions.md: the constitutive law (Eq. 13, 64) gives
     E = (alpha b_a^-1 + beta) D, so the potential difference is the integral of that field
     (`Consistent`); the paper's Eq. 29 defines V as the integral of D/eps instead, and its
     printed critical values come from moduli evaluated with the Lagrangian D_R of Eq. 34 in place

@@ -94,7 +94,7 @@ def _scene_flags(p, *, growth: bool):
     p.add_argument("--beta", default="0.1", help="electric coupling beta (>= 0), Eq. 30")
     p.add_argument("--Jm", default="20", help="Gent stiffening J_m (> 0); 'inf' selects neo-Hookean")
     p.add_argument("--convention", default="consistent", choices=["consistent", "paper"],
-                   help="consistent model (default) or the paper as published (NOTES.md)")
+                   help="consistent model (default) or the paper as published (docs/conventions.md)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
 
@@ -392,7 +392,7 @@ def cmd_sweep(args) -> int:
 
 
 # ----------------------------------------------------------------------------------------- demo
-PAPER_TABLE = [  # Section 5.2 after Eq. 64; Vbar = 0.9 for Gv = 0.9 (NOTES.md: the text's 1.0 is a misprint)
+PAPER_TABLE = [  # Section 5.2 after Eq. 64; Vbar = 0.9 for Gv = 0.9 (docs/conventions.md: the text's 1.0 is a misprint)
     (0.5, 0.8, 0.57396, 4),
     (0.7, 0.9, 0.81605, 5),
     (0.9, 0.9, 0.95574, 5),
