@@ -79,6 +79,14 @@ def _bound(method, scene, kappa):
     return method.blowup * (1.0 + jnp.abs(scene.P)) * (1.0 + kappa**2)
 
 
+def _masked_rms(active, err):
+    """RMS of the error over the active modes: `err` is (per-mode array (M, ...), scalar)."""
+    per_mode, rest = err
+    w = active.reshape(active.shape + (1,) * (per_mode.ndim - active.ndim))
+    count = jnp.sum(active) * (per_mode[0].size if per_mode.ndim > active.ndim else 1) + 1
+    return jnp.sqrt((jnp.sum(jnp.where(w, per_mode**2, 0.0)) + jnp.sum(rest**2)) / count)
+
+
 def _field(t, y, args):
     scene, state, kappa, bound, active = args
     Z, tau = y
@@ -121,9 +129,14 @@ class AbstractImpedanceMethod(eqx.Module):
     max_steps: int = eqx.field(static=True, default=4096)
     blowup: float = eqx.field(static=True, default=1e2)
 
-    def _integrate(self, field, t0, t1, y0, args, rtol, saveat=None):
+    def _integrate(self, field, t0, t1, y0, args, rtol, active):
         """One Diffrax solve with this method's solver, step budget and tolerances (forward-mode
-        differentiable, never raising: failures come back in `sol.result`)."""
+        differentiable, never raising: failures come back in `sol.result`).
+
+        The step-size controller measures the error over the modes being integrated only
+        (`_masked_rms`): frozen or inactive modes have zero error, and counting them in an RMS
+        would loosen the tolerance of a one-mode solve by the square root of the mode count."""
+        norm = eqx.Partial(_masked_rms, jnp.asarray(active))
         return diffrax.diffeqsolve(
             diffrax.ODETerm(field),
             self.solver,
@@ -132,17 +145,17 @@ class AbstractImpedanceMethod(eqx.Module):
             None,
             y0,
             args=args,
-            saveat=saveat if saveat is not None else diffrax.SaveAt(t1=True),
-            stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2),
+            saveat=diffrax.SaveAt(t1=True),
+            stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2, norm=norm),
             adjoint=diffrax.ForwardMode(),
             max_steps=self.max_steps,
             throw=False,
         )
 
-    def _solve(self, scene, state, kappa, t0, t1, Z0, tau0, rtol, active, saveat=None):
+    def _solve(self, scene, state, kappa, t0, t1, Z0, tau0, rtol, active):
         bound = _bound(self, scene, kappa)
         active = jnp.ones(kappa.shape, bool) if active is None else active
-        sol = self._integrate(_field, t0, t1, (Z0, tau0), (scene, state, kappa, bound, active), rtol, saveat)
+        sol = self._integrate(_field, t0, t1, (Z0, tau0), (scene, state, kappa, bound, active), rtol, active)
         return sol, bound
 
     def residual(self, scene: Scene, state: BaseState, m, *, scan: bool = False, active=None) -> Residual:
@@ -237,7 +250,7 @@ class OuterOrthonormal(AbstractImpedanceMethod):
         Phi0 = _outer_frame(n, kappa.shape)
         rtol = jnp.where(scan, self.scan_rtol, self.rtol)
         sol = self._integrate(_frame_field, jnp.log(scene.Ro), 0.0, (Phi0, jnp.zeros(())),
-                              (scene, state, kappa, active), rtol)
+                              (scene, state, kappa, active), rtol, active)
         Phi = sol.ys[0][-1]
         U, S = Phi[..., :n, :], Phi[..., n:, :]
         value = jnp.linalg.det(S - Zi @ U)
@@ -282,7 +295,7 @@ class LambdaRiccati(AbstractImpedanceMethod):
             return f * dZ, f * dtau
 
         sol = self._integrate(field, lam_o, state.lam_i, (jnp.zeros_like(Zi), jnp.zeros(())),
-                              (scene, state, kappa, bound, act), rtol)
+                              (scene, state, kappa, bound, act), rtol, act)
         Z = sol.ys[0][-1]
         r = _finish(sol, bound, Z - Zi, Z)
         ok = r.ok & ~singular
@@ -320,7 +333,7 @@ class DeterminantShooting(AbstractImpedanceMethod):
         Y0 = _outer_frame(n, kappa.shape)
         rtol = jnp.where(scan, self.scan_rtol, self.rtol)
         sol = self._integrate(_shoot_field, jnp.log(scene.Ro), 0.0, (Y0, jnp.zeros(())), (scene, state, kappa, act),
-                              rtol)
+                              rtol, act)
         Y = sol.ys[0][-1]
         Yn = Y / jnp.linalg.norm(Y, axis=-2, keepdims=True)
         sv = jnp.linalg.svd(Yn, compute_uv=False)
