@@ -1,0 +1,222 @@
+"""Following the spherically symmetric state along a path of loads and growth (Eq. 27, 32).
+
+The base state has one unknown, the inner stretch lambda_i, fixed by the pressure residual
+
+    F(lambda_i, s) = P_int(lambda_i; gamma(s), eta(s), V(s)) - P(s) = 0,
+
+along a path parameter s (`Path`): s in [0, 1] ramps the loads (P, V) from zero at gamma = eta = 1,
+then s > 1 is the growth, either linearly to a target (gamma, eta) (s = 2 reaches it) or along the
+growth path eta = s, gamma = (eta - 1)/Gv + 1 (Section 5.1). At s = 0 the unloaded, ungrown shell
+lambda_i = 1 solves F exactly.
+
+`advance` takes one adaptive step of natural-parameter continuation:
+
+- *predictor*: the tangent lambda' = -F_s / F_lambda (the implicit derivative, by forward-mode
+  autodiff at the last accepted state);
+- *corrector*: Newton (`base_state_at`) from the predicted lambda_i;
+- *acceptance*, scale free: the corrector converged, its correction is at most `accept` (0.3) times
+  the predicted increment (plus round-off), and F_lambda kept its sign: a sign change of the
+  stiffness means a fold was crossed, a large correction that the step landed on another branch
+  (for example the stiffened Gent branch after a snap-through) - both are rejected;
+- *step size*: halved on rejection, doubled after an easy step (correction below a tenth of the
+  allowed one), capped at `ds_max`; when it falls below `ds_min` the branch has ended there.
+
+The end of a branch is a *fold* (F_lambda -> 0: electric pull-in, a pressure maximum, a growth
+limit) - `no_equilibrium` - or *Gent locking* - `gent_locking` - when the state it ended at is
+within 1 % of the locking stretch at a face, or the kinematically admissible interval of lambda_i
+(both faces below the locking stretch) has closed. A fold is located by Newton on the extended
+system F = 0, F_lambda = 0 (`locate_fold`).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float, Int
+
+from ._base_state import BaseState, _finish, _residual, base_state_at
+from ._results import RESULTS
+from ._scene import Scene
+
+__all__ = ["Path", "Tracker", "advance", "start", "residual", "locate_fold", "admissible_interval"]
+
+
+class Path(eqx.Module):
+    """s -> (load factor, gamma, eta): the load ramp on [0, 1], then the growth.
+
+    `on_path=True`: eta = s, gamma = (eta - 1)/Gv + 1 for s >= 1 (the growth path of the scene);
+    otherwise linear growth to (gamma_t, eta_t), reached at s = 2."""
+
+    gamma_t: Float[Array, ""]
+    eta_t: Float[Array, ""]
+    on_path: bool = eqx.field(static=True, default=False)
+
+    def at(self, scene: Scene, s):
+        load = jnp.clip(s, 0.0, 1.0)
+        g = jnp.maximum(s - 1.0, 0.0)
+        if self.on_path:
+            eta = jnp.maximum(s, 1.0)
+            gamma = (eta - 1.0) / scene.Gv + 1.0
+        else:
+            gamma = 1.0 + jnp.minimum(g, 1.0) * (self.gamma_t - 1.0)
+            eta = 1.0 + jnp.minimum(g, 1.0) * (self.eta_t - 1.0)
+        return load, gamma, eta
+
+
+def _loaded(scene: Scene, load) -> Scene:
+    """The loads at ramp fraction `load`: P load and V sqrt(load). The energy is quadratic in the
+    field, so F depends on V^2 and both loads enter F linearly in `load`: the tangent predictor
+    is not zero at the unloaded start (as it would be for a linear voltage ramp)."""
+    return eqx.tree_at(lambda q: (q.P, q.V), scene, (scene.P * load, scene.V * jnp.sqrt(load)))
+
+
+def residual(scene: Scene, path: Path, lam, s):
+    """F(lambda_i, s): the pressure residual of Eq. 27 at the path point s."""
+    load, gamma, eta = path.at(scene, s)
+    return _residual(lam, (_loaded(scene, load), gamma, eta))
+
+
+def _derivatives(scene, path, lam, s):
+    """(F_lambda, F_s) by forward-mode autodiff."""
+    return jax.jacfwd(lambda l, q: residual(scene, path, l, q), argnums=(0, 1))(lam, s)
+
+
+def admissible_interval(scene: Scene, gamma, eta):
+    """(lower, upper) of lambda_i for which both faces are below the Gent locking stretch
+    ((0, inf) without a limit). From Eq. 17, a_o^3 = (a_i^3 - rho)/Ro^3 + rho with a = lambda/eta
+    and rho = gamma/eta, increasing in a_i; the limits a_min < 1 < a_max solve
+    a^-4 + 2 a^2 - 3 = J_m (uniaxial-in-r, equibiaxial-in-plane elastic stretch)."""
+    Jm = getattr(scene.material, "Jm", None)
+    if Jm is None:
+        return jnp.zeros(()), jnp.full((), jnp.inf)
+    f = lambda a: a**-4 + 2 * a * a - 3.0 - Jm  # noqa: E731
+    df = lambda a: -4 * a**-5 + 4 * a  # noqa: E731
+    # Newton from the dominant terms (2 a^2 for a > 1, a^-4 for a < 1): convex, monotone convergence.
+    a_max = jnp.sqrt((3.0 + Jm) / 2.0)
+    a_min = (3.0 + Jm) ** -0.25
+    for _ in range(12):
+        a_max = a_max - f(a_max) / df(a_max)
+        a_min = a_min - f(a_min) / df(a_min)
+    rho = gamma / eta
+    inv = lambda ao: jnp.cbrt(jnp.maximum(scene.Ro**3 * (ao**3 - rho) + rho, 0.0))  # noqa: E731  a_i giving a_o
+    lo = jnp.maximum(a_min, inv(a_min))
+    hi = jnp.minimum(a_max, inv(a_max))
+    return lo * eta, hi * eta
+
+
+class Tracker(eqx.Module):
+    """State of the continuation: the last accepted point and the step to try next."""
+
+    s: Float[Array, ""]
+    lam: Float[Array, ""]
+    dlam: Float[Array, ""]  # d lambda_i / d s at the accepted point
+    sign: Float[Array, ""]  # sign of F_lambda on this branch
+    ds: Float[Array, ""]
+    locking: Float[Array, ""]
+    result: Int[Array, ""]  # ok while the branch goes on; no_equilibrium / gent_locking where it ended
+    steps: Int[Array, ""]
+
+
+def start(scene: Scene, path: Path, ds0=0.125) -> Tracker:
+    """The unloaded, ungrown shell (lambda_i = 1, s = 0)."""
+    F_l, F_s = _derivatives(scene, path, jnp.ones(()), jnp.zeros(()))
+    return Tracker(s=jnp.zeros(()), lam=jnp.ones(()), dlam=-F_s / F_l, sign=jnp.sign(F_l), ds=jnp.asarray(ds0, float),
+                   locking=jnp.zeros(()), result=jnp.zeros((), jnp.int32), steps=jnp.zeros((), jnp.int32))
+
+
+def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_min=1e-9, accept=0.3):
+    # The acceptance test compares the corrector's change with the step in relative terms:
+    # |correction| <= accept (|predicted increment| + |lambda| h / max(s, 1)), so that a step
+    # along a branch that is flat in lambda is not rejected, while a jump to another branch (tens
+    # of per cent of lambda within one step) is.
+    """One attempted step from `tr` towards `s_goal` (>= tr.s).
+
+    Returns (tracker, state, reached): `state` is the corrected base state at the trial point
+    (meaningful when the step was accepted), `reached` whether the tracker now stands at `s_goal`.
+    A tracker whose `result` is not ok does not move."""
+    running = tr.result == 0
+    h = jnp.minimum(tr.ds, s_goal - tr.s)
+    s_try = tr.s + h
+    load, gamma, eta = path.at(scene, s_try)
+    lo, hi = admissible_interval(scene, gamma, eta)
+    pred = tr.lam + tr.dlam * h
+    pred = jnp.clip(pred, lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo))
+    st = base_state_at(_loaded(scene, load), gamma, eta, pred)
+    F_l, F_s = _derivatives(scene, path, st.lam_i, s_try)
+    increment = jnp.abs(pred - tr.lam)
+    correction = jnp.abs(st.lam_i - pred)
+    ok = (st.result == 0) & jnp.isfinite(F_l) & (jnp.sign(F_l) == tr.sign)
+    scale = increment + jnp.abs(tr.lam) * h / jnp.maximum(jnp.abs(s_try), 1.0)
+    ok = ok & (correction <= accept * scale + 1e-10 * jnp.abs(tr.lam)) & (hi > lo)
+    ok = ok & running & (h > 0)
+    easy = correction <= 0.1 * accept * scale + 1e-10 * jnp.abs(tr.lam)
+    ds_new = jnp.where(ok, jnp.where(easy, 2.0 * tr.ds, tr.ds), 0.5 * h)
+    ds_new = jnp.minimum(ds_new, ds_max)
+    ended = running & ~ok & (ds_new < ds_min)
+    near_lock = (tr.locking > 0.99) | (hi <= lo)
+    code = jnp.where(ended, jnp.where(near_lock, RESULTS.gent_locking._value, RESULTS.no_equilibrium._value),
+                     tr.result).astype(jnp.int32)
+    new = Tracker(
+        s=jnp.where(ok, s_try, tr.s), lam=jnp.where(ok, st.lam_i, tr.lam), dlam=jnp.where(ok, -F_s / F_l, tr.dlam),
+        sign=tr.sign, ds=jnp.where(running, ds_new, tr.ds), locking=jnp.where(ok, st.locking, tr.locking),
+        result=code, steps=tr.steps + running,
+    )
+    reached = ok & (s_try >= s_goal)
+    return new, st, reached
+
+
+def state_at(scene: Scene, path: Path, tr: Tracker) -> BaseState:
+    """The base state of the tracker's accepted point (NaN numbers if its branch ended)."""
+    load, gamma, eta = path.at(scene, tr.s)
+    st = _finish(_loaded(scene, load), tr.lam, gamma, eta, tr.result == 0)
+    return eqx.tree_at(lambda q: q.result, st, jnp.where(tr.result != 0, tr.result, st.result))
+
+
+def locate_fold(scene: Scene, path: Path, lam, s, *, steps: int = 30):
+    """Newton on F = 0, F_lambda = 0 in (lambda_i, s) from a point near a fold.
+
+    Returns (lambda_i, s, converged)."""
+
+    def G(x):
+        l, q = x[0], x[1]
+        F_l = jax.grad(lambda ll: residual(scene, path, ll, q))(l)
+        return jnp.stack([residual(scene, path, l, q), F_l])
+
+    def body(carry):
+        x, k, _ = carry
+        g = G(x)
+        J = jax.jacfwd(G)(x)
+        dx = jnp.linalg.solve(J, -g)
+        dx = jnp.where(jnp.all(jnp.isfinite(dx)), dx, 0.0)
+        xn = x + dx
+        small = jnp.all(jnp.abs(dx) <= 1e-13 * (1.0 + jnp.abs(x)))
+        return xn, k + 1, small
+
+    def cond(carry):
+        _, k, done = carry
+        return (k < steps) & ~done
+
+    x, _, done = jax.lax.while_loop(cond, body, (jnp.stack([lam, s]), jnp.zeros((), jnp.int32), jnp.asarray(False)))
+    g = G(x)
+    return x[0], x[1], done & jnp.all(jnp.abs(g) < 1e-9)
+
+
+def follow(scene: Scene, path: Path, s_goal, *, max_steps: int = 2000, **kw) -> tuple[Tracker, BaseState]:
+    """Continue from the unloaded shell to `s_goal`; the tracker says where the branch ended."""
+    tr0 = start(scene, path)
+
+    def cond(c):
+        tr, done = c
+        return ~done & (tr.result == 0) & (tr.steps < max_steps)
+
+    def body(c):
+        tr, _ = c
+        tr, _, reached = advance(scene, path, tr, s_goal, **kw)
+        return tr, reached | (tr.s >= s_goal)
+
+    tr, _ = jax.lax.while_loop(cond, body, (tr0, jnp.asarray(False)))
+    tr = eqx.tree_at(lambda t: t.result, tr, jnp.where((tr.result == 0) & (tr.s < s_goal), RESULTS.no_equilibrium._value,
+                                                     tr.result).astype(jnp.int32))
+    return tr, state_at(scene, path, tr)
+
