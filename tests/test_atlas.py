@@ -16,7 +16,9 @@ where they fail"); they were measured, and each has a reason:
   P = 0, V = 0) -> singular_coordinate;
 - orthonormal frame: stiff at m = 60 (electric/mechanical rows ~ kappa^2), the step budget runs
   out -> ode_failed;
-- J_m = 0.02 and 0.5: the base state reaches Gent locking before any bifurcation -> gent_locking.
+- J_m = 0.02: the growth path reaches Gent locking (the admissible interval of lambda_i closes
+  at eta = 1.04364) before any bifurcation -> gent_locking, at the end of the path; shooting and
+  the orthonormal frame fail first on the stiff state (precision_loss, ode_failed).
 """
 
 import jax
@@ -80,7 +82,7 @@ ATLAS = {
     "near_homogeneous_start": (dict(Ro=2.0, P=0.0, Gv=0.2), 8, (OK, BLOW, SING, LOSS, OK)),
     "thin_Ro1.02": (dict(Ro=1.02, P=-0.001, Gv=0.2), 8, (NOB,) * 5),
     "stiff_Jm2": (dict(Ro=2.0, P=-0.001, Gv=0.2, Jm=2.0), 8, (OK, BLOW, OK, LOSS, OK)),
-    "tiny_Jm0.02": (dict(Ro=2.0, P=-0.001, Gv=0.2, Jm=0.02), 8, (LOCK,) * 5),
+    "tiny_Jm0.02": (dict(Ro=2.0, P=-0.001, Gv=0.2, Jm=0.02), 8, (LOCK, LOCK, LOCK, LOSS, ODE)),
 }
 
 
@@ -109,6 +111,28 @@ def test_atlas_mechanical(regime):
             assert ref is not None and abs(r - ref) <= 2e-9 * abs(ref), (regime, name, r, ref)
         else:
             assert np.isnan(r)
+    if default[1] == LOCK:
+        end = float(egjax.critical_ratios(sc, [m]).critical.eta_end[0, 0])
+        close = locking_closure(_kw(kw))
+        assert close * (1 - 1e-3) <= end <= close, (end, close)
+
+
+def locking_closure(kw):
+    """The growth eta at which no lambda_i keeps both faces below the Gent locking stretch: with
+    a = lambda/eta, a_o^3 = (a_i^3 - rho)/Ro^3 + rho (rho = gamma/eta), and a^-4 + 2 a^2 - 3 = J_m at
+    the limits a_min < 1 < a_max (typed here with NumPy, independently of egjax)."""
+    import scipy.optimize as so
+
+    Jm, Ro, Gv = kw["Jm"], kw["Ro"], kw["Gv"]
+    r = np.roots([2.0, -(3.0 + Jm), 0.0, 1.0])
+    amin, amax = np.sqrt(np.sort(r[(abs(r.imag) < 1e-12) & (r.real > 0)].real))
+
+    def width(eta):
+        rho = ((eta - 1) / Gv + 1) / eta
+        inv = lambda ao: np.cbrt(max(Ro**3 * (ao**3 - rho) + rho, 0.0))  # noqa: E731
+        return min(amax, inv(amax)) - max(amin, inv(amin))
+
+    return so.brentq(width, 1.0 + 1e-12, 100.0)
 
 
 def test_unloaded_critical_ratio_does_not_depend_on_the_path():

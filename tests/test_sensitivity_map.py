@@ -58,7 +58,7 @@ def test_map_equals_pointwise_extreme_sensitivity():
 
 def test_map_without_bifurcation_is_nan_with_status():
     """Paper convention at Vbar = 0.1 (Gv = 0.5): no root up to eta = 20 for any mode."""
-    smap = egjax.sensitivity_map(egjax.make_scene(**dict(BASE, V=0.1)), MODES, [0.08, 0.12], [2.0])
+    smap = egjax.sensitivity_map(egjax.make_scene(**dict(BASE, V=0.1)), MODES, [0.08, 0.12], [2.0], eta_max=20.0)
     assert all(egjax.status_name(c) == "no_bifurcation" for c in np.asarray(smap.result).ravel())
     assert np.all(np.isnan(smap.dratio_dbeta)) and np.all(np.isnan(smap.dratio_dJm)) and np.all(np.isnan(smap.ratio))
 

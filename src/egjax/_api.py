@@ -46,9 +46,9 @@ class CGRSolution(eqx.Module):
     stats: dict = eqx.field(default_factory=dict)
 
 
-_CRIT = ("eta", "gamma", "ratio", "lam_i", "lam_o", "result")
+_CRIT = ("eta", "gamma", "ratio", "lam_i", "lam_o", "result", "eta_end")
 _EXT = ("ratio", "m", "result", "gap")
-_STATS = ("riccati_solves", "mode_solves", "diffrax_steps", "scan_points", "refine_steps", "iterations")
+_STATS = ("riccati_solves", "mode_solves", "diffrax_steps", "scan_points", "refine_steps", "iterations", "path_steps")
 
 
 def _point(scene: Scene, modes, active, method, search) -> dict:

@@ -169,63 +169,69 @@ def _finish(scene: Scene, lam_i, gamma, eta, converged) -> BaseState:
     return BaseState(lam_i=lam_i, lam_o=lam_o, gamma=gamma, eta=eta, c=c, locking=lock, result=code)
 
 
+def admissible_interval(scene: Scene, gamma, eta):
+    """(lower, upper) of lambda_i for which both faces are below the Gent locking stretch
+    ((0, inf) without a limit). From Eq. 17, a_o^3 = (a_i^3 - rho)/Ro^3 + rho with a = lambda/eta
+    and rho = gamma/eta, increasing in a_i; the limits a_min < 1 < a_max solve
+    a^-4 + 2 a^2 - 3 = J_m (uniaxial-in-r, equibiaxial-in-plane elastic stretch)."""
+    Jm = getattr(scene.material, "Jm", None)
+    if Jm is None:
+        return jnp.zeros(()), jnp.full((), jnp.inf)
+    f = lambda a: a**-4 + 2 * a * a - 3.0 - Jm  # noqa: E731
+    df = lambda a: -4 * a**-5 + 4 * a  # noqa: E731
+    # Newton from the dominant terms (2 a^2 for a > 1, a^-4 for a < 1): convex, monotone convergence.
+    a_max = jnp.sqrt((3.0 + Jm) / 2.0)
+    a_min = (3.0 + Jm) ** -0.25
+    for _ in range(12):
+        a_max = a_max - f(a_max) / df(a_max)
+        a_min = a_min - f(a_min) / df(a_min)
+    rho = gamma / eta
+    inv = lambda ao: jnp.cbrt(jnp.maximum(scene.Ro**3 * (ao**3 - rho) + rho, 0.0))  # noqa: E731  a_i giving a_o
+    lo = jnp.maximum(a_min, inv(a_min))
+    hi = jnp.minimum(a_max, inv(a_max))
+    return lo * eta, hi * eta
+
+
 def base_state_at(scene: Scene, gamma, eta, lam_guess, *, rtol: float = 1e-13) -> BaseState:
     """One Newton solve (Optimistix) for lambda_i at (gamma, eta), from the guess `lam_guess`.
 
-    Used along a continuation path; `base_state` performs the continuation itself.
+    The iterates are kept inside the admissible interval of lambda_i (`admissible_interval`:
+    past the Gent locking stretch at a face there is no state, and the residual is NaN), which
+    lets Newton converge to states within a fraction of a per cent of locking. Used along a
+    continuation path; `base_state` performs the continuation itself.
     """
+    lo, hi = admissible_interval(scene, gamma, eta)
+    pad = 1e-9 * jnp.where(jnp.isfinite(hi), hi - lo, 1.0)
+    lo, hi = lo + pad, jnp.where(jnp.isfinite(hi), hi - pad, jnp.inf)
+    guess = jnp.clip(lam_guess, lo, hi)
     solver = optx.Newton(rtol=rtol, atol=1e-14)
-    sol = optx.root_find(_residual, solver, lam_guess, args=(scene, gamma, eta), max_steps=64, throw=False)
+    sol = optx.root_find(_residual, solver, guess, args=(scene, gamma, eta), options=dict(lower=lo, upper=hi),
+                         max_steps=64, throw=False)
     lam_i = sol.value
-    res = _residual(lam_i, (scene, gamma, eta))
-    converged = (sol.result == optx.RESULTS.successful) & (jnp.abs(res) < 1e-9 * (1.0 + jnp.abs(scene.P)))
+    res, slope = jax.jvp(lambda l: _residual(l, (scene, gamma, eta)), (lam_i,), (jnp.ones_like(lam_i),))
+    # Converged: the residual is at round-off, or the next Newton step would move lambda_i by less
+    # than 1e-12 of itself (near Gent locking the residual is steep, |F_lambda| ~ 1e5 and more,
+    # and a converged lambda_i leaves a residual well above 1e-9).
+    step = jnp.abs(res / slope)
+    converged = jnp.isfinite(res) & ((jnp.abs(res) < 1e-9 * (1.0 + jnp.abs(scene.P))) | (step <= 1e-12 * jnp.abs(lam_i)))
     return _finish(scene, lam_i, gamma, eta, converged)
 
 
-JUMP = 0.15  # largest relative deviation of a continuation step from its prediction
-
-
-def continuation_code(st: BaseState, predicted, prev_locking):
-    """Status of one continuation step: a Newton solve that lands far from the prediction has
-    jumped to another branch (for example the stiffened Gent branch after a snap-through), so the
-    branch connected to the unloaded state has ended; near locking that is reported as such."""
-    jumped = jnp.abs(st.lam_i - predicted) > JUMP * jnp.abs(predicted)
-    failed = (st.result != 0) | jumped
-    code = jnp.where(prev_locking > 0.9, RESULTS.gent_locking._value, RESULTS.no_equilibrium._value)
-    return jnp.where(failed, code, RESULTS.ok._value)
-
-
-def base_state(scene: Scene, gamma=1.0, eta=1.0, *, steps: int = 8) -> BaseState:
+def base_state(scene: Scene, gamma=1.0, eta=1.0, *, max_steps: int = 2000) -> BaseState:
     """Solve lambda_i for (gamma, eta, P, V) on the branch connected to the unloaded state.
 
-    Continuation in one `lax.scan` (one Newton solve in the compiled program): the loads (P, V)
-    are ramped at gamma = eta = 1 from zero in `steps` steps, then the growth from (1, 1) to
-    (gamma, eta) in `steps` steps, each Newton solve started from the previous lambda_i scaled
-    by the growth of eta; a failed step marks the state `no_equilibrium` (for example beyond
-    electric pull-in) or `gent_locking`, and its numbers NaN.
+    Adaptive continuation (`_continuation.follow`): the loads are ramped from zero at
+    gamma = eta = 1, then the growth from (1, 1) to (gamma, eta), with a tangent predictor, Newton
+    corrector, step control and a scale-free test against jumps to other branches. Where the branch
+    ends first (a fold: electric pull-in, a pressure maximum; or Gent locking) the state is
+    `no_equilibrium` or `gent_locking`, and its numbers NaN.
     """
+    from ._continuation import Path, follow
+
     gamma = jnp.asarray(gamma, jnp.float64)
     eta = jnp.asarray(eta, jnp.float64)
-    s = jnp.linspace(0.0, 1.0, steps + 1)[1:]
-    load = jnp.concatenate([s, jnp.ones(steps)])
-    grow = jnp.concatenate([jnp.zeros(steps), s])
-
-    def step(carry, x):
-        lam, e_prev, code, lock = carry
-        sl, sg = x
-        g, e = 1.0 + sg * (gamma - 1.0), 1.0 + sg * (eta - 1.0)
-        sc = eqx.tree_at(lambda q: (q.P, q.V), scene, (scene.P * sl, scene.V * sl))
-        pred = lam * e / e_prev
-        st = base_state_at(sc, g, e, pred)
-        code = jnp.where(code != 0, code, continuation_code(st, pred, lock))
-        good = code == 0
-        carry = (jnp.where(good, st.lam_i, lam), jnp.where(good, e, e_prev), code, jnp.where(good, st.locking, lock))
-        return carry, None
-
-    init = (jnp.ones(()), jnp.ones(()), jnp.zeros((), jnp.int32), jnp.zeros(()))
-    (lam, _, code, _), _ = jax.lax.scan(step, init, (load, grow))
-    st = _finish(scene, lam, gamma, eta, code == 0)
-    code = jnp.where(code != 0, code, st.result)
+    tr, st = follow(scene, Path(gamma_t=gamma, eta_t=eta), 2.0, max_steps=max_steps)
+    code = st.result
     nan = lambda v: jnp.where(code == 0, v, jnp.nan)  # noqa: E731  a failed state is not a number
     return BaseState(lam_i=nan(st.lam_i), lam_o=nan(st.lam_o), gamma=gamma, eta=eta, c=nan(st.c),
                      locking=st.locking, result=code)

@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
-from ._base_state import BaseState, _finish, _residual, base_state_at
+from ._base_state import BaseState, _finish, _residual, admissible_interval, base_state_at
 from ._results import RESULTS
 from ._scene import Scene
 
@@ -68,7 +68,8 @@ def _loaded(scene: Scene, load) -> Scene:
     """The loads at ramp fraction `load`: P load and V sqrt(load). The energy is quadratic in the
     field, so F depends on V^2 and both loads enter F linearly in `load`: the tangent predictor
     is not zero at the unloaded start (as it would be for a linear voltage ramp)."""
-    return eqx.tree_at(lambda q: (q.P, q.V), scene, (scene.P * load, scene.V * jnp.sqrt(load)))
+    safe = jnp.where(load > 0, load, 1.0)
+    return eqx.tree_at(lambda q: (q.P, q.V), scene, (scene.P * load, scene.V * jnp.where(load > 0, jnp.sqrt(safe), 0.0)))
 
 
 def residual(scene: Scene, path: Path, lam, s):
@@ -78,31 +79,11 @@ def residual(scene: Scene, path: Path, lam, s):
 
 
 def _derivatives(scene, path, lam, s):
-    """(F_lambda, F_s) by forward-mode autodiff."""
-    return jax.jacfwd(lambda l, q: residual(scene, path, l, q), argnums=(0, 1))(lam, s)
-
-
-def admissible_interval(scene: Scene, gamma, eta):
-    """(lower, upper) of lambda_i for which both faces are below the Gent locking stretch
-    ((0, inf) without a limit). From Eq. 17, a_o^3 = (a_i^3 - rho)/Ro^3 + rho with a = lambda/eta
-    and rho = gamma/eta, increasing in a_i; the limits a_min < 1 < a_max solve
-    a^-4 + 2 a^2 - 3 = J_m (uniaxial-in-r, equibiaxial-in-plane elastic stretch)."""
-    Jm = getattr(scene.material, "Jm", None)
-    if Jm is None:
-        return jnp.zeros(()), jnp.full((), jnp.inf)
-    f = lambda a: a**-4 + 2 * a * a - 3.0 - Jm  # noqa: E731
-    df = lambda a: -4 * a**-5 + 4 * a  # noqa: E731
-    # Newton from the dominant terms (2 a^2 for a > 1, a^-4 for a < 1): convex, monotone convergence.
-    a_max = jnp.sqrt((3.0 + Jm) / 2.0)
-    a_min = (3.0 + Jm) ** -0.25
-    for _ in range(12):
-        a_max = a_max - f(a_max) / df(a_max)
-        a_min = a_min - f(a_min) / df(a_min)
-    rho = gamma / eta
-    inv = lambda ao: jnp.cbrt(jnp.maximum(scene.Ro**3 * (ao**3 - rho) + rho, 0.0))  # noqa: E731  a_i giving a_o
-    lo = jnp.maximum(a_min, inv(a_min))
-    hi = jnp.minimum(a_max, inv(a_max))
-    return lo * eta, hi * eta
+    """(F_lambda, F_s) by forward-mode autodiff, F_s one-sided from above: the path is piecewise
+    (ramp, then growth), and a step that ends on a kink must continue with the next piece's
+    tangent."""
+    s_plus = s + 1e-12 * jnp.maximum(jnp.abs(s), 1.0)
+    return jax.jacfwd(lambda l, q: residual(scene, path, l, q), argnums=(0, 1))(lam, s_plus)
 
 
 class Tracker(eqx.Module):
@@ -141,7 +122,8 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
     load, gamma, eta = path.at(scene, s_try)
     lo, hi = admissible_interval(scene, gamma, eta)
     pred = tr.lam + tr.dlam * h
-    pred = jnp.clip(pred, lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo))
+    width = jnp.where(jnp.isfinite(hi), hi - lo, 1.0)
+    pred = jnp.clip(pred, lo + 1e-6 * width, jnp.where(jnp.isfinite(hi), hi - 1e-6 * width, jnp.inf))
     st = base_state_at(_loaded(scene, load), gamma, eta, pred)
     F_l, F_s = _derivatives(scene, path, st.lam_i, s_try)
     increment = jnp.abs(pred - tr.lam)

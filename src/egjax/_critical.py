@@ -30,6 +30,7 @@ class Critical(eqx.Module):
     lam_i: Float[Array, "..."]
     lam_o: Float[Array, "..."]
     result: Int[Array, "..."]
+    eta_end: Float[Array, "..."]  # where the search of a non-ok mode stopped (path end, fold, failure)
     stats: dict
 
 
@@ -77,7 +78,7 @@ def critical_modes(
     out = search_modes(scene, m, act, method, search)
     gamma = path_gamma(scene, out["eta"])
     fields = dict(eta=out["eta"], gamma=gamma, ratio=out["eta"] / gamma, lam_i=out["lam_i"], lam_o=out["lam_o"],
-                  result=out["result"])
+                  result=out["result"], eta_end=out["eta_end"])
     fields = {k: v.reshape(modes.shape) for k, v in fields.items()}
     return Critical(**fields, stats=out["stats"])
 

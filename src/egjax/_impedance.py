@@ -75,8 +75,27 @@ def inner_impedance(scene: Scene, kappa) -> Float[Array, "... n n"]:
     return jnp.zeros(k.shape + (3, 3)).at[..., :2, :2].set(Z)
 
 
-def _bound(method, scene, kappa):
-    return method.blowup * (1.0 + jnp.abs(scene.P)) * (1.0 + kappa**2)
+def _stiffness(scene, state):
+    """The largest Stroh coefficient (|C0|, |C1|, |C2| of `_stroh`) at the two faces: the scale
+    of the moduli through the shell (the elastic stretch is monotone in R, so the stiffest point
+    is a face; near Gent locking the moduli grow like 1/(1 - (I1 - 3)/J_m)^2)."""
+    Cs = []
+    for R in (jnp.ones(()), scene.Ro):
+        loc = local_state(scene, R, state.lam_i, state.gamma, state.eta, state.c)
+        a = jnp.stack([loc.a**-2, loc.a, loc.a])
+        D = None
+        if scene.electric is not None:
+            D = loc.D * loc.lam**2 if isinstance(scene.convention, Paper) else loc.D
+        Cs.append(jnp.max(jnp.abs(stroh_from_components(principal_components(scene.material, scene.electric, a, D),
+                                                        jnp.zeros(())))))
+    return jnp.maximum(Cs[0], Cs[1])
+
+
+def _bound(method, scene, state, kappa):
+    """|Z| above which the impedance of a mode has a pole inside the shell: `blowup` times the
+    natural size of an impedance, (1 + |P|)(1 + kappa^2) times the stiffness scale of the state
+    (so that a stiff state near Gent locking, with moduli of 1e6, is not mistaken for a pole)."""
+    return method.blowup * (1.0 + jnp.abs(scene.P)) * (1.0 + kappa**2) * jnp.maximum(1.0, _stiffness(scene, state))
 
 
 def _masked_rms(active, err):
@@ -153,7 +172,7 @@ class AbstractImpedanceMethod(eqx.Module):
         )
 
     def _solve(self, scene, state, kappa, t0, t1, Z0, tau0, rtol, active):
-        bound = _bound(self, scene, kappa)
+        bound = _bound(self, scene, state, kappa)
         active = jnp.ones(kappa.shape, bool) if active is None else active
         sol = self._integrate(_field, t0, t1, (Z0, tau0), (scene, state, kappa, bound, active), rtol, active)
         return sol, bound
@@ -286,7 +305,7 @@ class LambdaRiccati(AbstractImpedanceMethod):
         lam_o = jnp.where(singular, state.lam_i * (1.0 + 1e-3), state.lam_o)
         act = jnp.ones(kappa.shape, bool) if active is None else active
         act = act & ~singular
-        bound = _bound(self, scene, kappa)
+        bound = _bound(self, scene, state, kappa)
 
         def field(lam, y, args):
             t = jnp.log(c3 / (lam**3 - Jg)) / 3.0

@@ -37,7 +37,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
-from ._base_state import BaseState, base_state_at, continuation_code
+from ._continuation import Path, Tracker, advance, start
 from ._impedance import AbstractImpedanceMethod
 from ._results import RESULTS
 from ._rootfind import Chandrupatla, ChandrupatlaState, secant
@@ -45,7 +45,7 @@ from ._scene import Scene
 
 __all__ = ["GrowthSearch", "accept_root", "path_gamma", "path_eta", "scan_brackets", "scan_rule", "search_modes"]
 
-_RAMP, _SCAN, _REFINE, _DONE = 0, 1, 2, 3
+_PATH, _REFINE, _DONE = 0, 1, 2
 
 
 def path_gamma(scene: Scene, eta):
@@ -63,24 +63,36 @@ class GrowthSearch(eqx.Module):
 
     **Arguments:**
 
-    - `n_scan`: grid points, uniform in eta/gamma from 1 to its value at `eta_max`.
-    - `eta_max`: end of the growth path; no root before it gives `no_bifurcation`.
+    - `n_scan`: grid points, uniform in eta/gamma from 1 to the end of the path.
+    - `rho_margin`: by default the path ends where eta/gamma is within `rho_margin |1 - Gv|` of
+      its asymptote Gv (eta = (Gv + rho_margin (1 - Gv)) / rho_margin: 50.5 for Gv = 0.5 with the
+      default 0.01); the grid being uniform in eta/gamma, this costs no more grid points than a
+      short path. No root before the end gives `no_bifurcation`, and the end is reported
+      (`Critical.eta_end`).
+    - `eta_max`: an earlier end of the path (default none).
     - `rtol`: relative tolerance of the root in eta (bracket width).
     - `pole_factor`: a root must bring |residual| below this fraction of its bracket-end size.
-    - `ramp`: load steps from the unloaded shell before the growth path.
     - `max_refine`: root-finder steps per mode (reaching it is `root_failed`).
+    - `max_path`: continuation steps along the path (load ramp and growth) at most.
     """
 
     n_scan: int = eqx.field(static=True, default=48)
-    eta_max: float = 20.0
+    rho_margin: float = 0.01
+    eta_max: float = float("inf")
     rtol: float = 1e-11
     pole_factor: float = 1e-5
-    ramp: int = eqx.field(static=True, default=8)
     max_refine: int = eqx.field(static=True, default=48)
+    max_path: int = eqx.field(static=True, default=400)
+
+    def eta_end(self, scene: Scene):
+        """The end of the searched growth path (see `rho_margin`, `eta_max`)."""
+        d = jnp.asarray(self.rho_margin, jnp.float64)
+        asymptote = (scene.Gv + d * (1.0 - scene.Gv)) / d
+        return jnp.minimum(jnp.asarray(self.eta_max, jnp.float64), asymptote)
 
     def grid(self, scene: Scene):
-        eta_max = jnp.asarray(self.eta_max, jnp.float64)
-        rho_end = eta_max / path_gamma(scene, eta_max)
+        eta_end = self.eta_end(scene)
+        rho_end = eta_end / path_gamma(scene, eta_end)
         rho = 1.0 + (rho_end - 1.0) * jnp.linspace(0.0, 1.0, self.n_scan)
         return path_eta(scene, rho).at[0].set(1.0)
 
@@ -88,17 +100,16 @@ class GrowthSearch(eqx.Module):
 class _Carry(eqx.Module):
     it: Int[Array, ""]
     phase: Int[Array, ""]
-    k: Int[Array, ""]
-    # the base-state path
-    lam: Float[Array, ""]
-    eta_prev: Float[Array, ""]
-    lock: Float[Array, ""]
+    k: Int[Array, ""]  # next grid point
+    tr: Tracker  # the base state followed along the path
+    lam_k: Float[Array, ""]  # lambda_i at the last grid point
     # per mode
     v_prev: Float[Array, " M"]
     ok_prev: Bool[Array, " M"]
     resolved: Bool[Array, " M"]
     found: Bool[Array, " M"]
     code: Int[Array, " M"]
+    eta_end: Float[Array, " M"]  # how far along the path each mode was searched
     eta_lo: Float[Array, " M"]
     eta_hi: Float[Array, " M"]
     g_lo: Float[Array, " M"]
@@ -118,6 +129,7 @@ class _Carry(eqx.Module):
     mode_solves: Int[Array, ""]
     diffrax_steps: Int[Array, ""]
     refine_steps: Int[Array, ""]
+    path_steps: Int[Array, ""]
 
 
 def scan_rule(v_prev, ok_prev, resolved, value, valid, first):
@@ -171,13 +183,14 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
     """First critical state of every mode in `m` (1-D float array) on the scene's growth path.
 
     `active` (bool, like `m`) marks the modes to search (padding lanes are left alone).
-    Returns a dict of per-mode arrays (eta, lambda_i, lambda_o, result) and statistics.
+    Returns a dict of per-mode arrays (eta, lambda_i, lambda_o, result, eta_end) and statistics.
     """
     M = m.shape[0]
     no_growth = scene.Gv == 1.0
     sc = eqx.tree_at(lambda s: s.Gv, scene, jnp.where(no_growth, 0.5, scene.Gv))  # status set below
     etas = search.grid(sc)
     n = search.n_scan
+    path = Path(gamma_t=jnp.ones(()), eta_t=jnp.ones(()), on_path=True)
     root = Chandrupatla(rtol=search.rtol, atol=0.0)
     f64 = lambda v: jnp.full((M,), v, jnp.float64)  # noqa: E731
     aux0 = (jnp.zeros(()), jnp.zeros(()))
@@ -185,60 +198,58 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
     def residual_of(st, mask, scan):
         return method.residual(sc, st, m, scan=scan, active=mask)
 
-    st0 = jax.eval_shape(lambda: base_state_at(sc, 1.0, 1.0, 1.0))
+    tr0 = start(sc, path)
+    st0 = jax.eval_shape(lambda: advance(sc, path, tr0, 1.0)[1])
     res_struct = jax.eval_shape(lambda s: residual_of(s, jnp.ones((M,), bool), True), st0)
     skip_res = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), res_struct)
 
     def body(c: _Carry) -> _Carry:
-        in_ramp, in_scan, in_ref = c.phase == _RAMP, c.phase == _SCAN, c.phase == _REFINE
+        in_path, in_ref = c.phase == _PATH, c.phase == _REFINE
         j = jnp.maximum(c.j, 0)
-        # The task of this iteration: a point on the load ramp, a grid point, or a trial point.
+        # The task of this iteration: a continuation step towards the next grid point, or a
+        # trial point of the root finder. Both go through the same `advance` (one base-state
+        # solve in the program): for a trial point the tracker stands at the bracket's left end
+        # with the secant of lambda_i as tangent, so its predictor is the linear interpolation.
         xt = Chandrupatla.next_point(c.root)
-        eta_grid = etas[jnp.minimum(c.k, n - 1)]
-        eta = jnp.where(in_ramp, 1.0, jnp.where(in_scan, eta_grid, xt))
-        frac = (xt - c.eta_lo[j]) / (c.eta_hi[j] - c.eta_lo[j])
-        guess = jnp.where(in_ref, c.lam_lo[j] + (c.lam_hi[j] - c.lam_lo[j]) * frac, c.lam * eta / c.eta_prev)
-        load = jnp.where(in_ramp, (c.k + 1.0) / search.ramp, 1.0)
-        sc_k = eqx.tree_at(lambda q: (q.P, q.V), sc, (sc.P * load, sc.V * load))
-        st = base_state_at(sc_k, path_gamma(sc, eta), eta, guess)
-        mask = jnp.where(in_scan, ~c.resolved, in_ref & (jnp.arange(M) == j))
-        res = jax.lax.cond(jnp.any(mask), lambda: residual_of(st, mask, in_scan), lambda: skip_res)
+        slope = (c.lam_hi[j] - c.lam_lo[j]) / (c.eta_hi[j] - c.eta_lo[j])
+        trial = eqx.tree_at(lambda t: (t.s, t.lam, t.dlam, t.ds, t.result), c.tr,
+                            (c.eta_lo[j], c.lam_lo[j], slope, xt - c.eta_lo[j], jnp.zeros((), jnp.int32)))
+        tr_in = jax.tree.map(lambda a, b: jnp.where(in_ref, a, b), trial, c.tr)
+        goal = jnp.where(in_ref, xt, etas[jnp.minimum(c.k, n - 1)])
+        tr_out, st, reached = advance(sc, path, tr_in, goal, ds_max=jnp.inf)
+        at_grid = in_path & reached
+        mask = jnp.where(at_grid, ~c.resolved, in_ref & (jnp.arange(M) == j))
+        res = jax.lax.cond(jnp.any(mask), lambda: residual_of(st, mask, in_path), lambda: skip_res)
 
-        # --- ramp and scan: follow the branch from the unloaded state
-        path_code = continuation_code(st, c.lam * eta / c.eta_prev, c.lock)
-        path_ok = path_code == 0
-        on_path = in_ramp | in_scan
-        accept = on_path & path_ok
-        lam = jnp.where(accept, st.lam_i, c.lam)
-        eta_prev = jnp.where(accept, eta, c.eta_prev)
-        lock = jnp.where(accept, st.locking, c.lock)
-        # A ramp failure ends every mode (no equilibrium / locking before any growth).
-        end_all = on_path & ~path_ok & ~c.resolved
-        # scan: the first sign change among valid points, before any invalid point
-        valid = path_ok & res.ok & jnp.isfinite(res.value)
-        open_ = ~c.resolved
+        # --- the path: a grid point reached, or the branch from the unloaded state ended
+        tr = jax.tree.map(lambda a, b: jnp.where(in_path, a, b), tr_out, c.tr)
+        ended = in_path & (tr.result != 0)
+        end_all = ended & ~c.resolved
+        valid = res.ok & jnp.isfinite(res.value)
         found_k, bad_k = scan_rule(c.v_prev, c.ok_prev, c.resolved, res.value, valid, c.k == 0)
-        new_found = in_scan & found_k
-        bad = in_scan & bad_k
-        bad_code = jnp.where(~path_ok, path_code,
-                             jnp.where(res.code != 0, res.code, RESULTS.riccati_blowup._value))
-        code = jnp.where(end_all, path_code, jnp.where(bad, bad_code, c.code))
+        new_found = at_grid & found_k
+        bad = at_grid & bad_k
+        bad_code = jnp.where(res.code != 0, res.code, RESULTS.riccati_blowup._value)
+        code = jnp.where(end_all, tr.result, jnp.where(bad, bad_code, c.code))
+        eta_here = path.at(sc, tr.s)[2]
+        eta_end = jnp.where(end_all, eta_here, jnp.where(bad, goal, c.eta_end))
         prev_eta = etas[jnp.maximum(c.k - 1, 0)]
         pick = lambda new, old: jnp.where(new_found, new, old)  # noqa: E731
-        eta_lo, eta_hi = pick(prev_eta, c.eta_lo), pick(eta, c.eta_hi)
+        eta_lo, eta_hi = pick(prev_eta, c.eta_lo), pick(goal, c.eta_hi)
         g_lo, g_hi = pick(c.v_prev, c.g_lo), pick(res.value, c.g_hi)
-        lam_lo, lam_hi = pick(c.lam, c.lam_lo), pick(st.lam_i, c.lam_hi)
+        lam_lo, lam_hi = pick(c.lam_k, c.lam_lo), pick(st.lam_i, c.lam_hi)
         found = c.found | new_found
         resolved = c.resolved | new_found | bad | end_all
-        upd = in_scan & open_
+        upd = at_grid & ~c.resolved
         v_prev = jnp.where(upd, res.value, c.v_prev)
         ok_prev = jnp.where(upd, valid, c.ok_prev)
-        k = jnp.where(on_path, c.k + 1, c.k)
-        ramp_done = in_ramp & (k >= search.ramp)
-        scan_done = in_scan & ((k >= n) | jnp.all(resolved))
-        # modes still open when the grid ends: no bifurcation up to eta_max
-        tail = scan_done & ~resolved
+        lam_k = jnp.where(at_grid, st.lam_i, c.lam_k)
+        k = jnp.where(at_grid, c.k + 1, c.k)
+        path_done = in_path & (ended | (k >= n) | jnp.all(resolved))
+        # modes still open when the grid ends: no bifurcation up to its end
+        tail = path_done & ~resolved
         code = jnp.where(tail, RESULTS.no_bifurcation._value, code)
+        eta_end = jnp.where(tail, etas[n - 1], eta_end)
         resolved = resolved | tail
 
         # --- refine: one Chandrupatla step of mode j
@@ -259,49 +270,49 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         lam_o_cr = jnp.where(at_j, stepped.aux_best[1], c.lam_o_cr)
 
         # --- next phase / next mode
-        all_resolved = jnp.all(resolved)
-        leave_path = (in_ramp & all_resolved) | scan_done
-        start_refine = leave_path | finished
+        start_refine = path_done | finished
         j_next = jnp.where(finished, _next_found(found, j), _next_found(found, -1))
         j_new = jnp.where(start_refine, j_next, c.j)
         jn = jnp.maximum(j_new, 0)
         fresh = root.start(secant(eta_lo[jn], eta_hi[jn], g_lo[jn], g_hi[jn]), eta_lo[jn], eta_hi[jn], g_lo[jn],
                            g_hi[jn], aux0)
         root_state = jax.tree.map(lambda a, b: jnp.where(start_refine, a, b), fresh, stepped)
-        after = jnp.where(j_new >= 0, _REFINE, _DONE)
-        phase = jnp.where(ramp_done & ~all_resolved, _SCAN, c.phase)
-        phase = jnp.where(start_refine, after, phase)
-        k = jnp.where(ramp_done, 0, k)
+        phase = jnp.where(start_refine, jnp.where(j_new >= 0, _REFINE, _DONE), c.phase)
         n_active = jnp.sum(mask).astype(jnp.int32)
         return _Carry(
-            it=c.it + 1, phase=phase, k=k, lam=lam, eta_prev=eta_prev, lock=lock,
-            v_prev=v_prev, ok_prev=ok_prev, resolved=resolved, found=found, code=code,
+            it=c.it + 1, phase=phase, k=k, tr=tr, lam_k=lam_k,
+            v_prev=v_prev, ok_prev=ok_prev, resolved=resolved, found=found, code=code, eta_end=eta_end,
             eta_lo=eta_lo, eta_hi=eta_hi, g_lo=g_lo, g_hi=g_hi, lam_lo=lam_lo, lam_hi=lam_hi,
             eta_cr=eta_cr, lam_i_cr=lam_i_cr, lam_o_cr=lam_o_cr,
             j=j_new, steps_j=jnp.where(start_refine, 0, steps_j), fail_j=jnp.where(start_refine, 0, fail_j),
             root=root_state,
             solves=c.solves + (n_active > 0), mode_solves=c.mode_solves + n_active,
             diffrax_steps=c.diffrax_steps + jnp.where(n_active > 0, res.num_steps, 0).astype(jnp.int32),
-            refine_steps=c.refine_steps + in_ref,
+            refine_steps=c.refine_steps + in_ref, path_steps=c.path_steps + in_path,
         )
 
     zero = jnp.zeros((), jnp.float64)
     init = _Carry(
-        it=jnp.zeros((), jnp.int32), phase=jnp.where(no_growth, _DONE, _RAMP).astype(jnp.int32),
-        k=jnp.zeros((), jnp.int32), lam=jnp.ones(()), eta_prev=jnp.ones(()), lock=zero,
+        it=jnp.zeros((), jnp.int32), phase=jnp.where(no_growth, _DONE, _PATH).astype(jnp.int32),
+        k=jnp.zeros((), jnp.int32), tr=tr0, lam_k=jnp.ones(()),
         v_prev=f64(jnp.nan), ok_prev=jnp.zeros((M,), bool), resolved=~active, found=jnp.zeros((M,), bool),
-        code=jnp.zeros((M,), jnp.int32), eta_lo=f64(1.0), eta_hi=f64(2.0), g_lo=f64(-1.0), g_hi=f64(1.0),
-        lam_lo=f64(1.0), lam_hi=f64(1.0), eta_cr=f64(jnp.nan), lam_i_cr=f64(jnp.nan), lam_o_cr=f64(jnp.nan),
+        code=jnp.zeros((M,), jnp.int32), eta_end=f64(jnp.nan), eta_lo=f64(1.0), eta_hi=f64(2.0), g_lo=f64(-1.0),
+        g_hi=f64(1.0), lam_lo=f64(1.0), lam_hi=f64(1.0), eta_cr=f64(jnp.nan), lam_i_cr=f64(jnp.nan),
+        lam_o_cr=f64(jnp.nan),
         j=jnp.asarray(-1, jnp.int32), steps_j=jnp.zeros((), jnp.int32), fail_j=jnp.zeros((), jnp.int32),
         root=root.start(jnp.asarray(1.5), jnp.asarray(1.0), jnp.asarray(2.0), jnp.asarray(-1.0), jnp.asarray(1.0), aux0),
         solves=jnp.zeros((), jnp.int32), mode_solves=jnp.zeros((), jnp.int32),
         diffrax_steps=jnp.zeros((), jnp.int32), refine_steps=jnp.zeros((), jnp.int32),
+        path_steps=jnp.zeros((), jnp.int32),
     )
-    limit = search.ramp + n + M * search.max_refine + 2
+    del zero
+    limit = search.max_path + M * search.max_refine + 2
     out = jax.lax.while_loop(lambda c: (c.phase != _DONE) & (c.it < limit), body, init)
     code = jnp.where(no_growth, RESULTS.no_differential_growth._value, out.code)
     good = code == RESULTS.ok._value
     nan = lambda v: jnp.where(good, v, jnp.nan)  # noqa: E731
     return dict(eta=nan(out.eta_cr), lam_i=nan(out.lam_i_cr), lam_o=nan(out.lam_o_cr), result=code.astype(jnp.int32),
+                eta_end=jnp.where(good | no_growth, jnp.nan, out.eta_end),
                 stats=dict(riccati_solves=out.solves, mode_solves=out.mode_solves, diffrax_steps=out.diffrax_steps,
-                           scan_points=out.k, refine_steps=out.refine_steps, iterations=out.it))
+                           scan_points=out.k, refine_steps=out.refine_steps, iterations=out.it,
+                           path_steps=out.path_steps))

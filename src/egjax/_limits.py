@@ -1,0 +1,227 @@
+"""Whole branches of the base state and their limit points (folds).
+
+Along one control parameter mu - the voltage Vbar at fixed pressure (`along="V"`), the pressure
+Pbar at fixed voltage (`"P"`), or the growth eta along the scene's growth path at fixed loads
+(`"growth"`) - the equilibria F(lambda_i, mu) = 0 (Eq. 27) form a curve in the (lambda_i, mu) plane.
+`trace` follows it by **pseudo-arclength continuation** from the state that the branch from the
+unloaded shell reaches at the start value of mu (V = 0, P = 0 or eta = 1): the tangent
+t = (-F_mu, F_lambda)/|.| (oriented to continue the previous one), an Euler predictor x + h t, and
+Newton on the bordered system [F(x) = 0, t . (x - x_pred) = 0], with step control, so the curve is
+followed through folds (both the stable and the unstable part, through snap-through).
+
+A **fold** is where the mu-component of the tangent changes sign; it is refined by Newton on the
+extended system F = 0, F_lambda = 0 (`_continuation.locate_fold`'s system in (lambda_i, mu)) to the
+solver tolerance. The first fold along V at fixed P is electric pull-in; along P at fixed V the
+pressure maximum (and the minimum after a Gent snap-through); along the growth path, the growth
+at which the path meets a fold. `fold_value` gives a located fold as a differentiable function of
+the scene (the implicit function theorem on the extended system).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Bool, Float, Int
+
+from ._base_state import _finish, _residual, admissible_interval
+from ._continuation import Path, follow
+from ._scene import Scene
+
+__all__ = ["ALONG", "Branch", "trace", "limit_points", "fold_value"]
+
+ALONG = ("V", "P", "growth")
+LIMIT_OK, LIMIT_NOT_FOUND, LIMIT_REFINE_FAILED = 0, 1, 2
+LIMIT_NAMES = {LIMIT_OK: "ok", LIMIT_NOT_FOUND: "not_found", LIMIT_REFINE_FAILED: "refine_failed"}
+
+
+def _point(scene: Scene, along: str, mu, gamma, eta):
+    """(scene, gamma, eta) at control value mu."""
+    if along == "V":
+        return eqx.tree_at(lambda s: s.V, scene, mu), gamma, eta
+    if along == "P":
+        return eqx.tree_at(lambda s: s.P, scene, mu), gamma, eta
+    e = mu
+    return scene, (e - 1.0) / scene.Gv + 1.0, e
+
+
+def F(scene, along, lam, mu, gamma, eta):
+    sc, g, e = _point(scene, along, mu, gamma, eta)
+    return _residual(lam, (sc, g, e))
+
+
+def _start(scene: Scene, along: str, gamma, eta):
+    """(lambda_i, mu, ok) where the branch from the unloaded shell reaches the start value of mu."""
+    if along == "V":
+        sc = eqx.tree_at(lambda s: s.V, scene, jnp.zeros(()))
+        tr, st = follow(sc, Path(gamma_t=gamma, eta_t=eta), 2.0)
+        return st.lam_i, jnp.zeros(()), st.result == 0
+    if along == "P":
+        sc = eqx.tree_at(lambda s: s.P, scene, jnp.zeros(()))
+        tr, st = follow(sc, Path(gamma_t=gamma, eta_t=eta), 2.0)
+        return st.lam_i, jnp.zeros(()), st.result == 0
+    tr, st = follow(scene, Path(gamma_t=jnp.ones(()), eta_t=jnp.ones(()), on_path=True), 1.0)
+    return st.lam_i, jnp.ones(()), st.result == 0
+
+
+def _grad(scene, along, lam, mu, gamma, eta):
+    return jax.jacfwd(lambda l, q: F(scene, along, l, q, gamma, eta), argnums=(0, 1))(lam, mu)
+
+
+def _tangent(scene, along, lam, mu, gamma, eta, prev):
+    F_l, F_m = _grad(scene, along, lam, mu, gamma, eta)
+    t = jnp.stack([-F_m, F_l])
+    t = t / jnp.linalg.norm(t)
+    return jnp.where(jnp.dot(t, prev) < 0, -t, t)
+
+
+def _refine_fold(scene, along, x, gamma, eta, steps=30):
+    """Newton on F = 0, F_lambda = 0 in (lambda_i, mu) from x; returns (x, converged)."""
+
+    def G(y):
+        F_l = jax.grad(lambda ll: F(scene, along, ll, y[1], gamma, eta))(y[0])
+        return jnp.stack([F(scene, along, y[0], y[1], gamma, eta), F_l])
+
+    def body(c):
+        y, k, _ = c
+        dy = jnp.linalg.solve(jax.jacfwd(G)(y), -G(y))
+        dy = jnp.where(jnp.all(jnp.isfinite(dy)), dy, 0.0)
+        return y + dy, k + 1, jnp.all(jnp.abs(dy) <= 1e-13 * (1.0 + jnp.abs(y)))
+
+    y, _, done = jax.lax.while_loop(lambda c: (c[1] < steps) & ~c[2], body, (x, jnp.zeros((), jnp.int32),
+                                                                          jnp.asarray(False)))
+    g = G(y)
+    return y, done & jnp.all(jnp.isfinite(g)) & (jnp.abs(g[0]) < 1e-9)
+
+
+class Branch(eqx.Module):
+    """A traced branch: `n` points (lam_i, mu) in order along it, the folds met on it."""
+
+    along: str = eqx.field(static=True)
+    lam_i: Float[Array, " N"]
+    mu: Float[Array, " N"]
+    stable: Bool[Array, " N"]  # F_lambda > 0: the part of the branch before the first fold and beyond an even number
+    n: Int[Array, ""]
+    fold_lam: Float[Array, " K"]
+    fold_mu: Float[Array, " K"]
+    fold_status: Int[Array, " K"]
+    n_folds: Int[Array, ""]
+    end: Int[Array, ""]  # 0 reached mu_max / the point budget, 1 the admissible interval's edge (Gent locking), 2 lost
+
+
+def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, n_points: int = 400,
+          n_folds: int = 4, h0: float = 0.02, h_max: float = 0.1) -> Branch:
+    """Follow the branch of equilibria along `along` by pseudo-arclength continuation (module
+    docstring) up to `mu_max` (default: V 2, P 2, eta 50), at most `n_points` points."""
+    if along not in ALONG:
+        raise ValueError(f"along must be one of {ALONG}; got {along!r}")
+    gamma = jnp.asarray(gamma, jnp.float64)
+    eta = jnp.asarray(eta, jnp.float64)
+    mu_max = jnp.asarray({"V": 2.0, "P": 2.0, "growth": 50.0}[along] if mu_max is None else mu_max, jnp.float64)
+    mu_min = {"V": -1e-12, "P": -1e9, "growth": 1.0 - 1e-12}[along]  # V >= 0 (V^2 symmetric); eta >= 1
+    lam0, mu0, ok0 = _start(scene, along, gamma, eta)
+    t0 = _tangent(scene, along, lam0, mu0, gamma, eta, jnp.array([0.0, 1.0]))
+
+    def bounds(mu):
+        sc, g, e = _point(scene, along, mu, gamma, eta)
+        return admissible_interval(sc, g, e)
+
+    def body(c):
+        k, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, tries = c
+        xp = x + h * t
+
+        def G(y):
+            return jnp.stack([F(scene, along, y[0], y[1], gamma, eta), jnp.dot(t, y - xp)])
+
+        def newton(i, y):
+            dy = jnp.linalg.solve(jax.jacfwd(G)(y), -G(y))
+            return y + jnp.where(jnp.all(jnp.isfinite(dy)), dy, jnp.nan)
+
+        y = jax.lax.fori_loop(0, 8, newton, xp)
+        res = G(y)
+        lo, hi = bounds(y[1])
+        inside = (y[0] > lo) & (y[0] < hi)
+        good = jnp.all(jnp.isfinite(y)) & (jnp.abs(res[0]) < 1e-9) & inside & (jnp.linalg.norm(y - xp) <= 0.3 * h + 1e-12)
+        tn = _tangent(scene, along, y[0], y[1], gamma, eta, t)
+        good = good & (jnp.dot(tn, t) > 0.5)  # a turn of more than 60 degrees in one step: too far
+        # fold: the mu-component of the tangent changed sign
+        fold = good & (jnp.sign(tn[1]) != jnp.sign(t[1])) & (nf < n_folds)
+        yf, okf = _refine_fold(scene, along, 0.5 * (x + y), gamma, eta)
+        put = lambda arr, v: jnp.where(fold, arr.at[jnp.minimum(nf, n_folds - 1)].set(v), arr)  # noqa: E731
+        fl, fm = put(fl, yf[0]), put(fm, yf[1])
+        fs = put(fs, jnp.where(okf, LIMIT_OK, LIMIT_REFINE_FAILED))
+        nf = nf + fold
+        F_l = _grad(scene, along, y[0], y[1], gamma, eta)[0]
+        k_new = jnp.where(good, k + 1, k)
+        lams = jnp.where(good, lams.at[k_new].set(y[0]), lams)
+        mus = jnp.where(good, mus.at[k_new].set(y[1]), mus)
+        stab = jnp.where(good, stab.at[k_new].set(F_l > 0), stab)
+        x = jnp.where(good, y, x)
+        t = jnp.where(good, tn, t)
+        h = jnp.where(good, jnp.minimum(h * 1.5, h_max), h * 0.5)
+        lost = h < 1e-10
+        edge = ~good & ~inside & (h < 1e-6)
+        end = jnp.where(edge, 1, jnp.where(lost, 2, end))
+        return k_new, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, tries + 1
+
+    def cond(c):
+        k, x, t, h, *_, end, tries = c
+        return (k < n_points - 1) & (x[1] < mu_max) & (x[1] > mu_min) & (end < 0) & (tries < 4 * n_points)
+
+    N, K = n_points, n_folds
+    init = (jnp.zeros((), jnp.int32), jnp.stack([lam0, mu0]), t0, jnp.asarray(h0, jnp.float64),
+            jnp.full((N,), jnp.nan).at[0].set(lam0), jnp.full((N,), jnp.nan).at[0].set(mu0),
+            jnp.zeros((N,), bool).at[0].set(True), jnp.full((K,), jnp.nan), jnp.full((K,), jnp.nan),
+            jnp.full((K,), LIMIT_NOT_FOUND, jnp.int32), jnp.zeros((), jnp.int32), jnp.asarray(-1, jnp.int32),
+            jnp.zeros((), jnp.int32))
+    k, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, _ = jax.lax.while_loop(cond, body, init)
+    k = jnp.where(ok0, k, -1)
+    return Branch(along=along, lam_i=lams, mu=mus, stable=stab, n=k + 1, fold_lam=fl, fold_mu=fm, fold_status=fs,
+                  n_folds=jnp.where(ok0, nf, 0), end=jnp.where(end < 0, 0, end))
+
+
+def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, **kw) -> list[dict]:
+    """The folds met along the branch from the unloaded state, in order, each a dict with `kind`
+    ("fold"), `V`, `P`, `lambda_i`, `lambda_o`, `gamma`, `eta` and `status` ("ok" when located to
+    the solver tolerance, "refine_failed" otherwise); an empty list when there is none within the
+    traced range (`trace`'s `mu_max`). The first fold along V at fixed P is the pull-in."""
+    br = jax.jit(lambda s, g, e: trace(s, along, g, e, **kw))(scene, jnp.asarray(gamma, float), jnp.asarray(eta, float))
+    out = []
+    for i in range(int(br.n_folds)):
+        lam, mu = float(br.fold_lam[i]), float(br.fold_mu[i])
+        sc, g, e = _point(scene, along, jnp.asarray(mu), jnp.asarray(gamma, float), jnp.asarray(eta, float))
+        st = _finish(sc, jnp.asarray(lam), g, e, True)
+        out.append(dict(kind="fold", V=float(sc.V), P=float(sc.P), lambda_i=lam, lambda_o=float(st.lam_o),
+                        gamma=float(g), eta=float(e), status=LIMIT_NAMES[int(br.fold_status[i])]))
+    return out
+
+
+def fold_value(scene: Scene, along: str, lam_guess, mu_guess, gamma=1.0, eta=1.0):
+    """(lambda_i, mu, converged) of the fold near (lam_guess, mu_guess); mu is differentiable in
+    the scene's parameters by the implicit function theorem on the extended system
+    G = (F, F_lambda) = 0: d(lambda, mu)/d theta = -G_x^-1 G_theta."""
+    gamma = jnp.asarray(gamma, jnp.float64)
+    eta = jnp.asarray(eta, jnp.float64)
+
+    @jax.custom_jvp
+    def solve(sc):
+        y, ok = _refine_fold(sc, along, jnp.stack([jnp.asarray(lam_guess, float), jnp.asarray(mu_guess, float)]),
+                             gamma, eta)
+        return y, ok
+
+    @solve.defjvp
+    def _jvp(primals, tangents):
+        (sc,), (dsc,) = primals, tangents
+        y, ok = solve(sc)
+
+        def G(yy, s):
+            F_l = jax.grad(lambda ll: F(s, along, ll, yy[1], gamma, eta))(yy[0])
+            return jnp.stack([F(s, along, yy[0], yy[1], gamma, eta), F_l])
+
+        Gy = jax.jacfwd(G, argnums=0)(y, sc)
+        _, dG = jax.jvp(lambda s: G(y, s), (sc,), (dsc,))
+        dy = jnp.linalg.solve(Gy, -dG)
+        return (y, ok), (jnp.where(ok, dy, jnp.nan), jax.custom_derivatives.zero_from_primal(ok))
+
+    y, ok = solve(scene)
+    return y[0], y[1], ok
