@@ -14,6 +14,10 @@ from typing import TYPE_CHECKING as _TYPE_CHECKING  # noqa: E402
 
 # public name -> private module that defines it
 _EXPORTS = {
+    "limit_points": "_limits",
+    "branch": "_limits",
+    "fold_value": "_limits",
+    "first_events": "_events",
     "CGRSolution": "_api",
     "critical_ratios": "_api",
     "BaseState": "_base_state",

@@ -180,19 +180,48 @@ def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, n_
                   n_folds=jnp.where(ok0, nf, 0), end=jnp.where(end < 0, 0, end))
 
 
-def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, **kw) -> list[dict]:
+def _trace_job(along):
+    def job(scene, gamma, eta, mu_max):
+        br = trace(scene, along, gamma, eta, mu_max=mu_max)
+        return {k: getattr(br, k) for k in ("lam_i", "mu", "stable", "n", "fold_lam", "fold_mu", "fold_status",
+                                            "n_folds", "end")}
+
+    job.__name__ = f"trace_{along}"
+    return job
+
+
+_TRACE_JOBS = {a: _trace_job(a) for a in ALONG}
+
+
+def branch(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, progress=None) -> dict:
+    """`trace` as a cached compiled program (`_programs.py`): a dict of NumPy arrays (the first `n`
+    points are the branch)."""
+    import numpy as np
+
+    from ._programs import run
+
+    if along not in ALONG:
+        raise ValueError(f"along must be one of {ALONG}; got {along!r}")
+    mu_max = {"V": 2.0, "P": 2.0, "growth": 50.0}[along] if mu_max is None else mu_max
+    out = run(f"trace_{along}", _TRACE_JOBS[along], scene, jnp.asarray(gamma, float), jnp.asarray(eta, float),
+              jnp.asarray(mu_max, float), progress=progress)
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, progress=None) -> list[dict]:
     """The folds met along the branch from the unloaded state, in order, each a dict with `kind`
     ("fold"), `V`, `P`, `lambda_i`, `lambda_o`, `gamma`, `eta` and `status` ("ok" when located to
     the solver tolerance, "refine_failed" otherwise); an empty list when there is none within the
-    traced range (`trace`'s `mu_max`). The first fold along V at fixed P is the pull-in."""
-    br = jax.jit(lambda s, g, e: trace(s, along, g, e, **kw))(scene, jnp.asarray(gamma, float), jnp.asarray(eta, float))
+    traced range (`mu_max`: V and P up to 2, eta up to 50). The first fold along V at fixed P is
+    the pull-in voltage; along P at fixed V the pressure maximum."""
+    br = branch(scene, along, gamma, eta, mu_max=mu_max, progress=progress)
     out = []
-    for i in range(int(br.n_folds)):
-        lam, mu = float(br.fold_lam[i]), float(br.fold_mu[i])
+    for i in range(int(br["n_folds"])):
+        lam, mu = float(br["fold_lam"][i]), float(br["fold_mu"][i])
         sc, g, e = _point(scene, along, jnp.asarray(mu), jnp.asarray(gamma, float), jnp.asarray(eta, float))
         st = _finish(sc, jnp.asarray(lam), g, e, True)
         out.append(dict(kind="fold", V=float(sc.V), P=float(sc.P), lambda_i=lam, lambda_o=float(st.lam_o),
-                        gamma=float(g), eta=float(e), status=LIMIT_NAMES[int(br.fold_status[i])]))
+                        gamma=float(g), eta=float(e), status=LIMIT_NAMES[int(br["fold_status"][i])]))
     return out
 
 

@@ -63,11 +63,16 @@ class GrowthSearch(eqx.Module):
 
     **Arguments:**
 
-    - `n_scan`: grid points, uniform in eta/gamma from 1 to the end of the path.
+    - `n_scan`: grid points from eta = 1 to the end of the path, spaced in x = (eta/gamma - Gv)/(1 - Gv)
+      (1 at eta = 1, 0 at the asymptote) uniformly in log(x + `grid_c`): almost uniform in eta/gamma
+      near the start, geometric near the asymptote, where the critical ratios of many modes crowd
+      together (at the paper's Gv = 0.5, Vbar = 0.25 modes 2-20 bifurcate within 0.009 of eta/gamma,
+      some twice: a grid uniform in eta/gamma spans eta = 16.6 ... 50.5 with its last interval and
+      misses them).
+    - `grid_c`: the blend (large: uniform in eta/gamma; 0: uniform in log(eta/gamma - Gv)).
     - `rho_margin`: by default the path ends where eta/gamma is within `rho_margin |1 - Gv|` of
       its asymptote Gv (eta = (Gv + rho_margin (1 - Gv)) / rho_margin: 50.5 for Gv = 0.5 with the
-      default 0.01); the grid being uniform in eta/gamma, this costs no more grid points than a
-      short path. No root before the end gives `no_bifurcation`, and the end is reported
+      default 0.01). No root before the end gives `no_bifurcation`, and the end is reported
       (`Critical.eta_end`).
     - `eta_max`: an earlier end of the path (default none).
     - `rtol`: relative tolerance of the root in eta (bracket width).
@@ -77,6 +82,7 @@ class GrowthSearch(eqx.Module):
     """
 
     n_scan: int = eqx.field(static=True, default=48)
+    grid_c: float = 0.1
     rho_margin: float = 0.01
     eta_max: float = float("inf")
     rtol: float = 1e-11
@@ -93,8 +99,11 @@ class GrowthSearch(eqx.Module):
     def grid(self, scene: Scene):
         eta_end = self.eta_end(scene)
         rho_end = eta_end / path_gamma(scene, eta_end)
-        rho = 1.0 + (rho_end - 1.0) * jnp.linspace(0.0, 1.0, self.n_scan)
-        return path_eta(scene, rho).at[0].set(1.0)
+        x_end = (rho_end - scene.Gv) / (1.0 - scene.Gv)
+        c = jnp.asarray(self.grid_c, jnp.float64)
+        x = (1.0 + c) * ((x_end + c) / (1.0 + c)) ** jnp.linspace(0.0, 1.0, self.n_scan) - c
+        rho = scene.Gv + x * (1.0 - scene.Gv)
+        return path_eta(scene, rho).at[0].set(1.0).at[-1].set(eta_end)
 
 
 class _Carry(eqx.Module):

@@ -63,12 +63,12 @@ CONVENTIONS = ("consistent", "paper")
 SOLVER_KEYS = {
     "method": "a method name",
     "rtol": "a number in (0, 1e-3]",
-    "eta_max": "a number > 1",
+    "eta_max": "a number > 1 or \"inf\" (to within 1 % of the eta/gamma asymptote)",
     "n_scan": "an integer >= 4",
     "chunk": "an integer >= 1 (points per chunk)",
 }
 DEFAULT_SCENE = dict(Gv=0.5, P=0.0, V=0.0, beta=0.1, alpha=0.0, Jm=20.0, Ro=1.1, convention="consistent")
-DEFAULT_SOLVER = dict(method="outer_riccati", rtol=1e-10, eta_max=20.0, n_scan=48, chunk=8)
+DEFAULT_SOLVER = dict(method="outer_riccati", rtol=1e-10, eta_max=math.inf, n_scan=48, chunk=8)
 
 
 def _methods() -> dict[str, type]:
@@ -147,9 +147,11 @@ def _solver(d: Mapping) -> dict:
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
         else:
+            if k == "eta_max" and isinstance(v, str) and v.strip().lower() in ("inf", "infinity"):
+                v = math.inf
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
-            bad = not (0 < v <= 1e-3) if k == "rtol" else not (v > 1 and math.isfinite(v))
+            bad = not (0 < v <= 1e-3) if k == "rtol" else not (v > 1 and not math.isnan(v))
             if bad:
                 raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
             v = float(v)
@@ -220,7 +222,7 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
 
 # ------------------------------------------------------------------------------------ computation
 VARYING = ("Gv", "P", "V", "beta", "alpha", "Jm", "Ro")
-FIELDS = ("ratio", "eta", "gamma", "lambda_i", "lambda_o", "status")
+FIELDS = ("ratio", "eta", "gamma", "lambda_i", "lambda_o", "status", "eta_end")
 EXTREME = ("extreme_ratio", "m_cr", "extreme_status", "gap")
 
 
@@ -332,6 +334,7 @@ def solve_points(
 
 
 _API_NAME = dict(ratio="ratio", eta="eta", gamma="gamma", lambda_i="lam_i", lambda_o="lam_o", status="result",
+                 eta_end="eta_end",
                  extreme_ratio="extreme_ratio", m_cr="extreme_m", extreme_status="extreme_result", gap="extreme_gap")
 
 
@@ -339,6 +342,130 @@ def _atomic_save(path: str, **arrays) -> None:
     tmp = path + ".tmp.npz"
     np.savez(tmp, **arrays)
     os.replace(tmp, path)
+
+
+def _sha256(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+class _Manifest:
+    """`manifest.json` in the parts folder: the config hash and the SHA-256 of every finished part.
+
+    A part is reused only if its file is there and its checksum matches (a part truncated or
+    damaged, e.g. by a full disk, is recomputed, never merged); the manifest itself is rewritten
+    atomically after each part."""
+
+    def __init__(self, path: str, digest: str, cfg: SweepConfig):
+        self.path = path
+        if os.path.exists(path):
+            try:
+                with open(path) as f:
+                    data = json.load(f)
+            except (OSError, json.JSONDecodeError):
+                data = {}  # a damaged manifest: start the parts over (the checksums are gone with it)
+            if data and data.get("config_hash") != digest:
+                raise ConfigError(f"{os.path.dirname(path)} holds chunks of a different sweep; remove it or use --force")
+            self.data = data or dict(config_hash=digest, config=json.loads(cfg.to_json()), parts={})
+        else:
+            self.data = dict(config_hash=digest, config=json.loads(cfg.to_json()), parts={})
+        self.data.setdefault("parts", {})
+        self._write()
+
+    def _write(self):
+        tmp = f"{self.path}.tmp{os.getpid()}"
+        with open(tmp, "w") as f:
+            json.dump(self.data, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.path)
+
+    def record(self, name: str, sha: str):
+        self.data["parts"][name] = sha
+        self._write()
+
+    def verified(self, path: str, name: str) -> bool:
+        sha = self.data["parts"].get(name)
+        if sha is None or not os.path.exists(path):
+            return False
+        if _sha256(path) != sha:
+            os.remove(path)  # damaged: recompute
+            del self.data["parts"][name]
+            self._write()
+            return False
+        return True
+
+
+class _Lock:
+    """`PATH.lock`: one `egjax sweep` per output at a time. The file holds host and pid; a lock
+    left by a process that no longer runs on this host is stale and taken over."""
+
+    def __init__(self, path: str):
+        self.path = path
+
+    def __enter__(self):
+        import socket
+
+        me = f"{socket.gethostname()} {os.getpid()}"
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                try:
+                    with open(self.path) as f:
+                        host, pid = f.read().split()
+                except (OSError, ValueError):
+                    host, pid = "", "0"
+                if host == socket.gethostname() and not _alive(int(pid)):
+                    os.remove(self.path)  # stale: its process is gone
+                    continue
+                raise ConfigError(f"another egjax sweep (pid {pid} on {host or 'an unknown host'}) is writing "
+                                  f"{self.path[:-5]}; wait for it, or remove {self.path} if it is no longer running")
+            with os.fdopen(fd, "w") as f:
+                f.write(me)
+            return self
+        raise ConfigError(f"could not take the lock {self.path}")
+
+    def __exit__(self, *exc):
+        try:
+            os.remove(self.path)
+        except FileNotFoundError:
+            pass
+        return False
+
+
+def _alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _preflight(final: str, n_points: int, n_modes: int) -> None:
+    """Refuse before computing if the output cannot be written: an unwritable directory, or less
+    free space than the store and its parts need (with a margin)."""
+    folder = os.path.dirname(os.path.abspath(final)) or "."
+    if not os.path.isdir(folder):
+        raise ConfigError(f"output.path: the directory {folder} does not exist")
+    probe = os.path.join(folder, f".egjax-write-test-{os.getpid()}")
+    try:
+        with open(probe, "wb") as f:
+            f.write(b"0" * 4096)
+        os.remove(probe)
+    except OSError as e:
+        raise ConfigError(f"output.path: cannot write in {folder} ({e.strerror})") from None
+    need = 3 * (n_points * n_modes * len(FIELDS) + n_points * len(EXTREME)) * 8 + (1 << 20)
+    free = shutil.disk_usage(folder).free
+    if free < need:
+        raise ConfigError(f"output.path: {free} bytes free in {folder}, the sweep needs about {need}")
 
 
 def sweep(
@@ -371,20 +498,6 @@ def sweep(
             if ds.attrs.get("config_hash") == digest:
                 return ds.load()
         raise ConfigError(f"output.path {final} holds a different sweep; remove it or use --force")
-    if force:
-        shutil.rmtree(parts, ignore_errors=True)
-    os.makedirs(parts, exist_ok=True)
-    manifest = os.path.join(parts, "manifest.json")
-    if os.path.exists(manifest):
-        with open(manifest) as f:
-            if json.load(f).get("config_hash") != digest:
-                raise ConfigError(f"{parts} holds chunks of a different sweep; remove it or use --force")
-    else:
-        tmp = manifest + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(dict(config_hash=digest, config=json.loads(cfg.to_json())), f)
-        os.replace(tmp, manifest)
-
     pdims = cfg.point_dims
     shape = [len(cfg.grid[d]) for d in pdims]
     points = []
@@ -394,18 +507,30 @@ def sweep(
         points.append(p)
     modes = sorted(cfg.grid["m"])
     M = len(modes)
-    names: list[str] = []
+    _preflight(final, len(points), M)
+    with _Lock(final + ".lock"):
+        if force:
+            shutil.rmtree(parts, ignore_errors=True)
+        os.makedirs(parts, exist_ok=True)
+        manifest = _Manifest(os.path.join(parts, "manifest.json"), digest, cfg)
+        jobs = plan_chunks(points, cfg.solver["chunk"])
+        names = [f"g{g}_c{k}.npz" for k, (g, _, _) in enumerate(jobs)]
 
-    def store(k, idx, out):
-        _atomic_save(os.path.join(parts, names[k]), index=np.asarray(idx), **out)
+        def store(k, idx, out):
+            path = os.path.join(parts, names[k])
+            _atomic_save(path, index=np.asarray(idx), **out)
+            manifest.record(names[k], _sha256(path))
 
-    def have(k):
-        return os.path.exists(os.path.join(parts, names[k]))
+        def have(k):
+            return manifest.verified(os.path.join(parts, names[k]), names[k])
 
-    jobs = plan_chunks(points, cfg.solver["chunk"])
-    names += [f"g{g}_c{k}.npz" for k, (g, _, _) in enumerate(jobs)]
-    method = solve_points(points, modes, cfg.solver, devices=devices, progress=progress, skip=have, save=store,
-                          on_chunk=on_chunk)
+        method = solve_points(points, modes, cfg.solver, devices=devices, progress=progress, skip=have, save=store,
+                              on_chunk=on_chunk)
+        return _assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, method)
+
+
+def _assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, method):
+    import xarray as xr
 
     # Assemble the store from the parts (all of them: a resumed run reads what an earlier one did).
     n = len(points)
@@ -434,6 +559,9 @@ def sweep(
             arr = arr.astype(np.int8 if f == "extreme_status" else np.int32)
         data[f] = xr.DataArray(arr, dims=pdims, attrs=flags if f == "extreme_status" else {})
     data["ratio"].attrs["long_name"] = "critical growth ratio eta/gamma (Eq. 59, path of Section 5.1)"
+    data["eta_end"].attrs["long_name"] = ("eta where the search of a mode without a root ended: the end of the path "
+                                          "(no_bifurcation), a fold or Gent locking (no_equilibrium, gent_locking), "
+                                          "or the failed grid point; NaN where ok")
     data["extreme_ratio"].attrs["long_name"] = "extreme CGR over m (Eq. 63): max for Gv < 1, min for Gv > 1"
     data["m_cr"].attrs["long_name"] = "mode of the extreme CGR (-1 where extreme_status is not ok)"
     data["gap"].attrs["long_name"] = "distance of the extreme to the runner-up mode (derivative jumps where small)"

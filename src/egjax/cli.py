@@ -27,7 +27,7 @@ _NUM = {
     "Gv": ("a number > 0", lambda x: x > 0),
     "lambda-i": ("a number > 0", lambda x: x > 0),
     "rtol": ("a number in (0, 1e-3]", lambda x: 0 < x <= 1e-3),
-    "eta-max": ("a number > 1", lambda x: x > 1),
+    "eta-max": ("a number > 1, or inf (to the asymptote of eta/gamma)", lambda x: x > 1),
 }
 
 
@@ -47,7 +47,7 @@ def _num(name: str, text: str) -> float:
         x = float(text)
     except (TypeError, ValueError):
         raise InputError(f"--{name} must be {allowed}; got {text!r}") from None
-    if math.isnan(x) or not ok(x) or (math.isinf(x) and name != "Jm"):
+    if math.isnan(x) or not ok(x) or (math.isinf(x) and name not in ("Jm", "eta-max")):
         raise InputError(f"--{name} must be {allowed}; got {text!r}")
     return x
 
@@ -190,6 +190,73 @@ def cmd_base(args) -> int:
     return 0 if ok else 1
 
 
+# --------------------------------------------------------------------------------------- limits
+def cmd_limits(args) -> int:
+    gamma, eta = _num("gamma", args.gamma), _num("eta", args.eta)
+    along = args.along
+    Gv = _num("Gv", args.Gv)
+    _setup_jax()
+    from ._limits import limit_points
+
+    V = 1.0 if along == "V" else _num("V", args.V)  # the swept quantity's own flag is ignored
+    scene = _make(args, V, Gv)
+    if scene.electric is None and along != "V":
+        scene = _make(args, V, Gv)
+    t0 = time.perf_counter()
+    pts = limit_points(scene, along, gamma, eta, progress=_progress(args))
+    res = {"along": along, "points": pts, "convention": args.convention, "seconds": time.perf_counter() - t0}
+    if args.json:
+        print(json.dumps(res))
+    else:
+        what = {"V": "voltage (fixed P)", "P": "pressure (fixed V)", "growth": f"growth along Gv = {Gv:g} (fixed loads)"}
+        print(f"limit points along the {what[along]}, {args.convention} convention, from the unloaded state:")
+        if not pts:
+            print("  none within the traced range")
+        for i, p in enumerate(pts):
+            print(f"  {i + 1}. {p['kind']:<5} Vbar = {p['V']:.10g}  Pbar = {p['P']:.10g}  lambda_i = {p['lambda_i']:.8f}  "
+                  f"lambda_o = {p['lambda_o']:.8f}  gamma = {p['gamma']:.6g}  eta = {p['eta']:.6g}  [{p['status']}]")
+    return 0
+
+
+# --------------------------------------------------------------------------------------- events
+def cmd_events(args) -> int:
+    Vs = _grid("V", args.V_grid)
+    if (args.Ro_grid is None) == (args.Gv_grid is None):
+        raise InputError("give exactly one of --Ro-grid and --Gv-grid (the second axis of the map)")
+    xs = _grid("Ro", args.Ro_grid) if args.Ro_grid is not None else _grid("Gv", args.Gv_grid)
+    modes = _modes(args.modes)
+    _setup_jax()
+    import numpy as np
+
+    from ._events import EVENTS, first_events
+
+    scene = _make(args, 1.0, _num("Gv", args.Gv))
+    t0 = time.perf_counter()
+    kw = {"Ro": xs} if args.Ro_grid is not None else {"Gv": xs}
+    ev = first_events(scene, np.asarray(modes), V=Vs, progress=_progress(args), **kw)
+    pts = []
+    for i, V in enumerate(ev["V"]):
+        for j, x in enumerate(ev["x"]):
+            pts.append({"V": float(V), ev["x_name"]: float(x), "event": EVENTS[int(ev["event"][i, j])],
+                        "eta": _f(ev["eta"][i, j]), "m_cr": int(ev["m_cr"][i, j]) if ev["m_cr"][i, j] >= 0 else None,
+                        "ratio": _f(ev["ratio"][i, j])})
+    png = None
+    if args.out:
+        from . import plot
+
+        png = plot.events_figure(ev, args.out, f"first event along the growth path, {args.convention} convention, "
+                                 f"modes {modes[0]}-{modes[-1]}, Pbar={_num('P', args.P):g}, beta={_num('beta', args.beta):g}")
+    if args.json:
+        print(json.dumps({"points": pts, "png": png, "seconds": time.perf_counter() - t0, "convention": args.convention}))
+    else:
+        for p in pts:
+            extra = f" m_cr = {p['m_cr']}, eta/gamma = {p['ratio']:.6f}" if p["event"] == "wrinkling" else ""
+            print(f"Vbar = {p['V']:<8g} {ev['x_name']} = {p[ev['x_name']]:<8g} {p['event']:<15} eta = {p['eta']}{extra}")
+        if png:
+            print(f"wrote {png}")
+    return 0
+
+
 # ------------------------------------------------------------------------------------------ cgr
 def run_cgr(scene, modes, voltages, *, rtol, eta_max, progress=None):
     """The batched critical-ratio solve of `egjax cgr` / `egjax demo`; returns (solution, stats).
@@ -214,7 +281,7 @@ def run_cgr(scene, modes, voltages, *, rtol, eta_max, progress=None):
     return sol, stats
 
 
-def _cgr_json(sol, modes):
+def _cgr_json(sol, modes, sol_Gv):
     from . import status_name
 
     res = []
@@ -222,9 +289,13 @@ def _cgr_json(sol, modes):
     for i, V in enumerate(np.asarray(sol.voltages)):
         ms = []
         for j, m in enumerate(modes):
+            end = _f(c.eta_end[i, j])
             ms.append({"m": int(m), "status": status_name(c.result[i, j]), "eta": _f(c.eta[i, j]),
                        "gamma": _f(c.gamma[i, j]), "ratio": _f(c.ratio[i, j]),
-                       "lambda_i": _f(c.lam_i[i, j]), "lambda_o": _f(c.lam_o[i, j])})
+                       "lambda_i": _f(c.lam_i[i, j]), "lambda_o": _f(c.lam_o[i, j]),
+                       # where the search of a non-ok mode ended: the end of the path (no_bifurcation),
+                       # the fold or locking point (no_equilibrium, gent_locking), or the failed point
+                       "eta_end": end, "ratio_end": None if end is None else end / ((end - 1) / sol_Gv + 1)})
         res.append({"V": float(V), "modes": ms, "extreme": {"ratio": _f(e.ratio[i]), "m": int(e.m[i]) if
                     int(e.result[i]) == 0 else None, "status": status_name(e.result[i])}})
     return res
@@ -242,7 +313,7 @@ def cmd_cgr(args) -> int:
         if scene.electric is None:
             scene = _make(args, 1.0, Gv)
     sol, stats = run_cgr(scene, modes, Vs, rtol=rtol, eta_max=eta_max, progress=_progress(args))
-    results = _cgr_json(sol, modes)
+    results = _cgr_json(sol, modes, Gv)
     if args.json:
         print(json.dumps({"results": results, "stats": stats, "convention": args.convention, "Gv": Gv}))
     else:
@@ -251,8 +322,9 @@ def cmd_cgr(args) -> int:
             print(f"  {'m':>3} {'status':<16} {'eta/gamma':>12} {'eta':>12} {'lambda_i':>10} {'lambda_o':>10}")
             for mm in r["modes"]:
                 f = lambda v, w=12, p=8: f"{'-':>{w}}" if v is None else f"{v:{w}.{p}f}"  # noqa: E731
+                tail = "" if mm["status"] == "ok" or mm["eta_end"] is None else f"   (searched to eta = {mm['eta_end']:.6g})"
                 print(f"  {mm['m']:>3} {mm['status']:<16} {f(mm['ratio'])} {f(mm['eta'])} {f(mm['lambda_i'], 10, 5)} "
-                      f"{f(mm['lambda_o'], 10, 5)}")
+                      f"{f(mm['lambda_o'], 10, 5)}{tail}")
             ex = r["extreme"]
             ext = f"{ex['ratio']:.10f} at m = {ex['m']}" if ex["status"] == "ok" else ex["status"]
             print(f"  extreme CGR: {ext}")
@@ -416,7 +488,7 @@ def cmd_demo(args) -> int:
     say("Section 5.2 of the paper: Ro = 1.1, Pbar = -0.001, J_m = 20, beta = 0.1, alpha = 0, "
         f"modes {modes[0]}-{modes[-1]}")
     say(f"{'Gv':>5} {'Vbar':>5} {'printed':>9} {'m':>3} | {'paper convention':>16} {'m':>3} | "
-        f"consistent model (eta <= {args.eta_max:g})")
+        "consistent model" + (f" (eta <= {args.eta_max:g})" if math.isfinite(args.eta_max) else ""))
     method, search = OuterRiccati(rtol=1e-10), GrowthSearch(eta_max=args.eta_max, rtol=1e-11)
 
     def column(conv):  # the six rows of one convention: one program, rows on the thread pool
@@ -528,12 +600,36 @@ def build_parser() -> argparse.ArgumentParser:
     _scene_flags(b, growth=False)
     b.set_defaults(func=cmd_base)
 
+    lp = sub.add_parser("limits", help="limit points (folds) of the base state along V, P or the growth path",
+                        description="Trace the branch from the unloaded state by pseudo-arclength continuation and "
+                        "locate its folds: the first along V at fixed P is electric pull-in, along P the pressure "
+                        "maximum, along the growth path the growth at which the path meets a fold.")
+    lp.add_argument("--along", choices=["V", "P", "growth"], default="V", help="the control parameter")
+    lp.add_argument("--gamma", default="1.0", help="radial growth gamma (> 0; along V or P)")
+    lp.add_argument("--eta", default="1.0", help="hoop growth eta (> 0; along V or P)")
+    lp.add_argument("--V", default="0", help="voltage Vbar (>= 0; ignored along V)")
+    lp.add_argument("--Gv", default="0.5", help="growth-rate ratio of the growth path (along growth)")
+    _scene_flags(lp, growth=False)
+    lp.set_defaults(func=cmd_limits)
+
+    ev = sub.add_parser("events", help="which comes first along the growth path: wrinkling, a fold (pull-in), "
+                        "Gent locking, or nothing - a map over Vbar and Ro or Gv")
+    ev.add_argument("--V-grid", dest="V_grid", default="0:0.4:5", help="Vbar values: START:STOP:N or a list")
+    ev.add_argument("--Ro-grid", dest="Ro_grid", default=None, help="Ro values (the second axis), or use --Gv-grid")
+    ev.add_argument("--Gv-grid", dest="Gv_grid", default=None, help="Gv values (the second axis)")
+    ev.add_argument("--Gv", default="0.2", help="growth-rate ratio when the second axis is Ro")
+    ev.add_argument("--modes", default="2-12", help="modes searched")
+    ev.add_argument("--out", default=None, help="write a PNG of the map here")
+    _scene_flags(ev, growth=False)
+    ev.set_defaults(func=cmd_events)
+
     c = sub.add_parser("cgr", help="critical growth ratio per mode and the extreme CGR (Eq. 59, 63)")
     c.add_argument("--Gv", default="0.5", help="growth-rate ratio of the path gamma = (eta-1)/Gv + 1 (> 0)")
     c.add_argument("--V", default="0.8", help="voltage(s) Vbar, comma separated (computed in one batched call)")
     c.add_argument("--modes", default="2-20", help="modes, e.g. 2-20 or 2,4,8 (each >= 2)")
     c.add_argument("--rtol", default="1e-10", help="Riccati tolerance (the root is refined to rtol/10)")
-    c.add_argument("--eta-max", dest="eta_max", default="20", help="end of the growth path (eta)")
+    c.add_argument("--eta-max", dest="eta_max", default="inf",
+                   help="end of the growth path (eta); default: where eta/gamma is within 1 %% of Gv")
     _scene_flags(c, growth=True)
     c.set_defaults(func=cmd_cgr)
 
@@ -562,7 +658,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("demo", help="reproduce the paper's Section 5.2 table in both conventions")
     d.add_argument("--modes", default="2-12", help="modes searched")
-    d.add_argument("--eta-max", dest="eta_max", type=float, default=20.0, help="end of the growth path")
+    d.add_argument("--eta-max", dest="eta_max", type=float, default=float("inf"),
+                   help="end of the growth path (default: where eta/gamma is within 1 %% of Gv)")
     d.add_argument("--json", action="store_true", help="machine-readable output")
     d.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
     d.set_defaults(func=cmd_demo)

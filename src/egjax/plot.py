@@ -141,3 +141,32 @@ def sensitivity_map_figure(smap, path: str, title: str) -> str:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def events_figure(ev: dict, path: str, title: str) -> str:
+    """The first event along the growth path over (Vbar, Ro or Gv) (`first_events`): colour per
+    event, m_cr printed on the wrinkling cells."""
+    from matplotlib.colors import ListedColormap
+
+    from ._events import EVENTS
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 5))
+    colors = ["tab:green", "tab:red", "tab:purple", "lightgrey", "black"]
+    V, x = ev["V"], ev["x"]
+    ax.pcolormesh(x, V, ev["event"], cmap=ListedColormap(colors), vmin=-0.5, vmax=len(EVENTS) - 0.5, shading="nearest")
+    for i in range(V.size):
+        for j in range(x.size):
+            if ev["event"][i, j] == 0:
+                ax.text(x[j], V[i], str(int(ev["m_cr"][i, j])), ha="center", va="center", fontsize=7)
+    for c, name in zip(colors, ("wrinkling (m_cr printed)", "fold (pull-in / growth limit)", "Gent locking",
+                                "nothing up to the end of the path", "method failure")):
+        ax.plot([], [], "s", color=c, label=name)
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_xlabel(ev["x_name"])
+    ax.set_ylabel("Vbar")
+    ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
