@@ -9,7 +9,8 @@ What a careful researcher would write by hand, with the same numerics as egjax:
 - impedance: the outer-start Riccati equation in ln R (Z(r_o) = 0, residual det(Z(r_i) - Z_i)),
   solve_ivp with DOP853 (the Dormand-Prince 8 family of egjax's default), **all modes in one ODE**
   in the strongest variant (`--mode-by-mode` integrates one mode at a time);
-- search: the same grid (48 points uniform in eta/gamma up to eta = 20), the same scan tolerance
+- search: the same grid (48 points to within 1 % of the eta/gamma asymptote, uniform in
+  log(x + 0.1), x = (eta/gamma - Gv)/(1 - Gv)), the same scan tolerance
   (1e-6), the same validity rule (|Z| > 1e2 (1 + |P|)(1 + kappa^2) is a pole), the first sign
   change, then brentq at the Riccati tolerance with the root to rtol/10 (min 1e-10);
 - sensitivity: central differences (h = 1e-4 |x|), each perturbed root by brentq in a bracket of
@@ -186,14 +187,18 @@ class Shell:
         return np.where(bad, np.nan, det)
 
     # ---------------------------------------------------------------- the search
-    def grid(self, n=48, eta_max=20.0):
-        rho_end = eta_max / self.gamma(eta_max)
-        rho = 1 + (rho_end - 1) * np.linspace(0, 1, n)
+    def grid(self, n=48, eta_max=math.inf, c=0.1, margin=0.01):
+        """egjax's grid (`GrowthSearch.grid`): to within `margin` of the eta/gamma asymptote Gv (or
+        eta_max), uniform in log(x + c), x = (eta/gamma - Gv)/(1 - Gv)."""
+        eta_end = min(eta_max, (self.Gv + margin * (1 - self.Gv)) / margin)
+        x_end = (eta_end / self.gamma(eta_end) - self.Gv) / (1 - self.Gv)
+        x = (1 + c) * ((x_end + c) / (1 + c)) ** np.linspace(0, 1, n) - c
+        rho = self.Gv + x * (1 - self.Gv)
         etas = rho * (1 - self.Gv) / (rho - self.Gv)
-        etas[0] = 1.0
+        etas[0], etas[-1] = 1.0, eta_end
         return etas
 
-    def critical(self, V, modes, rtol=1e-10, scan_rtol=1e-6, joint=True, eta_max=20.0):
+    def critical(self, V, modes, rtol=1e-10, scan_rtol=1e-6, joint=True, eta_max=math.inf):
         """Per mode: (status, eta/gamma). All modes in one scan ODE when `joint`."""
         modes = list(modes)
         if not joint:

@@ -9,6 +9,12 @@ import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
+from egjax import _programs  # noqa: E402
+
+# every jit of the run (egjax's and the tests' own) goes to the run's persistent XLA cache, so a
+# function compiled by one test file is loaded by the next (nothing when EGJAX_CACHE is "")
+_programs._configure()
+
 import pytest  # noqa: E402
 
 

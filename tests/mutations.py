@@ -75,6 +75,10 @@ MUTATIONS = {
                                  "deta = jnp.where(code == 0, dg / g_eta, jnp.nan)", ["test_sensitivity.py"]),
     "branch-jump test off": ("_continuation.py", "ok = ok & (correction <= accept * scale + 1e-10 * jnp.abs(tr.lam)) & (hi > lo)",
                              "ok = ok & (hi > lo)", ["test_base_state.py"]),
+    "continuation steps over the load ramp's end": ("_continuation.py", "jnp.where(tr.s < 1.0, 1.0 - tr.s, jnp.inf))",
+                                                    "jnp.inf)", ["test_properties.py"]),
+    "sweep accepts an unhashable method": ("_sweep.py", "if not isinstance(v, str) or v not in METHOD_NAMES:",
+                                           "if v not in METHOD_NAMES:", ["test_properties.py"]),
     "electric stress term dropped": ("_base_state.py", "        T = A @ dWA.T\n        E = Ainv.T @ dWD",
                                      "        T = A @ dWA.T * 0 + A @ jax.grad(lambda a: omega_elastic(scene.material, a))(A).T\n"
                                      "        E = Ainv.T @ dWD", ["test_reference.py"]),

@@ -103,9 +103,19 @@ class Model:
     def base_state(self, g, e, guess, width=0.03, P=None, V=None):
         """lambda_i near `guess` (brentq in an expanding bracket)."""
         f = lambda li: self.outer_traction(li, g, e, P, V)  # noqa: E731
+
+        def finite_towards(x, x0):  # past Gent locking f is NaN: back off to the locking stretch
+            fx = f(x)
+            for _ in range(60):
+                if np.isfinite(fx) or not np.isfinite(f(x0)):
+                    break
+                x = 0.5 * (x + x0) if abs(x - x0) > 1e-15 * abs(x0) else x0
+                fx = f(x)
+            return x, fx
+
         lo, hi = guess * (1 - width), guess * (1 + width)
         for _ in range(40):
-            flo, fhi = f(lo), f(hi)
+            (lo, flo), (hi, fhi) = finite_towards(lo, guess), finite_towards(hi, guess)
             if np.isfinite(flo) and np.isfinite(fhi) and flo * fhi <= 0:
                 return so.brentq(f, lo, hi, xtol=1e-15, rtol=1e-15)
             lo, hi = lo * (1 - width), hi * (1 + width)

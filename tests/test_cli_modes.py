@@ -103,27 +103,43 @@ def test_cgr_in_a_second_process_loads_instead_of_compiling(cache_env):
     assert second["results"] == first["results"]
 
 
-def test_success_paths_agree_with_the_api(cache_env, tmp_path):
-    """Every subcommand's JSON against the same computation through the Python API."""
+def test_success_paths_agree_with_the_api(tmp_path):
+    """Every subcommand's JSON against the same computation through the Python API. The API runs
+    first, in this process; the subcommands run in fresh processes with this process's program
+    cache (`tests/run_all.sh` shares one per run), so they load what the API compiled - the cold
+    path is timed by `test_cgr_in_a_second_process_loads_instead_of_compiling` and the benchmark."""
+    import os
+
+    import xarray as xr
+
+    env = dict(os.environ)
     sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    api_sens = egjax.sensitivity(4, Gv=0.5, V=0.8, P=-0.001, beta=0.1, Jm=20.0, Ro=1.1, convention="paper")
+    from egjax._api import solve_points
+    from egjax.cli import PAPER_TABLE
+
+    demo_api = {conv: solve_points([egjax.make_scene(Ro=1.1, P=-0.001, V=V, Gv=Gv, Jm=20.0, beta=0.1, convention=conv)
+                                    for Gv, V, _, _ in PAPER_TABLE], [3, 4, 5, 6], method=egjax.OuterRiccati(rtol=1e-10),
+                                   search=egjax.GrowthSearch(rtol=1e-11))
+                for conv in ("paper", "consistent")}
+    sol = egjax.critical_ratios(sc, [4, 5], [0.7, 0.8])
+    st = egjax.base_state(egjax.make_scene(Ro=1.5, P=0.05, V=0.05, Jm=20.0, beta=0.1), 1.2, 1.1)
     # sensitivity
-    d = _run_json(["sensitivity", "--m", "4", "--Gv", "0.5", "--V", "0.8", "--convention", "paper", "--json", "-q"],
-                  cache_env)
-    api = egjax.sensitivity(4, Gv=0.5, V=0.8, P=-0.001, beta=0.1, Jm=20.0, Ro=1.1, convention="paper")
-    assert d["status"] == "ok" and abs(d["ratio"] - float(api["ratio"])) < 1e-13
-    for k, v in api["grad"].items():
+    d = _run_json(["sensitivity", "--m", "4", "--Gv", "0.5", "--V", "0.8", "--convention", "paper", "--json", "-q"], env)
+    assert d["status"] == "ok" and abs(d["ratio"] - float(api_sens["ratio"])) < 1e-13
+    for k, v in api_sens["grad"].items():
         assert abs(d["grad"][k] - float(v)) <= 1e-10 * max(1.0, abs(float(v))), k
-    # demo (modes 3-6), the paper column
-    d = _run_json(["demo", "--modes", "3-6", "--json", "-q"], cache_env)
+    # demo (modes 3-6), both columns
+    d = _run_json(["demo", "--modes", "3-6", "--json", "-q"], env)
     assert len(d["table"]) == 6
-    for row in d["table"]:
-        s = egjax.make_scene(Ro=1.1, P=-0.001, V=row["V"], Gv=row["Gv"], Jm=20.0, beta=0.1, convention="paper")
-        ext = egjax.critical_ratios(s, [3, 4, 5, 6], method=egjax.OuterRiccati(rtol=1e-10)).extreme
-        assert row["paper"]["status"] == "ok" and abs(row["paper"]["ratio"] - float(ext.ratio[0])) < 1e-12
-        assert row["paper"]["m"] == int(ext.m[0])
-        c = egjax.critical_ratios(egjax.make_scene(Ro=1.1, P=-0.001, V=row["V"], Gv=row["Gv"], Jm=20.0, beta=0.1),
-                                  [3, 4, 5, 6]).extreme
-        assert row["consistent"]["status"] == egjax.status_name(c.result[0])
+    for i, row in enumerate(d["table"]):
+        assert (row["Gv"], row["V"]) == PAPER_TABLE[i][:2]
+        for conv in ("paper", "consistent"):
+            api = demo_api[conv]
+            assert row[conv]["status"] == egjax.status_name(api["extreme_result"][i])
+            if conv == "paper":
+                assert row[conv]["status"] == "ok" and abs(row[conv]["ratio"] - float(api["extreme_ratio"][i])) < 1e-12
+                assert row[conv]["m"] == int(api["extreme_m"][i])
     # the consistent column is its own model (docs/conventions.md): beyond pull-in at Vbar = 0.8
     assert d["table"][0]["consistent"]["status"] == "no_equilibrium"
     assert {r["consistent"]["status"] for r in d["table"]} == {"no_equilibrium", "no_bifurcation"}
@@ -131,15 +147,11 @@ def test_success_paths_agree_with_the_api(cache_env, tmp_path):
     cfg = tmp_path / "s.toml"
     cfg.write_text('[scene]\nGv = 0.5\nP = -0.001\nbeta = 0.1\nJm = 20.0\nRo = 1.1\nconvention = "paper"\n'
                    '[grid]\nV = [0.7, 0.8]\nm = [4, 5]\n[output]\npath = "s.nc"\n')
-    d = _run_json(["sweep", str(cfg), "--json", "--no-progress"], cache_env)
+    d = _run_json(["sweep", str(cfg), "--json", "--no-progress"], env)
     assert d["dims"] == {"V": 2, "m": 2} and d["points_ok"] == 4
-    import xarray as xr
-
     with xr.open_dataset(tmp_path / "s.nc", engine="h5netcdf") as ds:
-        sol = egjax.critical_ratios(sc, [4, 5], [0.7, 0.8])
         np.testing.assert_allclose(ds.ratio.values, np.asarray(sol.critical.ratio), rtol=1e-12)
     # base
     d = _run_json(["base", "--gamma", "1.2", "--eta", "1.1", "--Ro", "1.5", "--P", "0.05", "--V", "0.05", "--json",
-                   "-q"], cache_env)
-    st = egjax.base_state(egjax.make_scene(Ro=1.5, P=0.05, V=0.05, Jm=20.0, beta=0.1), 1.2, 1.1)
+                   "-q"], env)
     assert d["status"] == "ok" and abs(d["lambda_i"] - float(st.lam_i)) < 1e-13

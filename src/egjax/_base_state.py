@@ -226,10 +226,17 @@ def base_state(scene: Scene, gamma=1.0, eta=1.0, *, max_steps: int = 2000) -> Ba
     ends first (a fold: electric pull-in, a pressure maximum; or Gent locking) the state is
     `no_equilibrium` or `gent_locking`, and its numbers NaN.
     """
+    from ._programs import _configure
+
+    _configure()  # the compiled solver goes to the persistent cache (`_programs.py`)
+    return _base_state(scene, jnp.asarray(gamma, jnp.float64), jnp.asarray(eta, jnp.float64), max_steps)
+
+
+@eqx.filter_jit
+def _base_state(scene: Scene, gamma, eta, max_steps: int) -> BaseState:
+    """`base_state` compiled once per scene structure (every number is an array argument)."""
     from ._continuation import Path, follow
 
-    gamma = jnp.asarray(gamma, jnp.float64)
-    eta = jnp.asarray(eta, jnp.float64)
     tr, st = follow(scene, Path(gamma_t=gamma, eta_t=eta), 2.0, max_steps=max_steps)
     code = st.result
     nan = lambda v: jnp.where(code == 0, v, jnp.nan)  # noqa: E731  a failed state is not a number

@@ -117,7 +117,10 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
     (meaningful when the step was accepted), `reached` whether the tracker now stands at `s_goal`.
     A tracker whose `result` is not ok does not move."""
     running = tr.result == 0
-    h = jnp.minimum(tr.ds, s_goal - tr.s)
+    # a step never crosses s = 1, the end of the load ramp: a step from before a fold of the ramp
+    # (pull-in) to a grown state where an equilibrium exists again would otherwise step over the
+    # gap where there is none
+    h = jnp.minimum(jnp.minimum(tr.ds, s_goal - tr.s), jnp.where(tr.s < 1.0, 1.0 - tr.s, jnp.inf))
     s_try = tr.s + h
     load, gamma, eta = path.at(scene, s_try)
     lo, hi = admissible_interval(scene, gamma, eta)

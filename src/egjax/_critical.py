@@ -48,6 +48,11 @@ class Extreme(eqx.Module):
     gap: Float[Array, "..."]  # distance to the runner-up mode's ratio (gradient jumps where small)
 
 
+# compiled once per (scene structure, method, search, shape): a second call with new numbers is fast;
+# inside a traced program (the registry's, a user's jit or vmap) it is inlined as usual
+_search_jit = eqx.filter_jit(search_modes)
+
+
 def critical_modes(
     scene: Scene,
     modes,
@@ -75,7 +80,10 @@ def critical_modes(
     modes = jnp.asarray(modes)
     m = modes.reshape(-1).astype(jnp.float64)
     act = jnp.ones(m.shape, bool) if active is None else jnp.asarray(active).reshape(-1)
-    out = search_modes(scene, m, act, method, search)
+    from ._programs import _configure
+
+    _configure()
+    out = _search_jit(scene, m, act, method, search)
     gamma = path_gamma(scene, out["eta"])
     fields = dict(eta=out["eta"], gamma=gamma, ratio=out["eta"] / gamma, lam_i=out["lam_i"], lam_o=out["lam_o"],
                   result=out["result"], eta_end=out["eta_end"])

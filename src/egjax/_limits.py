@@ -228,29 +228,38 @@ def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=N
 def fold_value(scene: Scene, along: str, lam_guess, mu_guess, gamma=1.0, eta=1.0):
     """(lambda_i, mu, converged) of the fold near (lam_guess, mu_guess); mu is differentiable in
     the scene's parameters by the implicit function theorem on the extended system
-    G = (F, F_lambda) = 0: d(lambda, mu)/d theta = -G_x^-1 G_theta."""
-    gamma = jnp.asarray(gamma, jnp.float64)
-    eta = jnp.asarray(eta, jnp.float64)
+    G = (F, F_lambda) = 0: d(lambda, mu)/d theta = -G_x^-1 G_theta. Compiled once per scene
+    structure and `along` (every number is an array argument)."""
+    if along not in ALONG:
+        raise ValueError(f"along must be one of {ALONG}; got {along!r}")
+    from ._programs import _configure
 
+    _configure()
+    f64 = lambda x: jnp.asarray(x, jnp.float64)  # noqa: E731
+    return _fold_value(scene, along, f64(lam_guess), f64(mu_guess), f64(gamma), f64(eta))
+
+
+@eqx.filter_jit
+def _fold_value(scene: Scene, along: str, lam_guess, mu_guess, gamma, eta):
+    # every traced value is an argument of the custom_jvp function (none is closed over): the
+    # growth (gamma, eta) is differentiated like the scene, the starting guess is not
     @jax.custom_jvp
-    def solve(sc):
-        y, ok = _refine_fold(sc, along, jnp.stack([jnp.asarray(lam_guess, float), jnp.asarray(mu_guess, float)]),
-                             gamma, eta)
-        return y, ok
+    def solve(sc, g, e, guess):
+        return _refine_fold(sc, along, guess, g, e)
+
+    def G(yy, s, g, e):
+        F_l = jax.grad(lambda ll: F(s, along, ll, yy[1], g, e))(yy[0])
+        return jnp.stack([F(s, along, yy[0], yy[1], g, e), F_l])
 
     @solve.defjvp
     def _jvp(primals, tangents):
-        (sc,), (dsc,) = primals, tangents
-        y, ok = solve(sc)
-
-        def G(yy, s):
-            F_l = jax.grad(lambda ll: F(s, along, ll, yy[1], gamma, eta))(yy[0])
-            return jnp.stack([F(s, along, yy[0], yy[1], gamma, eta), F_l])
-
-        Gy = jax.jacfwd(G, argnums=0)(y, sc)
-        _, dG = jax.jvp(lambda s: G(y, s), (sc,), (dsc,))
+        sc, g, e, guess = primals
+        dsc, dg, de, _ = tangents
+        y, ok = solve(sc, g, e, guess)
+        Gy = jax.jacfwd(G, argnums=0)(y, sc, g, e)
+        _, dG = jax.jvp(lambda s, gg, ee: G(y, s, gg, ee), (sc, g, e), (dsc, dg, de))
         dy = jnp.linalg.solve(Gy, -dG)
         return (y, ok), (jnp.where(ok, dy, jnp.nan), jax.custom_derivatives.zero_from_primal(ok))
 
-    y, ok = solve(scene)
+    y, ok = solve(scene, gamma, eta, jnp.stack([lam_guess, mu_guess]))
     return y[0], y[1], ok

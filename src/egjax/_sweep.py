@@ -140,7 +140,7 @@ def _solver(d: Mapping) -> dict:
         if k == "method":
             from ._impedance import METHOD_NAMES
 
-            if v not in METHOD_NAMES:
+            if not isinstance(v, str) or v not in METHOD_NAMES:
                 raise ConfigError(f"solver.method must be one of {sorted(METHOD_NAMES)}; got {v!r}")
         elif k in ("n_scan", "chunk"):
             lo = 4 if k == "n_scan" else 1

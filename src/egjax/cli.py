@@ -198,10 +198,9 @@ def cmd_limits(args) -> int:
     _setup_jax()
     from ._limits import limit_points
 
-    V = 1.0 if along == "V" else _num("V", args.V)  # the swept quantity's own flag is ignored
+    V_given = _num("V", args.V)  # validated even where it is ignored: the swept quantity's own flag
+    V = 1.0 if along == "V" else V_given
     scene = _make(args, V, Gv)
-    if scene.electric is None and along != "V":
-        scene = _make(args, V, Gv)
     t0 = time.perf_counter()
     pts = limit_points(scene, along, gamma, eta, progress=_progress(args))
     res = {"along": along, "points": pts, "convention": args.convention, "seconds": time.perf_counter() - t0}
@@ -348,12 +347,15 @@ def _grid(name: str, text: str) -> list[float]:
         parts = text.split(":")
         try:
             a, b, n = _num(name, parts[0]), _num(name, parts[1]), int(parts[2])
-        except (ValueError, IndexError):
+        except (ValueError, IndexError, InputError):
             raise InputError(f"--{name}-grid must be START:STOP:N (N >= 1) or a comma list; got {text!r}") from None
         if len(parts) != 3 or n < 1:
             raise InputError(f"--{name}-grid must be START:STOP:N (N >= 1) or a comma list; got {text!r}")
         return [float(v) for v in np.linspace(a, b, n)]
-    return _nums(name, text)
+    try:
+        return _nums(name, text)
+    except InputError as e:
+        raise InputError(f"--{name}-grid values: {e}") from None
 
 
 def cmd_sensitivity_map(args, Gv, V, kw) -> int:
