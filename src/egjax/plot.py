@@ -36,32 +36,45 @@ def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
     fig, ax = plt.subplots(2, 3, figsize=(15, 8.5))
     conv = "paper"
 
-    def P_curve(g, e, **kw):
-        sc = make_scene(convention=conv, **kw)
-        return np.asarray(jax.vmap(lambda l: pressure_voltage(sc, l, g, e))(lam))
+    from ._limits import limit_points
 
-    def V_curve(g, e, **kw):
+    def branch_plot(a, y, sc, along, g, e, label):
+        """The whole branch, parametrised by lambda_i (so through every fold): solid where the
+        controlled load rises with lambda_i (stable under load control), dashed where it falls;
+        the located folds (`limit_points`, extended system) marked."""
+        rising = np.gradient(y, np.asarray(lam)) > 0
+        line, = a.plot(np.where(rising, lam, np.nan), np.where(rising, y, np.nan), label=label)
+        a.plot(np.where(~rising, lam, np.nan), np.where(~rising, y, np.nan), "--", color=line.get_color(), lw=1)
+        for p in limit_points(sc, along, g, e):
+            if p["status"] == "ok" and p["lambda_i"] <= float(lam[-1]):
+                a.plot(p["lambda_i"], p[along], "o", ms=4, color=line.get_color())
+
+    def P_curve(a, g, e, label, **kw):
         sc = make_scene(convention=conv, **kw)
-        return np.asarray(jax.vmap(lambda l: voltage_for_stretch(sc, l, g, e))(lam))
+        branch_plot(a, np.asarray(jax.vmap(lambda l: pressure_voltage(sc, l, g, e))(lam)), sc, "P", g, e, label)
+
+    def V_curve(a, g, e, label, **kw):
+        sc = make_scene(convention=conv, **kw)
+        branch_plot(a, np.asarray(jax.vmap(lambda l: voltage_for_stretch(sc, l, g, e))(lam)), sc, "V", g, e, label)
 
     for beta in (0.1, 1.1, 2.1, 3.1, 4.1, 5.1):
-        ax[0, 0].plot(lam, P_curve(1.1, 1.1, Ro=1.2, Jm=20.0, V=0.1, beta=beta), label=f"beta={beta}")
+        P_curve(ax[0, 0], 1.1, 1.1, f"beta={beta}", Ro=1.2, Jm=20.0, V=0.1, beta=beta)
     ax[0, 0].set_title("(a) isotropic growth gamma=eta=1.1, J_m=20, Vbar=0.1, Ro=1.2")
     for e in (0.9, 1.0, 1.1):
-        ax[0, 1].plot(lam, P_curve(1.0, e, Ro=1.2, Jm=20.0, V=0.1, beta=1.0), label=f"eta={e}")
+        P_curve(ax[0, 1], 1.0, e, f"eta={e}", Ro=1.2, Jm=20.0, V=0.1, beta=1.0)
     ax[0, 1].set_title("(b) area growth gamma=1, J_m=20, beta=1, Vbar=0.1")
     for g in (0.9, 1.0, 1.1):
-        ax[0, 2].plot(lam, P_curve(g, 1.0, Ro=1.2, Jm=20.0, V=0.1, beta=1.0), label=f"gamma={g}")
+        P_curve(ax[0, 2], g, 1.0, f"gamma={g}", Ro=1.2, Jm=20.0, V=0.1, beta=1.0)
     ax[0, 2].set_title("(c) fibre growth eta=1, J_m=20, beta=1, Vbar=0.1")
     for Jm in (10.0, 20.0, 50.0, None):
-        ax[1, 0].plot(lam, V_curve(1.1, 1.1, Ro=1.2, Jm=Jm, V=0.1, P=-0.02, beta=1.0),
-                      label="neo-Hookean" if Jm is None else f"J_m={Jm:g}")
+        V_curve(ax[1, 0], 1.1, 1.1, "neo-Hookean" if Jm is None else f"J_m={Jm:g}", Ro=1.2, Jm=Jm, V=0.1, P=-0.02,
+                beta=1.0)
     ax[1, 0].set_title("(d) Pbar=-0.02, gamma=eta=1.1, beta=1")
     for e in (0.9, 1.0, 1.1):
-        ax[1, 1].plot(lam, V_curve(1.0, e, Ro=1.2, Jm=20.0, V=0.1, P=-0.02, beta=1.0), label=f"eta={e}")
+        V_curve(ax[1, 1], 1.0, e, f"eta={e}", Ro=1.2, Jm=20.0, V=0.1, P=-0.02, beta=1.0)
     ax[1, 1].set_title("(e) area growth, Pbar=-0.02, J_m=20, beta=1")
     for g in (0.9, 1.0, 1.1):
-        ax[1, 2].plot(lam, V_curve(g, 1.0, Ro=1.2, Jm=20.0, V=0.1, P=-0.02, beta=1.0), label=f"gamma={g}")
+        V_curve(ax[1, 2], g, 1.0, f"gamma={g}", Ro=1.2, Jm=20.0, V=0.1, P=-0.02, beta=1.0)
     ax[1, 2].set_title("(f) fibre growth, Pbar=-0.02, J_m=20, beta=1")
     for a in ax.ravel():
         a.set_xlabel("lambda_i")
@@ -71,7 +84,8 @@ def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
         a.set_ylabel("Pbar")
     for a in ax[1]:
         a.set_ylabel("Vbar")
-    fig.suptitle("Fig. P&V (paper's voltage, Eq. 29); Ro, Vbar of a-c and beta of b-f are our choices")
+    fig.suptitle("Fig. P&V (paper's voltage, Eq. 29); Ro, Vbar of a-c and beta of b-f are our choices; "
+                 "dashed: load falls with lambda_i (unstable under load control), dots: located folds")
     fig.tight_layout()
     path = os.path.join(out, "fig_PV.png")
     fig.savefig(path, dpi=110)
