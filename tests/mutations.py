@@ -119,7 +119,8 @@ def main():
     ap.add_argument("--only", default="")
     ap.add_argument("--list", action="store_true")
     args = ap.parse_args()
-    names = [n for n in MUTATIONS if not args.only or n in args.only.split(",")]
+    wanted = set(args.only.split(",")) | {args.only}  # a name may itself hold a comma
+    names = [n for n in MUTATIONS if not args.only or n in wanted]
     if args.list:
         print("\n".join(names))
         return 0

@@ -56,13 +56,17 @@ def stroh_matrix(scene: Scene, state: BaseState, R, tau_rr, kappa):
     """Stroh matrix G at reference radius R (4x4 mechanical or 6x6 electroelastic, stacked over
     the shape of `kappa`), and the local base state."""
     loc = local_state(scene, R, state.lam_i, state.gamma, state.eta, state.c)
+    return stroh_at(stroh_from_components(_components(scene, loc), tau_rr), kappa), loc
+
+
+def _components(scene: Scene, loc):
+    """Moduli components of Eq. 57 at a local state (`_moduli.principal_components`)."""
     a = jnp.stack([loc.a**-2, loc.a, loc.a])
     D = None
     if scene.electric is not None:
         # The paper's printed values come from Eq. 57 evaluated at D_R = lambda^2 D_r (docs/conventions.md).
         D = loc.D * loc.lam**2 if isinstance(scene.convention, Paper) else loc.D
-    c = principal_components(scene.material, scene.electric, a, D)
-    return stroh_at(stroh_from_components(c, tau_rr), kappa), loc
+    return principal_components(scene.material, scene.electric, a, D)
 
 
 def inner_impedance(scene: Scene, kappa) -> Float[Array, "... n n"]:
@@ -82,12 +86,7 @@ def _stiffness(scene, state):
     Cs = []
     for R in (jnp.ones(()), scene.Ro):
         loc = local_state(scene, R, state.lam_i, state.gamma, state.eta, state.c)
-        a = jnp.stack([loc.a**-2, loc.a, loc.a])
-        D = None
-        if scene.electric is not None:
-            D = loc.D * loc.lam**2 if isinstance(scene.convention, Paper) else loc.D
-        Cs.append(jnp.max(jnp.abs(stroh_from_components(principal_components(scene.material, scene.electric, a, D),
-                                                        jnp.zeros(())))))
+        Cs.append(jnp.max(jnp.abs(stroh_from_components(_components(scene, loc), jnp.zeros(())))))
     return jnp.maximum(Cs[0], Cs[1])
 
 
