@@ -1,7 +1,6 @@
 """Critical growth per mode and the extreme CGR (Eq. 59, 63)."""
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest

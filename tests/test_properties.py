@@ -17,7 +17,6 @@ import contextlib
 import io
 import math
 
-import jax.numpy as jnp
 import numpy as np
 from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st

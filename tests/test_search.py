@@ -13,7 +13,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
-import pytest
 
 import egjax
 from egjax._rootfind import Chandrupatla, bracket_root

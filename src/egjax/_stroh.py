@@ -19,7 +19,6 @@ and `stroh_at` evaluates G for any array of kappa (all modes share the moduli).
 from __future__ import annotations
 
 import jax.numpy as jnp
-import numpy as np
 from jaxtyping import Array, Float
 
 __all__ = ["stroh_coefficients", "stroh_from_components", "stroh_at", "stroh_mechanical", "stroh_electroelastic", "stroh_blocks"]
