@@ -70,9 +70,8 @@ def _parts(path):
     return sorted(f for f in os.listdir(d) if f.endswith(".npz")) if os.path.isdir(d) else []
 
 
-def test_sigkill_mid_sweep_then_resume(tmp_path, env, reference):
-    cfg = _write(tmp_path, "k")
-    out = tmp_path / "k.nc"
+def _kill_after_two_chunks(cfg, out, env):
+    """Start `egjax sweep` and SIGKILL it once two chunks are saved (mid-run, no clean-up)."""
     proc = subprocess.Popen([sys.executable, "-m", "egjax.cli", "sweep", str(cfg), "--no-progress"], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.time()
@@ -80,6 +79,12 @@ def test_sigkill_mid_sweep_then_resume(tmp_path, env, reference):
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+
+
+def test_sigkill_mid_sweep_then_resume(tmp_path, env, reference):
+    cfg = _write(tmp_path, "k")
+    out = tmp_path / "k.nc"
+    _kill_after_two_chunks(cfg, out, env)
     done = _parts(out)
     assert 2 <= len(done) < 6 and not out.exists()  # killed in the middle: some chunks, no store
     assert os.path.exists(str(out) + ".lock")  # the dead process' lock is left behind ...
@@ -92,13 +97,7 @@ def test_sigkill_mid_sweep_then_resume(tmp_path, env, reference):
 def test_damaged_part_is_recomputed_not_merged(tmp_path, env, reference):
     cfg = _write(tmp_path, "d")
     out = tmp_path / "d.nc"
-    proc = subprocess.Popen([sys.executable, "-m", "egjax.cli", "sweep", str(cfg), "--no-progress"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    t0 = time.time()
-    while len(_parts(out)) < 2 and time.time() - t0 < 600 and proc.poll() is None:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    _kill_after_two_chunks(cfg, out, env)
     first = os.path.join(str(out) + ".parts", _parts(out)[0])
     with open(first, "r+b") as f:  # truncate, as a full disk would
         f.truncate(os.path.getsize(first) // 2)
