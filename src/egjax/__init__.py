@@ -96,6 +96,8 @@ def __dir__():
 
 if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._api import CGRSolution as CGRSolution, critical_ratios as critical_ratios  # noqa: F401
+    from ._events import first_events as first_events  # noqa: F401
+    from ._limits import branch as branch, fold_value as fold_value, limit_points as limit_points  # noqa: F401
     from ._base_state import BaseState as BaseState, base_state as base_state, base_state_at as base_state_at, base_state_for_stretch as base_state_for_stretch, pressure_voltage as pressure_voltage, profile as profile, voltage_for_stretch as voltage_for_stretch  # noqa: F401
     from ._critical import Critical as Critical, Extreme as Extreme, GrowthSearch as GrowthSearch, critical_modes as critical_modes, extreme as extreme, path_eta as path_eta, path_gamma as path_gamma  # noqa: F401
     from ._energy import omega as omega, omega_elastic as omega_elastic  # noqa: F401

@@ -109,11 +109,11 @@ def _critical_stretch_ratio(b: _Batch, idx):
 
 
 def _finish(fig, path, title):
+    from .plot import save_figure
+
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    _plt().close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)
 
 
 def perturbation_figures(out: str, *, quick: bool = False, conventions: Sequence[str] = ("paper", "consistent"),

@@ -28,6 +28,7 @@ _NUM = {
     "lambda-i": ("a number > 0", lambda x: x > 0),
     "rtol": ("a number in (0, 1e-3]", lambda x: 0 < x <= 1e-3),
     "eta-max": ("a number > 1, or inf (to the asymptote of eta/gamma)", lambda x: x > 1),
+    "dpi": ("an integer from 20 to 600", lambda x: 20 <= x <= 600 and float(x).is_integer()),
 }
 
 
@@ -300,7 +301,20 @@ def _cgr_json(sol, modes, sol_Gv):
     return res
 
 
+def _plot_path(text: str | None) -> str | None:
+    """--plot FILE.png: refused before computing unless its directory exists and is writable."""
+    if text is None:
+        return None
+    if not text.lower().endswith(".png"):
+        raise InputError(f"--plot must name a .png file; got {text!r}")
+    d = os.path.dirname(os.path.abspath(text))
+    if not os.path.isdir(d) or not os.access(d, os.W_OK):
+        raise InputError(f"--plot: directory {d!r} does not exist or is not writable")
+    return text
+
+
 def cmd_cgr(args) -> int:
+    plot_path = _plot_path(args.plot)
     Gv = _num("Gv", args.Gv)
     Vs = _nums("V", args.V)
     modes = _modes(args.modes)
@@ -322,6 +336,8 @@ def cmd_cgr(args) -> int:
             for mm in r["modes"]:
                 f = lambda v, w=12, p=8: f"{'-':>{w}}" if v is None else f"{v:{w}.{p}f}"  # noqa: E731
                 tail = "" if mm["status"] == "ok" or mm["eta_end"] is None else f"   (searched to eta = {mm['eta_end']:.6g})"
+                if r["extreme"]["status"] == "ok" and mm["m"] == r["extreme"]["m"]:
+                    tail += "   <- m_cr"
                 print(f"  {mm['m']:>3} {mm['status']:<16} {f(mm['ratio'])} {f(mm['eta'])} {f(mm['lambda_i'], 10, 5)} "
                       f"{f(mm['lambda_o'], 10, 5)}{tail}")
             ex = r["extreme"]
@@ -329,6 +345,11 @@ def cmd_cgr(args) -> int:
             print(f"  extreme CGR: {ext}")
         print(f"{stats['seconds']:.2f} s ({stats['program']} program: compile {stats['compile_s']:.1f} s), "
               f"{stats['riccati_solves']} Riccati solves ({stats['mode_solves']} mode evaluations)")
+    if plot_path is not None:
+        from . import plot
+
+        plot.cgr_figure(results, plot_path, f"Gv = {Gv:g}, {args.convention} convention, Ro = {float(scene.Ro):g}")
+        sys.stderr.write(f"egjax: wrote {plot_path}\n")
     # Physics outcomes (no_bifurcation, no_equilibrium, gent_locking) are results; a method failure
     # (a pole, a failed refinement, ...) means the computation did not answer: exit 1.
     from ._results import METHOD_FAILURES
@@ -434,6 +455,7 @@ def cmd_sensitivity(args) -> int:
 def cmd_sweep(args) -> int:
     from ._sweep import ConfigError, load_sweep_config
 
+    plot_path = _plot_path(args.plot)
     try:
         cfg = load_sweep_config(args.config)
     except FileNotFoundError:
@@ -462,6 +484,11 @@ def cmd_sweep(args) -> int:
         print(f"{'already complete' if existed else 'wrote'} {cfg.path}: dims {summary['dims']}, {summary['points_ok']}/{summary['points']} (point, mode) "
               f"pairs ok, extreme CGR ok at {summary['extreme_ok']}/{st.size} points, {summary['seconds']:.1f} s "
               f"on {summary['devices']} device(s)")
+    if plot_path is not None:
+        from . import plot
+
+        plot.sweep_figure(ds, plot_path)
+        sys.stderr.write(f"egjax: wrote {plot_path}\n")
     return 0
 
 
@@ -519,6 +546,33 @@ def cmd_demo(args) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------------------- report
+def cmd_report(args) -> int:
+    """The reproduction report (docs/reproduction.md): every number recomputed on this machine."""
+    out = None
+    if args.out is not None:
+        d = os.path.dirname(os.path.abspath(args.out))
+        if not os.path.isdir(d) or not os.access(d, os.W_OK):
+            raise InputError(f"--out: directory {d!r} does not exist or is not writable")
+        out = args.out
+    _setup_jax()
+    from . import _report
+
+    t0 = time.perf_counter()
+    data = _report.compute(progress=_progress(args))
+    text = _report.render(data)
+    if out is not None:
+        with open(out, "w") as f:
+            f.write(text)
+    if args.json:
+        print(json.dumps({"report": data, "seconds": time.perf_counter() - t0}))
+    elif out is None:
+        print(text)
+    else:
+        print(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 # --------------------------------------------------------------------------------------- warmup
 def cmd_warmup(args) -> int:
     """Compile (or load) the programs of the common scene structures into the cache."""
@@ -567,6 +621,8 @@ def cmd_figures(args) -> int:
     what = {"all", "base", "perturbation", "consistent"}
     if args.only not in what:  # pragma: no cover - argparse choices guard this
         raise InputError(f"--only must be one of {sorted(what)}")
+    if args.dpi is not None:
+        plot.DPI = int(_num("dpi", args.dpi))
     os.makedirs(args.out, exist_ok=True)
     t0 = time.perf_counter()
     files = []
@@ -632,6 +688,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--rtol", default="1e-10", help="Riccati tolerance (the root is refined to rtol/10)")
     c.add_argument("--eta-max", dest="eta_max", default="inf",
                    help="end of the growth path (eta); default: where eta/gamma is within 1 %% of Gv")
+    c.add_argument("--plot", default=None, metavar="FILE.png", help="also draw the ratio per mode, m_cr starred")
     _scene_flags(c, growth=True)
     c.set_defaults(func=cmd_cgr)
 
@@ -656,7 +713,16 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--force", action="store_true", help="discard an existing store or parts and start over")
     w.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bar")
     w.add_argument("--json", action="store_true", help="print a JSON summary")
+    w.add_argument("--plot", default=None, metavar="FILE.png",
+                   help="also draw the stepped m_cr curve and the extreme CGR against V (or the first grid name)")
     w.set_defaults(func=cmd_sweep)
+
+    rp = sub.add_parser("report", help="the reproduction report: Section 5.2 in both conventions, the misprints, "
+                        "where the consistent model bifurcates (Markdown)")
+    rp.add_argument("--out", default=None, help="write the Markdown here (docs/reproduction.md in the repository)")
+    rp.add_argument("--json", action="store_true", help="print the computed numbers as JSON")
+    rp.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
+    rp.set_defaults(func=cmd_report)
 
     d = sub.add_parser("demo", help="reproduce the paper's Section 5.2 table in both conventions")
     d.add_argument("--modes", default="2-12", help="modes searched")
@@ -681,6 +747,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--only", default="all", choices=["all", "base", "perturbation", "consistent"],
                    help="which set of figures")
     f.add_argument("--conventions", default="paper,consistent", help="perturbation figures for these conventions")
+    f.add_argument("--dpi", default=None, help="resolution of the PNG files (default 100-110)")
     f.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bars")
     f.add_argument("--json", action="store_true", help="print the written files as JSON")
     f.set_defaults(func=cmd_figures)

@@ -1,7 +1,11 @@
-"""Figures (matplotlib, Agg). Thin shell over the API: each function writes PNG files."""
+"""Figures (matplotlib, Agg). Thin shell over the API: each function writes PNG files, each with
+a JSON file of the numbers it draws beside it (`figure_data`), so that a figure can be checked
+against a recomputation by numbers rather than pixels."""
 
 from __future__ import annotations
 
+import json
+import math
 import os
 
 import jax
@@ -19,6 +23,41 @@ def _plt():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+DPI: int | None = None  # overrides the resolution of every figure written (`egjax figures --dpi`)
+
+
+def _numbers(a) -> list:
+    return [None if not math.isfinite(float(v)) else float(v) for v in np.ravel(np.asarray(a, dtype=float))]
+
+
+def figure_data(fig) -> dict:
+    """The numbers a figure draws, panel by panel: title, axis labels, every line (label, x, y)
+    and every colour mesh (its values, row-major); NaN (a point left blank) as null."""
+    from matplotlib.collections import QuadMesh
+
+    panels = []
+    for ax in fig.axes:
+        if hasattr(ax, "_colorbar") or (not ax.get_title() and not ax.lines and not ax.collections):
+            continue  # a colour bar, or an empty axes
+        lines = [dict(label=str(ln.get_label()), x=_numbers(ln.get_xdata()), y=_numbers(ln.get_ydata()))
+                 for ln in ax.lines]
+        meshes = [dict(shape=list(np.shape(c.get_array())), values=_numbers(c.get_array()))
+                  for c in ax.collections if isinstance(c, QuadMesh)]
+        panels.append(dict(title=ax.get_title(), xlabel=ax.get_xlabel(), ylabel=ax.get_ylabel(), lines=lines,
+                           meshes=meshes))
+    title = fig._suptitle.get_text() if fig._suptitle is not None else ""
+    return dict(title=title, panels=panels)
+
+
+def save_figure(fig, path: str, dpi: int = 100) -> str:
+    """Write the PNG and, beside it, `figure_data` as JSON (same name, `.json`); close the figure."""
+    fig.savefig(path, dpi=DPI or dpi)
+    with open(os.path.splitext(path)[0] + ".json", "w") as f:
+        json.dump(figure_data(fig), f, indent=None, separators=(",", ":"))
+    _plt().close(fig)
+    return path
 
 
 def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
@@ -87,10 +126,7 @@ def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
     fig.suptitle("Fig. P&V (paper's voltage, Eq. 29); Ro, Vbar of a-c and beta of b-f are our choices; "
                  "dashed: load falls with lambda_i (unstable under load control), dots: located folds")
     fig.tight_layout()
-    path = os.path.join(out, "fig_PV.png")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    files.append(path)
+    files.append(save_figure(fig, os.path.join(out, "fig_PV.png"), dpi=110))
 
     fig, ax = plt.subplots(2, 3, figsize=(15, 8.5))
     growths = [("isotropic", 1.1, 1.1), ("area", 1.0, 1.1), ("fibre", 1.2, 1.0)]
@@ -111,10 +147,7 @@ def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
         a.title.set_fontsize(9)
     fig.suptitle("Fig. Cauchy: Ro=1.2, Pbar=0.05, J_m=20, beta=1 (our choices), paper's voltage (Eq. 29)")
     fig.tight_layout()
-    path = os.path.join(out, "fig_cauchy.png")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    files.append(path)
+    files.append(save_figure(fig, os.path.join(out, "fig_cauchy.png"), dpi=110))
     return files
 
 
@@ -152,9 +185,7 @@ def sensitivity_map_figure(smap, path: str, title: str) -> str:
         a.set_title(name, fontsize=10)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def events_figure(ev: dict, path: str, title: str) -> str:
@@ -181,6 +212,75 @@ def events_figure(ev: dict, path: str, title: str) -> str:
     ax.set_ylabel("Vbar")
     ax.set_title(title, fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
+
+
+def cgr_figure(results: list[dict], path: str, title: str) -> str:
+    """`egjax cgr --plot`: the critical ratio per mode, one line per voltage, m_cr starred.
+    `results` is the `results` list of `egjax cgr --json`; non-ok modes are left blank."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for r in results:
+        ms = [mm["m"] for mm in r["modes"]]
+        ys = [np.nan if mm["ratio"] is None else mm["ratio"] for mm in r["modes"]]
+        ex = r["extreme"]
+        line, = ax.plot(ms, ys, "o-", ms=4, label=f"Vbar = {r['V']:g}: " + (
+            f"m_cr = {ex['m']}, {ex['ratio']:.6f}" if ex["status"] == "ok" else ex["status"]))
+        if ex["status"] == "ok":
+            ax.plot(ex["m"], ex["ratio"], "*", ms=14, color=line.get_color())
+    ax.set_xlabel("mode m")
+    ax.set_ylabel("critical eta/gamma")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=110)
+
+
+def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> str:
+    """`egjax sweep --plot`: the stepped m_cr curve and the extreme CGR against one grid
+    coordinate `x` (V when swept, else the first), one line per combination of the other swept
+    coordinates (at most `max_lines`); with only (x, m) swept, also the ratio over (x, m)."""
+    import itertools
+
+    plt = _plt()
+    dims = [d for d in ds["extreme_ratio"].dims]
+    numeric = [d for d in dims if np.issubdtype(ds[d].dtype, np.number)]
+    if not numeric:
+        raise ValueError("the sweep has no numeric grid coordinate besides m to plot against")
+    x = x or ("V" if "V" in numeric else numeric[0])
+    others = [d for d in dims if d != x]
+    combos = list(itertools.product(*[range(ds.sizes[d]) for d in others]))[:max_lines]
+    single = not others
+    fig, ax = plt.subplots(1, 3 if single else 2, figsize=(15 if single else 11, 4.2))
+    xs = ds[x].values
+    for combo in combos:
+        sel = ds.isel({d: i for d, i in zip(others, combo)})
+        ok = sel["extreme_status"].values == 0
+        label = ", ".join(f"{d} = {ds[d].values[i]}" for d, i in zip(others, combo)) or "extreme"
+        ax[-2].plot(xs, np.where(ok, sel["extreme_ratio"].values, np.nan), "o-", ms=3, label=label)
+        ax[-1].step(xs, np.where(ok, sel["m_cr"].values, np.nan), where="mid", label=label)
+    if single:
+        R = np.where(ds["status"].values == 0, ds["ratio"].values, np.nan)
+        if ds["ratio"].dims[0] != x:
+            R = R.T
+        if np.isfinite(R).any():
+            pc = ax[0].pcolormesh(xs, ds["m"].values, R.T, shading="nearest")
+            fig.colorbar(pc, ax=ax[0], label="critical eta/gamma")
+        ok = ds["extreme_status"].values == 0
+        ax[0].step(xs, np.where(ok, ds["m_cr"].values, np.nan), "r-", where="mid", lw=2, label="m_cr")
+        ax[0].set_xlabel(x)
+        ax[0].set_ylabel("mode m")
+        ax[0].set_title("critical ratio per (x, m), blank where not ok", fontsize=9)
+        ax[0].legend(fontsize=7)
+    from matplotlib.ticker import MaxNLocator
+
+    ax[-2].set_ylabel("extreme CGR")
+    ax[-1].set_ylabel("m_cr")
+    ax[-1].yaxis.set_major_locator(MaxNLocator(integer=True))
+    for a in ax[-2:]:
+        a.set_xlabel(x)
+        a.legend(fontsize=7)
+    fig.suptitle(f"sweep over {', '.join(dims)} and m" + (f" (first {max_lines} combinations of "
+                 f"{', '.join(others)})" if len(combos) < np.prod([ds.sizes[d] for d in others]) else ""), fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=110)
