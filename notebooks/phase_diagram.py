@@ -1,3 +1,16 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
 # %% [markdown]
 # # Phase diagrams: a (Vbar, m) map and the extreme CGR, from a sweep
 # A sweep (the same engine as `egjax sweep CONFIG.toml`) over voltages and modes, read back as an
@@ -36,25 +49,31 @@ best = ds.ratio.max("m")
 assert np.allclose(best.values, ds.extreme_ratio.values, rtol=1e-12)  # Gv < 1: the max over m
 
 # %% [markdown]
-# ## Plot (skipped in the small run)
+# ## The (Vbar, m) map with the stepped m_cr curve (Fig. Perturbation-1a)
 
 # %%
-if not SMALL:
-    import matplotlib
+import matplotlib.pyplot as plt
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4))
-    ds.ratio.where(ds.status == 0).plot(x="V", y="m", ax=ax)
-    ax.step(ds.V, ds.m_cr, "r-", where="mid", label="m_cr")
-    ax.legend()
-    fig.savefig("phase_diagram.png", dpi=110)
+fig, ax = plt.subplots(figsize=(6, 4))
+ds.ratio.where(ds.status == 0).plot(x="V", y="m", ax=ax, cbar_kwargs=dict(label="critical eta/gamma"))
+ax.step(ds.V, ds.m_cr.where(ds.extreme_status == 0), "r-", where="mid", lw=2, label="m_cr")
+ax.set_xlabel("Vbar (paper convention)")
+ax.legend()
+plt.show()
 
 # %% [markdown]
 # ## The consistent model where it bifurcates: thick shells under strong area growth
 
 # %%
 sc = egjax.make_scene(Ro=2.0, P=0.0, V=0.0, Gv=0.2, Jm=20.0, convention="consistent")
-sol = egjax.critical_ratios(sc, modes=[6, 8] if SMALL else list(range(2, 13)))
+modes = [6, 7, 8, 9] if SMALL else list(range(2, 13))
+sol = egjax.critical_ratios(sc, modes=modes)
 print("consistent model, Ro = 2, Gv = 0.2:", float(sol.extreme.ratio[0]), "at m =", int(sol.extreme.m[0]))
+fig, ax = plt.subplots(figsize=(5, 3.2))
+ax.plot(modes, np.asarray(sol.critical.ratio[0]), "o-")
+ax.plot(int(sol.extreme.m[0]), float(sol.extreme.ratio[0]), "r*", ms=14, label="m_cr")
+ax.set_xlabel("mode m")
+ax.set_ylabel("critical eta/gamma")
+ax.set_title("consistent model, Ro = 2, Gv = 0.2, no field")
+ax.legend()
+plt.show()

@@ -1,3 +1,16 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
 # %% [markdown]
 # # Sensitivity of the critical growth ratio, and inverse design
 # Derivatives of the CGR by implicit differentiation at the bifurcation root (no differentiation
@@ -41,9 +54,18 @@ if not SMALL:
     print("CGR:\n", np.asarray(smap.ratio))
     print("dCGR/dbeta:\n", np.asarray(smap.dratio_dbeta))
     print("dCGR/dJm:\n", np.asarray(smap.dratio_dJm))
-    from egjax import plot
+    import matplotlib.pyplot as plt
 
-    plot.sensitivity_map_figure(smap, "sensitivity_map.png", "paper convention, Gv=0.5, Vbar=0.8")
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
+    for a, (field, label) in zip(ax, ((smap.ratio, "extreme CGR"), (smap.dratio_dbeta, "d CGR / d beta"),
+                                      (smap.dratio_dJm, "d CGR / d J_m"))):
+        pc = a.pcolormesh(np.asarray(Jms), np.asarray(betas), np.asarray(field), shading="nearest")
+        fig.colorbar(pc, ax=a, label=label)
+        a.set_xscale("log")
+        a.set_xlabel("J_m")
+        a.set_ylabel("beta")
+    fig.tight_layout()
+    plt.show()
 
 # %% [markdown]
 # ## Inverse design: the beta that gives a target critical ratio of m_cr
@@ -70,3 +92,19 @@ r, code = ratio_of_beta(sol.value)
 print(f"beta = {float(sol.value):.10f} gives eta/gamma = {float(r):.12f} (target {target:.12f}), "
       f"status {egjax.status_name(code)}, {int(sol.stats['num_steps'])} Newton steps")
 assert abs(float(r) - target) < 1e-9
+
+# %% [markdown]
+# The critical ratio of m_cr against beta around the design, and the design point found.
+
+# %%
+import matplotlib.pyplot as plt
+
+bs = np.linspace(0.5 * base["beta"], 1.2 * float(sol.value), 5 if SMALL else 15)
+rs = [float(ratio_of_beta(jnp.asarray(b))[0]) for b in bs]
+fig, ax = plt.subplots(figsize=(5, 3.2))
+ax.plot(bs, rs, "o-", label=f"critical eta/gamma of m = {m_cr}")
+ax.axhline(target, color="k", lw=0.7, ls="--", label="target")
+ax.plot(float(sol.value), float(r), "r*", ms=14, label=f"design beta = {float(sol.value):.5f}")
+ax.set_xlabel("beta")
+ax.legend()
+plt.show()
