@@ -97,11 +97,12 @@ def test_critical_results_are_roots_or_statuses(p):
 BAD_NUMBERS = st.sampled_from(["nan", "abc", "-1e9", "", "1e400x", "inf", "-inf", "0x10"])
 FLAGS = {
     "base": ["--Ro", "--P", "--V", "--alpha", "--beta", "--Jm", "--gamma", "--eta", "--lambda-i"],
-    "cgr": ["--Ro", "--P", "--V", "--alpha", "--beta", "--Jm", "--Gv", "--modes", "--rtol", "--eta-max"],
+    "cgr": ["--Ro", "--P", "--V", "--alpha", "--beta", "--Jm", "--Gv", "--modes", "--rtol", "--eta-max", "--plot"],
     "sensitivity": ["--Ro", "--P", "--V", "--alpha", "--beta", "--Jm", "--Gv", "--m"],
     "limits": ["--Ro", "--P", "--V", "--alpha", "--beta", "--Jm", "--gamma", "--eta", "--Gv"],
     "events": ["--P", "--alpha", "--beta", "--Jm", "--Gv", "--V-grid", "--Ro-grid", "--Gv-grid", "--modes"],
     "demo": ["--modes"],
+    "figures": ["--dpi"],
 }
 ALLOWED_INF = {"--Jm", "--eta-max"}
 VALID_REST = {"events": ["--Gv-grid=0.5"]}  # a map needs its second axis

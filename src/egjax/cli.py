@@ -602,8 +602,11 @@ def cmd_warmup(args) -> int:
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"warmed {len(kinds)} scene structures ({', '.join(kinds)}) for modes up to {len(modes)} "
-              f"in {out['seconds']:.1f} s; cache {out['cache']}")
+        from ._api import _pad_modes
+
+        bucket = len(_pad_modes(np.asarray(modes))[0])
+        print(f"warmed {len(kinds)} scene structures ({', '.join(kinds)}) for any {bucket} modes or fewer "
+              f"(here {modes[0]}-{modes[-1]}) in {out['seconds']:.1f} s; cache {out['cache']}")
     return 0
 
 

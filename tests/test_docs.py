@@ -1,0 +1,76 @@
+"""The documentation cannot drift from the code: the site builds strictly, the API reference
+names every public symbol, nothing points outside the repository, and the reproduction report's
+numbers are what `egjax._report` computes now."""
+
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+import egjax
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
+
+
+def test_api_reference_names_every_public_symbol():
+    text = (ROOT / "docs" / "api.md").read_text()
+    documented = set(re.findall(r"^::: egjax\.(\w+)\s*$", text, re.M))
+    assert set(egjax.__all__) - documented == set(), "public names missing from docs/api.md"
+    assert documented - set(egjax.__all__) == set(), "docs/api.md documents names that are not public"
+
+
+def test_nothing_points_outside_the_repository():
+    needle = "sha" + "red/"  # the folder beside the repository that users never see
+    hits = []
+    for top in ("README.md", "docs", "src", "tests", "notebooks", "benchmarks", "mkdocs.yml", "pyproject.toml"):
+        p = ROOT / top
+        files = [p] if p.is_file() else [f for f in p.rglob("*") if f.is_file() and f.suffix in
+                                         (".md", ".py", ".ipynb", ".toml", ".yml", ".txt", ".json", ".js")]
+        for f in files:
+            if needle in f.read_text(errors="ignore"):
+                hits.append(str(f.relative_to(ROOT)))
+    assert hits == []
+
+
+@pytest.mark.skipif(shutil.which("mkdocs") is None and not (pathlib.Path(sys.executable).parent / "mkdocs").exists(),
+                    reason="mkdocs is not installed (pip install -e '.[test]' installs it)")
+def test_site_builds_strictly(tmp_path):
+    exe = pathlib.Path(sys.executable).parent / "mkdocs"
+    p = subprocess.run([str(exe) if exe.exists() else "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],
+                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-4000:]
+    assert (tmp_path / "site" / "api" / "index.html").exists()
+    cli = (tmp_path / "site" / "cli" / "index.html").read_text()
+    assert "egjax report" in cli and "--plot" in cli  # generated from the parser
+
+
+def _tokens(text: str):
+    """(words, numbers): the text with every number replaced by a placeholder, and the number tokens."""
+    return NUMBER.sub("#", text), NUMBER.findall(text)
+
+
+def _half_ulp(token: str) -> float:
+    """Half a unit of the last printed digit of a number token (2.2e-06 -> 5e-08, 0.5740 -> 5e-05)."""
+    mant, _, exp = token.lower().partition("e")
+    decimals = len(mant.split(".")[1]) if "." in mant else 0
+    return 0.5 * 10.0 ** (int(exp or 0) - decimals)
+
+
+def test_reproduction_report_matches_what_the_code_computes():
+    """Recompute the report; the text and statuses must be identical and every number equal to
+    within 2e-9 relative or its last printed digit (a value within round-off of a rounding edge
+    may print differently on another machine)."""
+    from egjax import _report
+
+    committed = (ROOT / "docs" / "reproduction.md").read_text()
+    fresh = _report.render(_report.compute())
+    (w_old, n_old), (w_new, n_new) = _tokens(committed), _tokens(fresh)
+    assert w_old == w_new, "the report's text or statuses changed: rerun `egjax report --out docs/reproduction.md`"
+    assert len(n_old) == len(n_new)
+    for a, b in zip(n_old, n_new):
+        x, y = float(a), float(b)
+        assert abs(x - y) <= max(2e-9 * abs(y), 2.0 * _half_ulp(a)), (a, b)
