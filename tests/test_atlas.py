@@ -191,8 +191,10 @@ ELECTRIC = {
     # consistent model, Ro = 2, beta = 0.5, at 0.95 of the ungrown shell's pull-in voltage (the
     # reference's fold: 0.48419), a thick shell with the field
     "near_pull_in": (dict(PULL_IN, V="0.95 pull-in"), 8, (OK, BLOW, OK, LOSS, OK), False),
+    # shooting reported root_failed here with an earlier search; its root is now accepted, so
+    # the number must equal the reference's (2e-9) like every ok result
     "high_m_40_paper": (dict(Ro=1.1, P=-0.001, Gv=0.5, V=0.8, convention="paper"), 40,
-                        (OK, BLOW, OK, "root_failed", ODE), True),
+                        (OK, BLOW, OK, OK, ODE), True),
     "Jm0.02_paper": (dict(Ro=1.1, P=-0.001, Gv=1.1, V=0.1, Jm=0.02, convention="paper"), 6, (OK,) * 5, True),
 }
 

@@ -57,6 +57,10 @@ _EXPORTS = {
     "critical_eta": "_sensitivity",
     "critical_ratio": "_sensitivity",
     "sensitivity": "_sensitivity",
+    "local_cluster": "_distributed",
+    "worker_env": "_distributed",
+    "export_netcdf": "_distributed",
+    "SweepIncomplete": "_distributed",
     "ConfigError": "_sweep",
     "SweepConfig": "_sweep",
     "load_sweep_config": "_sweep",
@@ -105,6 +109,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._modes import ModeShape as ModeShape, mode_shape as mode_shape  # noqa: F401
     from ._moduli import elastic_moduli as elastic_moduli, electroelastic_moduli as electroelastic_moduli, moduli_principal as moduli_principal  # noqa: F401
     from ._sensitivity import ExtremeSensitivity as ExtremeSensitivity, SensitivityMap as SensitivityMap, extreme_sensitivity as extreme_sensitivity, sensitivity_map as sensitivity_map, critical_eta as critical_eta, critical_ratio as critical_ratio, sensitivity as sensitivity  # noqa: F401
+    from ._distributed import SweepIncomplete as SweepIncomplete, export_netcdf as export_netcdf, local_cluster as local_cluster, worker_env as worker_env  # noqa: F401
     from ._sweep import ConfigError as ConfigError, SweepConfig as SweepConfig, load_sweep_config as load_sweep_config, sweep as sweep  # noqa: F401
     from ._rootfind import Chandrupatla as Chandrupatla  # noqa: F401
     from ._results import RESULTS as RESULTS, status_name as status_name  # noqa: F401

@@ -69,6 +69,11 @@ SOLVER_KEYS = {
 }
 DEFAULT_SCENE = dict(Gv=0.5, P=0.0, V=0.0, beta=0.1, alpha=0.0, Jm=20.0, Ro=1.1, convention="consistent")
 DEFAULT_SOLVER = dict(method="outer_riccati", rtol=1e-10, eta_max=math.inf, n_scan=48, chunk=8)
+EXECUTOR_KEYS = {
+    "workers": "an integer >= 1 (worker processes of an embedded dask cluster)",
+    "scheduler": "a scheduler address such as \"tcp://host:8786\"",
+    "retries": "an integer >= 0 (retries of a failed task)",
+}
 
 
 def _methods() -> dict[str, type]:
@@ -89,6 +94,7 @@ class SweepConfig:
     grid: dict[str, list]
     path: str
     solver: dict[str, Any]
+    executor: dict[str, Any] = dataclasses.field(default_factory=dict)  # how, not what: not in the hash
 
     @property
     def dims(self) -> list[str]:
@@ -178,9 +184,9 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
             raise ConfigError(f"{source}: not valid TOML ({e})") from None
         base_dir = os.path.dirname(os.path.abspath(source))
     for k in raw:
-        if k not in ("scene", "grid", "output", "solver"):
-            raise ConfigError(f"unknown section [{k}]; allowed: [scene], [grid], [output], [solver]")
-    for k in ("scene", "grid", "output", "solver"):
+        if k not in ("scene", "grid", "output", "solver", "executor"):
+            raise ConfigError(f"unknown section [{k}]; allowed: [scene], [grid], [output], [solver], [executor]")
+    for k in ("scene", "grid", "output", "solver", "executor"):
         if k in raw and not isinstance(raw[k], Mapping):
             raise ConfigError(f"[{k}] must be a table")
     scene = dict(DEFAULT_SCENE)
@@ -213,11 +219,29 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
         if k != "path":
             raise ConfigError(f"unknown key output.{k}; allowed: ['path']")
     path = out.get("path")
-    if not isinstance(path, str) or not path.endswith(".nc"):
-        raise ConfigError(f"output.path must be a file name ending in .nc (netCDF); got {path!r}")
+    if not isinstance(path, str) or not path.endswith((".nc", ".zarr")):
+        raise ConfigError(f"output.path must be a name ending in .nc (netCDF) or .zarr (a store many workers "
+                          f"write); got {path!r}")
     if not os.path.isabs(path):
         path = os.path.join(base_dir, path)
-    return SweepConfig(scene=scene, grid=grid, path=path, solver=_solver(raw.get("solver", {})))
+    return SweepConfig(scene=scene, grid=grid, path=path, solver=_solver(raw.get("solver", {})),
+                       executor=_executor(raw.get("executor", {})))
+
+
+def _executor(d: Mapping) -> dict:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if k not in EXECUTOR_KEYS:
+            raise ConfigError(f"unknown key executor.{k}; allowed: {sorted(EXECUTOR_KEYS)}")
+        if k == "scheduler":
+            if not isinstance(v, str) or not v.strip():
+                raise ConfigError(f"executor.scheduler must be {EXECUTOR_KEYS[k]}; got {v!r}")
+        elif isinstance(v, bool) or not isinstance(v, int) or v < (1 if k == "workers" else 0):
+            raise ConfigError(f"executor.{k} must be {EXECUTOR_KEYS[k]}; got {v!r}")
+        out[k] = v
+    if "workers" in out and "scheduler" in out:
+        raise ConfigError("executor.workers and executor.scheduler exclude each other: start a cluster here, or join one")
+    return out
 
 
 # ------------------------------------------------------------------------------------ computation
@@ -475,13 +499,23 @@ def sweep(
     force: bool = False,
     devices: Sequence | None = None,
     on_chunk: Callable[[int, int], None] | None = None,
+    executor=None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    retries: int | None = None,
 ):
     """Run (or resume) a sweep and return its `xarray.Dataset` (also written to `config.path`).
 
-    - `progress`: a tqdm bar per chunk on stderr.
+    - `progress`: a tqdm bar per chunk (or task) on stderr.
     - `force`: discard a finished store or parts of a different configuration and start over.
     - `devices`: devices to shard each chunk over (default all of `jax.devices()`).
     - `on_chunk(done, total)`: called after each chunk is saved (tests use it to interrupt).
+    - `executor`: run the points as independent tasks on this pool (a `distributed.Client`, a
+      `concurrent.futures.ProcessPoolExecutor`, ...); `workers=N` starts an embedded dask cluster
+      of N worker processes, `scheduler=ADDRESS` joins a running one (`[executor]` in the config
+      says the same); `retries` per task (default 2). See `egjax._distributed`.
+    - An output path ending in `.zarr` is a store written by region, by many workers (or in
+      process); `egjax._distributed.export_netcdf` writes its netCDF file.
 
     Data variables: `ratio`, `eta`, `gamma`, `lambda_i`, `lambda_o`, `status` over all grid
     dimensions; `extreme_ratio`, `m_cr`, `extreme_status`, `gap` over the grid without `m`
@@ -489,9 +523,22 @@ def sweep(
     """
     import xarray as xr
 
+    from . import _distributed
+
     cfg = config if isinstance(config, SweepConfig) else load_sweep_config(config)
+    workers = workers if workers is not None else cfg.executor.get("workers")
+    scheduler = scheduler if scheduler is not None else cfg.executor.get("scheduler")
+    retries = retries if retries is not None else cfg.executor.get("retries", _distributed.RETRIES)
+    if workers is not None and scheduler is not None:
+        raise ConfigError("workers and scheduler exclude each other: start a cluster here, or join one")
+    distributed = executor is not None or workers is not None or scheduler is not None
     digest = cfg.digest()
     final = cfg.path
+    if final.endswith(".zarr"):
+        _preflight(final, 1, 1)
+        with _Lock(final + ".lock"):
+            return _distributed.sweep_zarr(cfg, executor=executor, workers=workers, scheduler=scheduler,
+                                           retries=retries, force=force, progress=progress)
     parts = final + ".parts"
     if os.path.exists(final) and not force:
         with xr.open_dataset(final, engine="h5netcdf") as ds:
@@ -513,6 +560,24 @@ def sweep(
             shutil.rmtree(parts, ignore_errors=True)
         os.makedirs(parts, exist_ok=True)
         manifest = _Manifest(os.path.join(parts, "manifest.json"), digest, cfg)
+        if distributed:  # independent tasks on a pool; this process alone writes the parts
+            tasks = _distributed.plan_tasks(cfg)
+            names = [f"task{k}.npz" for k in range(len(tasks))]
+            todo = [k for k in range(len(tasks)) if not manifest.verified(os.path.join(parts, names[k]), names[k])]
+
+            def keep(res):
+                path = os.path.join(parts, names[res["task"]])
+                _atomic_save(path, index=np.asarray(res["index"]), **res["arrays"])
+                manifest.record(names[res["task"]], _sha256(path))
+
+            with _distributed._pool(executor, workers, scheduler) as ex:
+                failures = _distributed.run_tasks(cfg, todo, executor=ex, retries=retries, progress=progress,
+                                                  on_result=keep)
+            if failures:
+                raise _distributed.SweepIncomplete(failures, parts)
+            ds = _assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, make_method(cfg.solver))
+            ds.attrs["tasks_run"] = len(todo)
+            return ds
         jobs = plan_chunks(points, cfg.solver["chunk"])
         names = [f"g{g}_c{k}.npz" for k, (g, _, _) in enumerate(jobs)]
 
@@ -527,6 +592,34 @@ def sweep(
         method = solve_points(points, modes, cfg.solver, devices=devices, progress=progress, skip=have, save=store,
                               on_chunk=on_chunk)
         return _assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, method)
+
+
+_LONG_NAMES = dict(
+    ratio="critical growth ratio eta/gamma (Eq. 59, path of Section 5.1)",
+    eta_end="eta where the search of a mode without a root ended: the end of the path (no_bifurcation), a fold "
+            "or Gent locking (no_equilibrium, gent_locking), or the failed grid point; NaN where ok",
+    extreme_ratio="extreme CGR over m (Eq. 63): max for Gv < 1, min for Gv > 1",
+    m_cr="mode of the extreme CGR (-1 where extreme_status is not ok)",
+    gap="distance of the extreme to the runner-up mode (derivative jumps where small)",
+)
+
+
+def variable_attrs(field: str) -> dict:
+    """The attributes of a store variable: CF status flags, long names."""
+    if field in ("status", "extreme_status"):
+        return dict(flag_values=np.arange(len(STATUS_NAMES), dtype=np.int8),
+                    flag_meanings=" ".join(STATUS_NAMES[i] for i in range(len(STATUS_NAMES))))
+    return {"long_name": _LONG_NAMES[field]} if field in _LONG_NAMES else {}
+
+
+def dataset_attrs(cfg: SweepConfig, digest: str, method: AbstractImpedanceMethod | None = None) -> dict:
+    """The attributes of a store: the configuration and its hash, versions, the method."""
+    from . import __version__
+
+    method = make_method(cfg.solver) if method is None else method
+    return dict(config=cfg.to_json(), config_hash=digest, egjax_version=__version__, method=repr(method),
+                newton_rtol=min(cfg.solver["rtol"], 1e-9) / 10.0, jax_version=jax.__version__,
+                fixed=json.dumps({k: v for k, v in cfg.scene.items()}, default=_json_default))
 
 
 def _assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, method):
@@ -545,31 +638,17 @@ def _assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, 
                 per_point[f][idx] = z[f]
     coords = {d: np.asarray(cfg.grid[d]) for d in pdims}
     coords["m"] = np.asarray(modes)
-    rtol = min(cfg.solver["rtol"], 1e-9) / 10.0
     data = {}
-    flags = dict(flag_values=np.arange(len(STATUS_NAMES), dtype=np.int8),
-                 flag_meanings=" ".join(STATUS_NAMES[i] for i in range(len(STATUS_NAMES))))
     for f in FIELDS:
         arr = per_mode[f].reshape(*shape, M)
-        attrs = flags if f == "status" else {}
-        data[f] = xr.DataArray(arr.astype(np.int8) if f == "status" else arr, dims=[*pdims, "m"], attrs=attrs)
+        data[f] = xr.DataArray(arr.astype(np.int8) if f == "status" else arr, dims=[*pdims, "m"],
+                               attrs=variable_attrs(f))
     for f in EXTREME:
         arr = per_point[f].reshape(shape)
         if f in ("m_cr", "extreme_status"):
             arr = arr.astype(np.int8 if f == "extreme_status" else np.int32)
-        data[f] = xr.DataArray(arr, dims=pdims, attrs=flags if f == "extreme_status" else {})
-    data["ratio"].attrs["long_name"] = "critical growth ratio eta/gamma (Eq. 59, path of Section 5.1)"
-    data["eta_end"].attrs["long_name"] = ("eta where the search of a mode without a root ended: the end of the path "
-                                          "(no_bifurcation), a fold or Gent locking (no_equilibrium, gent_locking), "
-                                          "or the failed grid point; NaN where ok")
-    data["extreme_ratio"].attrs["long_name"] = "extreme CGR over m (Eq. 63): max for Gv < 1, min for Gv > 1"
-    data["m_cr"].attrs["long_name"] = "mode of the extreme CGR (-1 where extreme_status is not ok)"
-    data["gap"].attrs["long_name"] = "distance of the extreme to the runner-up mode (derivative jumps where small)"
-    from . import __version__
-
-    attrs = dict(config=cfg.to_json(), config_hash=digest, egjax_version=__version__, method=repr(method),
-                 newton_rtol=rtol, jax_version=jax.__version__,
-                 fixed=json.dumps({k: v for k, v in cfg.scene.items()}, default=_json_default))
+        data[f] = xr.DataArray(arr, dims=pdims, attrs=variable_attrs(f))
+    attrs = dataset_attrs(cfg, digest, method)
     ds = xr.Dataset(data, coords=coords, attrs=attrs).transpose(*cfg.dims)
     tmp = final + ".tmp"
     ds.to_netcdf(tmp, engine="h5netcdf")

@@ -456,6 +456,22 @@ def cmd_sweep(args) -> int:
     from ._sweep import ConfigError, load_sweep_config
 
     plot_path = _plot_path(args.plot)
+    workers = None
+    if args.workers is not None:
+        try:
+            workers = int(args.workers)
+        except ValueError:
+            workers = 0
+        if workers < 1 or str(workers) != args.workers.strip():
+            raise InputError(f"--workers must be an integer >= 1 (worker processes); got {args.workers!r}")
+    if workers is not None and args.scheduler is not None:
+        raise InputError("--workers and --scheduler exclude each other: start a cluster here, or join one")
+    if args.export is not None:
+        if not args.export.endswith(".nc"):
+            raise InputError(f"--export must name a .nc file; got {args.export!r}")
+        d = os.path.dirname(os.path.abspath(args.export))
+        if not os.path.isdir(d) or not os.access(d, os.W_OK):
+            raise InputError(f"--export: directory {d!r} does not exist or is not writable")
     try:
         cfg = load_sweep_config(args.config)
     except FileNotFoundError:
@@ -467,17 +483,30 @@ def cmd_sweep(args) -> int:
 
     from ._sweep import sweep
 
-    existed = os.path.exists(cfg.path) and not args.force
+    from ._distributed import SweepIncomplete, export_netcdf
+
+    existed = os.path.exists(cfg.path) and not args.force and not cfg.path.endswith(".zarr")
     t0 = time.perf_counter()
     try:
-        ds = sweep(cfg, progress=not args.no_progress and not args.json, force=args.force)
+        ds = sweep(cfg, progress=not args.no_progress and not args.json, force=args.force, workers=workers,
+                   scheduler=args.scheduler)
     except ConfigError as e:
         raise InputError(str(e)) from None
+    except SweepIncomplete as e:
+        sys.stderr.write(f"egjax: {e}\n")
+        return 1
+    if cfg.path.endswith(".zarr"):
+        existed = ds.attrs.get("tasks_run") == 0
+    if args.export is not None:
+        if not cfg.path.endswith(".zarr"):
+            raise InputError("--export writes the netCDF file of a .zarr store; this sweep already writes netCDF")
+        export_netcdf(cfg.path, args.export)
     st = ds["extreme_status"].values.ravel()
     summary = {"path": cfg.path, "dims": {d: int(ds.sizes[d]) for d in ds["ratio"].dims},
                "points_ok": int((ds["status"].values == 0).sum()), "points": int(ds["status"].size),
                "extreme_ok": int((st == 0).sum()), "seconds": time.perf_counter() - t0,
-               "devices": len(jax.devices()), "already_complete": existed}
+               "devices": len(jax.devices()), "already_complete": existed,
+               "tasks_run": ds.attrs.get("tasks_run"), "export": args.export}
     if args.json:
         print(json.dumps(summary))
     else:
@@ -716,6 +745,11 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--force", action="store_true", help="discard an existing store or parts and start over")
     w.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bar")
     w.add_argument("--json", action="store_true", help="print a JSON summary")
+    w.add_argument("--workers", default=None, help="run the points as tasks on an embedded dask cluster of this "
+                   "many worker processes")
+    w.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the tasks on a running dask "
+                   "cluster (tcp://host:8786)")
+    w.add_argument("--export", default=None, metavar="FILE.nc", help="after a .zarr sweep, write its netCDF file")
     w.add_argument("--plot", default=None, metavar="FILE.png",
                    help="also draw the stepped m_cr curve and the extreme CGR against V (or the first grid name)")
     w.set_defaults(func=cmd_sweep)
