@@ -174,3 +174,30 @@ def test_the_client_killed_mid_sweep_resumes_from_the_finished_regions(reference
     assert ds.attrs["tasks_run"] == missing
     full = sweep(config(tmp_path / "full.nc", V=Vs, chunk=1), progress=False)
     assert_same(ds, full)
+
+
+def test_a_task_that_keeps_failing_is_reported_with_its_points_and_stays_missing(tmp_path, monkeypatch):
+    """After its retries a failing task is named with its points and error; its region keeps the
+    fill value and its done flag stays unset, so a rerun retries exactly it."""
+    from egjax import _distributed
+
+    real = _distributed.run_task
+    calls = []
+
+    def flaky(cfg_json, k, zarr_path=None):
+        calls.append(k)
+        if k == 1:
+            raise RuntimeError("disk quota exceeded")
+        return real(cfg_json, k, zarr_path)
+
+    monkeypatch.setattr(_distributed, "run_task", flaky)
+    cfg = config(tmp_path / "f.zarr")
+    with pytest.raises(_distributed.SweepIncomplete, match=r"task 1 \(points \[2, 3\]\): RuntimeError: disk quota") as e:
+        sweep(cfg, progress=False, retries=2)
+    assert calls.count(1) == 3 and e.value.failures[0]["points"] == [2, 3]
+    g = zarr.open_group(str(tmp_path / "f.zarr"), mode="r")
+    assert list(g["task_done"][:]) == [1, 0]
+    assert np.isnan(g["extreme_ratio"][2:4]).all() and (g["extreme_status"][2:4] == -1).all()
+    monkeypatch.setattr(_distributed, "run_task", real)
+    ds = sweep(cfg, progress=False)
+    assert ds.attrs["tasks_run"] == 1 and int((ds["task_done"].values == 1).sum()) == 2

@@ -362,7 +362,9 @@ def sweep_zarr(cfg, *, executor=None, workers: int | None = None, scheduler: str
             raise ConfigError(f"output.path {path} holds a different sweep (or no egjax store); remove it or use --force")
     else:
         tmp = path + f".template{os.getpid()}"
-        _dataset_template(cfg, digest).to_zarr(tmp, compute=False, mode="w", consolidated=False)
+        # the zarr fill value is what an unwritten region reads as: -1 (no status) for the codes
+        fill = {v: {"fill_value": -1} for v in ("status", "extreme_status", "m_cr")}
+        _dataset_template(cfg, digest).to_zarr(tmp, compute=False, mode="w", consolidated=False, encoding=fill)
         os.replace(tmp, path)
     done = np.asarray(_open_store(path)["task_done"].values).ravel()
     todo = [k for k in range(done.size) if not done[k]]
