@@ -26,9 +26,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 MUTATIONS = {
     # --- the table of the issue that asked for this script
     "G12 rho^2/w sign": ("_stroh.py", "-(rho**2) / w - 1.0 / K22", "(rho**2) / w - 1.0 / K22", ["test_reference.py"]),
-    "paper moduli at D, not D_R": ("_impedance.py", "D = loc.D * loc.lam**2 if isinstance(scene.convention, Paper) else loc.D",
-                                   "D = loc.D", ["test_reference.py"]),
-    "tau_rr = 0 inside G": ("_impedance.py", "stroh_from_components(c, tau_rr)", "stroh_from_components(c, 0.0 * tau_rr)",
+    "paper moduli at D, not D_R": ("_scene.py", "        return D * lam**2\n", "        return D\n", ["test_reference.py"]),
+    "tau_rr = 0 inside G": ("_impedance.py", "stroh_from_components(_components(scene, loc), tau_rr)",
+                            "stroh_from_components(_components(scene, loc), 0.0 * tau_rr)",
                             ["test_reference.py"]),
     "kappa with m + 1": ("_impedance.py", "    def residual(self, scene, state, m, *, scan=False, active=None):\n"
                          "        kappa = jnp.sqrt(m * (m + 1.0))\n        Zi = inner_impedance(scene, kappa)\n"
@@ -50,9 +50,11 @@ MUTATIONS = {
     # --- further plausible slips
     "Eq. 58 sign of -2P": ("_impedance.py", "jnp.stack([-2.0 * P, P * k], -1)", "jnp.stack([2.0 * P, P * k], -1)",
                            ["test_reference.py"]),
-    "consistent voltage from Eq. 29": ("_base_state.py", "if isinstance(scene.convention, Paper):\n        r_o",
-                                       "if True:\n        r_o", ["test_reference.py"]),
-    "Gent J_m halved in the log": ("_scene.py", "jnp.log1p(-(I1 - 3.0) / self.Jm)", "jnp.log1p(-(I1 - 3.0) / (2 * self.Jm))",
+    "consistent voltage from Eq. 29": ("_scene.py", "        from ._constitutive import consistent_field_constant\n\n"
+                                       "        return consistent_field_constant(scene, lam_i, gamma, eta)",
+                                       "        return Paper().field_constant(scene, lam_i, gamma, eta)", ["test_reference.py"]),
+    "Gent J_m halved in the log": ("_energies.py", "return -0.5 * self.Jm * jnp.log1p(-(I1 - 3.0) / self.Jm)",
+                                   "return -0.5 * self.Jm * jnp.log1p(-(I1 - 3.0) / (2 * self.Jm))",
                                    ["test_reference.py"]),
     "J_g = gamma eta": ("_base_state.py", "    Jg = gamma * eta**2\n    r, lam = _kinematics(R, lam_i, Jg)",
                         "    Jg = gamma * eta\n    r, lam = _kinematics(R, lam_i, Jg)", ["test_reference.py"]),
@@ -62,9 +64,9 @@ MUTATIONS = {
                                      "sign = jnp.where(scene.Gv < 1.0, 1.0, 1.0)", ["test_critical.py"]),
     "Chandrupatla IQI sign": ("_rootfind.py", "t_iqi = fa / (fb - fa) * fc / (fb - fc) + (c - a)",
                               "t_iqi = fa / (fb - fa) * fc / (fb - fc) - (c - a)", ["test_search.py"]),
-    "push-forward a0 a1 for A1212": ("_moduli.py", "A1212=H[3, 3] * a0 * a0", "A1212=H[3, 3] * a0 * a1", ["test_moduli.py"]),
-    "K4 and K5 swapped": ("_energy.py", "0.5 * (electric.alpha * K4 + electric.beta * K5)",
-                          "0.5 * (electric.alpha * K5 + electric.beta * K4)", ["test_moduli.py"]),
+    "push-forward a0 a1 for A1212": ("_constitutive.py", "A1212=H[3, 3] * a0 * a0", "A1212=H[3, 3] * a0 * a1", ["test_moduli.py"]),
+    "K4 and K5 swapped": ("_energies.py", "0.5 * (self.alpha * K4 + self.beta * K5)",
+                          "0.5 * (self.alpha * K5 + self.beta * K4)", ["test_moduli.py"]),
     "no blow-up detection": ("_impedance.py", "return method.blowup * (1.0 + jnp.abs(scene.P)) * (1.0 + kappa**2) * jnp",
                              "return 1e300 * (1.0 + jnp.abs(scene.P)) * (1.0 + kappa**2) * jnp", ["test_critical.py"]),
     "Riccati quadratic term sign": ("_impedance.py", "dZ = G21 + G22 @ Z - Z @ G11 - Z @ G12 @ Z",
@@ -79,9 +81,8 @@ MUTATIONS = {
                                                     "jnp.inf)", ["test_properties.py"]),
     "sweep accepts an unhashable method": ("_sweep.py", "if not isinstance(v, str) or v not in METHOD_NAMES:",
                                            "if v not in METHOD_NAMES:", ["test_properties.py"]),
-    "electric stress term dropped": ("_base_state.py", "        T = A @ dWA.T\n        E = Ainv.T @ dWD",
-                                     "        T = A @ dWA.T * 0 + A @ jax.grad(lambda a: omega_elastic(scene.material, a))(A).T\n"
-                                     "        E = Ainv.T @ dWD", ["test_reference.py"]),
+    "electric stress term dropped": ("_constitutive.py", "    T = T + jnp.diag(A @ dWA.T)\n",
+                                     "    T = T + 0.0 * jnp.diag(A @ dWA.T)\n", ["test_reference.py"]),
 }
 
 

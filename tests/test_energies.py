@@ -1,12 +1,30 @@
-"""A user's own energy: a material written as `strain_energy(I1)` runs through the whole
-pipeline (base state, moduli by autodiff, critical search) with no modulus typed by hand."""
+"""Energies as objects: a material or dielectric written once runs through the whole pipeline
+(base state, moduli by autodiff, critical search), with no modulus typed by hand in egjax.
+
+Closed forms used here (written independently of egjax). For an incompressible isotropic material
+on principal axes with W(l1, l2, l3) (the representation the energy uses: I1 = sum l_i^2,
+I2 = sum_{i<j} l_i^2 l_j^2), W_i = dW/dl_i, W_ij = d2W/dl_i dl_j, the pushed-forward moduli are
+(classical incremental theory, e.g. Ogden, Non-linear Elastic Deformations, Sec. 6.1)
+
+    A0_iijj = l_i l_j W_ij,   A0_ijij = (l_i W_i - l_j W_j) l_i^2 / (l_i^2 - l_j^2),
+    A0_ijji = A0_ijij - l_i W_i   (i != j),   A0_ijij -> (A0_iiii - A0_iijj + l_i W_i)/2 at l_i = l_j.
+"""
+
+import ast
+import pathlib
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
+import scipy.integrate as si
 from jaxtyping import Array, Float
 
 import egjax
+from egjax._constitutive import principal_components
+
+SRC = pathlib.Path(__file__).resolve().parent.parent / "src" / "egjax"
 
 
 class Yeoh(egjax.AbstractMaterial):
@@ -28,3 +46,160 @@ def test_a_user_material_reduces_to_neo_hookean_and_stiffens_away_from_it():
     np.testing.assert_allclose(np.asarray(y0.critical.ratio), np.asarray(nh.critical.ratio), rtol=1e-12)
     # the quartic term changes the stiffness at the large stretches of the critical states: the ratios move
     assert np.all(np.asarray(y1.critical.ratio) > np.asarray(nh.critical.ratio) + 1e-3)
+
+
+# --- closed forms in principal stretches (l = (a^-2, a, a) in the base state, also unequal l2, l3)
+def _closed_form(W1, W2, l):
+    """The Stroh components from W_i, W_ij at stretches l (the formulas of the module docstring)."""
+    lW = l * W1
+
+    def shear(i, j):
+        if abs(l[i] - l[j]) < 1e-12:
+            return 0.5 * (l[i] ** 2 * W2[i, i] - l[i] * l[j] * W2[i, j] + lW[i])
+        return (lW[i] - lW[j]) * l[i] ** 2 / (l[i] ** 2 - l[j] ** 2)
+
+    return dict(A1111=l[0] ** 2 * W2[0, 0], A1122=l[0] * l[1] * W2[0, 1], A2222=l[1] ** 2 * W2[1, 1],
+                A2233=l[1] * l[2] * W2[1, 2], A1212=shear(0, 1), A2121=shear(1, 0), A1221=shear(0, 1) - lW[0])
+
+
+def _mr_derivatives(c2, l):
+    """W = ((1 - c2)(I1 - 3) + c2 (I2 - 3))/2 with I2 = sum_{i<j} l_i^2 l_j^2, by hand."""
+    s = np.sum(l**2)
+    W1 = (1 - c2) * l + c2 * l * (s - l**2)
+    W2 = np.diag((1 - c2) + c2 * (s - l**2)) + 2 * c2 * np.outer(l, l) * (1 - np.eye(3))
+    return W1, W2
+
+
+def _ogden_derivatives(mu, al, l):
+    W1 = np.array([np.sum(mu * li ** (al - 1)) for li in l])
+    W2 = np.diag([np.sum(mu * (al - 1) * li ** (al - 2)) for li in l])
+    return W1, W2
+
+
+@pytest.mark.parametrize("a", [0.8, 1.0, 1.3, 2.1])
+def test_mooney_rivlin_and_ogden_moduli_equal_the_principal_axis_closed_forms(a):
+    l = np.array([a**-2, a, a])
+    got = principal_components(egjax.MooneyRivlin(0.3), None, jnp.asarray(l), None)
+    want = _closed_form(*_mr_derivatives(0.3, l), l)
+    for k, v in want.items():
+        assert abs(float(got[k]) - v) <= 1e-12 * max(1.0, abs(v)), (k, float(got[k]), v)
+    mu, al = np.array([1.2, -0.05]), np.array([1.6, -2.0])
+    mu = mu * 2 / np.sum(mu * al)  # sum mu alpha = 2
+    got = principal_components(egjax.Ogden(mu, al), None, jnp.asarray(l), None)
+    want = _closed_form(*_ogden_derivatives(mu, al, l), l)
+    for k, v in want.items():
+        assert abs(float(got[k]) - v) <= 1e-11 * max(1.0, abs(v)), (k, float(got[k]), v)
+    if a == 1.0:  # all stretches equal: the limit formula gives sum_p mu_p alpha_p / 2 = 1 (the shear modulus)
+        assert abs(float(got["A1212"]) - 1.0) < 1e-12
+
+
+def test_ogden_shear_modulus_is_continuous_through_equal_stretches():
+    """The equal-stretch limit joins the general formula (no jump at l1 = l2)."""
+    og = egjax.Ogden([1.5, 0.5 / 3.0], [1.0, 3.0])
+    vals = [float(principal_components(og, None, jnp.asarray([a**-2, a, a]), None)["A1212"])
+            for a in (1.0 - 1e-4, 1.0, 1.0 + 1e-4)]
+    assert abs(vals[0] - vals[1]) < 1e-3 and abs(vals[2] - vals[1]) < 1e-3
+    g = jax.grad(lambda a: principal_components(og, None, jnp.stack([a**-2, a, a]), None)["A1212"])(1.0)
+    assert np.isfinite(float(g))
+
+
+# --- reductions
+MODES = [6, 8, 10]
+THICK = dict(Ro=2.0, P=0.0, V=0.0, Gv=0.2)
+
+
+def _ratios(material):
+    return np.asarray(egjax.critical_ratios(egjax.Scene(**THICK, material=material), MODES).critical.ratio)
+
+
+def test_reductions_mooney_rivlin_ogden_gent_gent_and_a_user_function():
+    nh = _ratios(egjax.NeoHookean())
+    np.testing.assert_allclose(_ratios(egjax.MooneyRivlin(0.0)), nh, rtol=1e-12)
+    np.testing.assert_allclose(_ratios(egjax.Ogden([1.0], [2.0])), nh, rtol=1e-10)
+    np.testing.assert_allclose(_ratios(egjax.GentGent(20.0, 0.0)), _ratios(egjax.Gent(20.0)), rtol=1e-12)
+    mr = _ratios(egjax.MooneyRivlin(0.2))
+    user = egjax.energy_from_function(lambda I1, I2, c2: 0.5 * ((1 - c2) * (I1 - 3) + c2 * (I2 - 3)), c2=0.2)
+    np.testing.assert_allclose(_ratios(user), mr, rtol=1e-12)
+    assert np.all(np.abs(mr - nh) > 1e-3)  # the I2 term matters
+
+
+def test_saturating_dielectric_in_its_small_field_limit_is_the_papers_coupling():
+    """Omega_e = (beta/2) K5 (1 + K5/(2 d^2)) -> beta K5/2 as d -> inf; at d = 1e4 the critical
+    ratios equal those of Electric(0, beta) to 1e-9 (the correction is O(D^2/d^2) ~ 1e-10), and at
+    d = 0.05 they differ (the field is no longer linear in D: the consistent voltage is a root)."""
+    kw = dict(V=0.05, P=0.0, Gv=0.2, Ro=2.0)
+    lin = egjax.Scene(**kw, material=egjax.Gent(20.0), electric=egjax.Electric(0.0, 0.5))
+    r_lin = np.asarray(egjax.critical_ratios(lin, MODES).critical.ratio)
+    for d, close in ((1e4, True), (0.05, False)):
+        sat = egjax.Scene(**kw, material=egjax.Gent(20.0), electric=egjax.SaturatingDielectric(0.5, d))
+        r = np.asarray(egjax.critical_ratios(sat, MODES).critical.ratio)
+        assert np.all(np.isfinite(r))
+        if close:
+            np.testing.assert_allclose(r, r_lin, rtol=1e-9)
+        else:
+            assert np.all(np.abs(r - r_lin) > 1e-6)
+
+
+def test_paper_convention_refuses_other_dielectrics():
+    with pytest.raises(ValueError, match="convention 'paper' is defined for the paper's coupling"):
+        egjax.Scene(Ro=1.5, P=0.0, V=0.1, Gv=0.5, material=egjax.NeoHookean(),
+                    electric=egjax.SaturatingDielectric(0.5, 1.0), convention=egjax.Paper())
+
+
+def test_mooney_rivlin_base_state_against_an_independent_radial_equilibrium():
+    """P(lambda_i) = int_{r_i}^{r_o} 2 (tau_tt - tau_rr) dr / r (Eq. 27) with, for Mooney-Rivlin at the
+    equibiaxial elastic stretch a = lambda/eta (radial a^-2),
+    tau_tt - tau_rr = (1 - c2)(a^2 - a^-4) + c2 (a^4 - a^-2), integrated by SciPy quad in r."""
+    c2, Ro, gamma, eta = 0.3, 1.6, 1.3, 1.15
+    sc = egjax.Scene(Ro=Ro, P=0.0, V=0.0, Gv=0.5, material=egjax.MooneyRivlin(c2))
+    Jg = gamma * eta**2
+    for li in (1.0, 1.2, 1.6):
+        ri, ro = li, np.cbrt(li**3 + Jg * (Ro**3 - 1))
+
+        def f(r):
+            R = np.cbrt(1 + (r**3 - ri**3) / Jg)
+            a = r / R / eta
+            return 2 * ((1 - c2) * (a**2 - a**-4) + c2 * (a**4 - a**-2)) / r
+
+        ref = si.quad(f, ri, ro, epsabs=1e-14, epsrel=1e-13)[0]
+        got = float(egjax.pressure_voltage(sc, jnp.asarray(li), gamma, eta))
+        assert abs(got - ref) <= 1e-10 * max(1.0, abs(ref)), (li, got, ref)
+    st = egjax.base_state(egjax.Scene(Ro=Ro, P=0.2, V=0.0, Gv=0.5, material=egjax.MooneyRivlin(c2)), gamma, eta)
+    assert egjax.status_name(st.result) == "ok"
+    assert abs(float(egjax.pressure_voltage(sc, st.lam_i, gamma, eta)) - 0.2) < 1e-10
+
+
+def test_mooney_rivlin_critical_growth_by_two_methods():
+    """The default outer Riccati and determinant shooting (a different formulation) agree (Ro = 1.5:
+    at Ro = 2 shooting loses precision, as the failure atlas records)."""
+    sc = egjax.Scene(**dict(THICK, Ro=1.5), material=egjax.MooneyRivlin(0.2))
+    a = egjax.critical_ratios(sc, [8]).critical
+    b = egjax.critical_ratios(sc, [8], method=egjax.DeterminantShooting(rtol=1e-10)).critical
+    assert egjax.status_name(a.result[0, 0]) == "ok" and egjax.status_name(b.result[0, 0]) == "ok"
+    assert abs(float(a.ratio[0, 0]) - float(b.ratio[0, 0])) <= 1e-8 * float(a.ratio[0, 0])
+
+
+def test_only_the_constitutive_layer_differentiates_the_energy():
+    """No module but `_constitutive.py` applies jax.grad / jax.hessian / jacfwd / jacrev to the energy."""
+    offenders = []
+    for path in SRC.glob("*.py"):
+        if path.name == "_constitutive.py":
+            continue
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and \
+                    node.func.attr in ("grad", "hessian", "jacfwd", "jacrev") and node.args:
+                text = ast.unparse(node.args[0])
+                if any(w in text for w in ("omega", "energy", "strain_energy", ".w(")):
+                    offenders.append(f"{path.name}: {ast.unparse(node)[:80]}")
+    assert offenders == []
+
+
+def test_one_registry_of_names():
+    from egjax import cli
+
+    assert set(cli.CONVENTION_NAMES) == set(egjax.CONVENTIONS)
+    assert set(cli.MATERIAL_FLAGS) == set(egjax.MATERIALS)
+    from egjax._sweep import CONVENTIONS
+
+    assert set(CONVENTIONS) == set(egjax.CONVENTIONS)

@@ -7,7 +7,7 @@ import pytest
 from helpers import closed_form_moduli
 
 import egjax
-from egjax._moduli import electroelastic_moduli, elastic_moduli, moduli_principal
+from egjax._constitutive import electroelastic_moduli, elastic_moduli, moduli_principal
 
 rng = np.random.default_rng(0)
 
@@ -94,7 +94,7 @@ def test_make_scene_under_jit_with_python_constants():
 def test_principal_components_equal_the_closed_form_tensors(electric, Jm):
     """The solver's 7-direction Hessian (`principal_components`) against Eq. 57 in closed form, at
     a principal state with a radial field."""
-    from egjax._moduli import components_from_tensors, principal_components
+    from egjax._constitutive import components_from_tensors, principal_components
 
     a = np.array([0.83**-2, 0.83, 0.83])
     D = np.array([0.37, 0.0, 0.0])

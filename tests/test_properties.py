@@ -96,7 +96,7 @@ def test_critical_results_are_roots_or_statuses(p):
 # --- invalid inputs: every flag of every subcommand, every sweep-config key
 BAD_NUMBERS = st.sampled_from(["nan", "abc", "-1e9", "", "1e400x", "inf", "-inf", "0x10"])
 FLAGS = {
-    "base": ["--Ro", "--P", "--V", "--alpha", "--beta", "--Jm", "--gamma", "--eta", "--lambda-i"],
+    "base": ["--Ro", "--P", "--V", "--alpha", "--beta", "--Jm", "--gamma", "--eta", "--lambda-i", "--c2", "--ogden"],
     "cgr": ["--Ro", "--P", "--V", "--alpha", "--beta", "--Jm", "--Gv", "--modes", "--rtol", "--eta-max", "--plot"],
     "sensitivity": ["--Ro", "--P", "--V", "--alpha", "--beta", "--Jm", "--Gv", "--m"],
     "limits": ["--Ro", "--P", "--V", "--alpha", "--beta", "--Jm", "--gamma", "--eta", "--Gv"],

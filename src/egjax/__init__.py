@@ -34,8 +34,8 @@ _EXPORTS = {
     "extreme": "_critical",
     "path_eta": "_critical",
     "path_gamma": "_critical",
-    "omega": "_energy",
-    "omega_elastic": "_energy",
+    "omega": "_constitutive",
+    "omega_elastic": "_constitutive",
     "AbstractImpedanceMethod": "_impedance",
     "DeterminantShooting": "_impedance",
     "LambdaRiccati": "_impedance",
@@ -47,9 +47,10 @@ _EXPORTS = {
     "stroh_matrix": "_impedance",
     "ModeShape": "_modes",
     "mode_shape": "_modes",
-    "elastic_moduli": "_moduli",
-    "electroelastic_moduli": "_moduli",
-    "moduli_principal": "_moduli",
+    "elastic_moduli": "_constitutive",
+    "electroelastic_moduli": "_constitutive",
+    "moduli_principal": "_constitutive",
+    "principal_components": "_constitutive",
     "ExtremeSensitivity": "_sensitivity",
     "SensitivityMap": "_sensitivity",
     "extreme_sensitivity": "_sensitivity",
@@ -69,11 +70,21 @@ _EXPORTS = {
     "RESULTS": "_results",
     "status_name": "_results",
     "AbstractConvention": "_scene",
-    "AbstractMaterial": "_scene",
+    "AbstractMaterial": "_energies",
+    "AbstractDielectric": "_energies",
     "Consistent": "_scene",
-    "Electric": "_scene",
-    "Gent": "_scene",
-    "NeoHookean": "_scene",
+    "Electric": "_energies",
+    "ElectricK6": "_energies",
+    "SaturatingDielectric": "_energies",
+    "Gent": "_energies",
+    "GentGent": "_energies",
+    "MooneyRivlin": "_energies",
+    "NeoHookean": "_energies",
+    "Ogden": "_energies",
+    "energy_from_function": "_energies",
+    "MATERIALS": "_scene",
+    "DIELECTRICS": "_scene",
+    "CONVENTIONS": "_scene",
     "Paper": "_scene",
     "Scene": "_scene",
     "make_scene": "_scene",
@@ -104,16 +115,17 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._limits import branch as branch, fold_value as fold_value, limit_points as limit_points  # noqa: F401
     from ._base_state import BaseState as BaseState, base_state as base_state, base_state_at as base_state_at, base_state_for_stretch as base_state_for_stretch, pressure_voltage as pressure_voltage, profile as profile, voltage_for_stretch as voltage_for_stretch  # noqa: F401
     from ._critical import Critical as Critical, Extreme as Extreme, GrowthSearch as GrowthSearch, critical_modes as critical_modes, extreme as extreme, path_eta as path_eta, path_gamma as path_gamma  # noqa: F401
-    from ._energy import omega as omega, omega_elastic as omega_elastic  # noqa: F401
+    from ._constitutive import omega as omega, omega_elastic as omega_elastic, principal_components as principal_components  # noqa: F401
+    from ._energies import AbstractDielectric as AbstractDielectric, AbstractMaterial as AbstractMaterial, Electric as Electric, ElectricK6 as ElectricK6, Gent as Gent, GentGent as GentGent, MooneyRivlin as MooneyRivlin, NeoHookean as NeoHookean, Ogden as Ogden, SaturatingDielectric as SaturatingDielectric, energy_from_function as energy_from_function  # noqa: F401
     from ._impedance import AbstractImpedanceMethod as AbstractImpedanceMethod, DeterminantShooting as DeterminantShooting, LambdaRiccati as LambdaRiccati, METHOD_NAMES as METHOD_NAMES, InnerRiccati as InnerRiccati, OuterOrthonormal as OuterOrthonormal, OuterRiccati as OuterRiccati, inner_impedance as inner_impedance, stroh_matrix as stroh_matrix  # noqa: F401
     from ._modes import ModeShape as ModeShape, mode_shape as mode_shape  # noqa: F401
-    from ._moduli import elastic_moduli as elastic_moduli, electroelastic_moduli as electroelastic_moduli, moduli_principal as moduli_principal  # noqa: F401
+    from ._constitutive import elastic_moduli as elastic_moduli, electroelastic_moduli as electroelastic_moduli, moduli_principal as moduli_principal  # noqa: F401
     from ._sensitivity import ExtremeSensitivity as ExtremeSensitivity, SensitivityMap as SensitivityMap, extreme_sensitivity as extreme_sensitivity, sensitivity_map as sensitivity_map, critical_eta as critical_eta, critical_ratio as critical_ratio, sensitivity as sensitivity  # noqa: F401
     from ._distributed import SweepIncomplete as SweepIncomplete, export_netcdf as export_netcdf, local_cluster as local_cluster, worker_env as worker_env  # noqa: F401
     from ._sweep import ConfigError as ConfigError, SweepConfig as SweepConfig, load_sweep_config as load_sweep_config, sweep as sweep  # noqa: F401
     from ._rootfind import Chandrupatla as Chandrupatla  # noqa: F401
     from ._results import RESULTS as RESULTS, status_name as status_name  # noqa: F401
-    from ._scene import AbstractConvention as AbstractConvention, AbstractMaterial as AbstractMaterial, Consistent as Consistent, Electric as Electric, Gent as Gent, NeoHookean as NeoHookean, Paper as Paper, Scene as Scene, make_scene as make_scene  # noqa: F401
+    from ._scene import CONVENTIONS as CONVENTIONS, DIELECTRICS as DIELECTRICS, MATERIALS as MATERIALS, AbstractConvention as AbstractConvention, Consistent as Consistent, Paper as Paper, Scene as Scene, make_scene as make_scene  # noqa: F401
 
 try:
     __version__ = _version("egjax")

@@ -12,8 +12,9 @@ All through-thickness integrals are taken in t = ln R (dr/r = J_g/lambda^3 dt), 
 regular where lambda_i = lambda_o (the lambda form of Eq. 27/32 divides by J_g - lambda^3, zero
 for an isotropically grown free shell), with the tanh-sinh rule of `_quadrature`.
 
-Voltage (docs/conventions.md): `Consistent` uses V = int E_r dr with the constitutive E (Eq. 13, 64), so
-c = V / int e(r) dr with e = E_r/D_r; `Paper` uses Eq. 29, V = int D_r dr = c (1/r_i - 1/r_o).
+Voltage (docs/conventions.md): `Consistent` uses V = int E_r dr with the constitutive E (Eq. 13, 64)
+(for a field linear in D, c = V / int e(r) dr with e = E_r/D_r; a root find otherwise:
+`_constitutive.consistent_field_constant`); `Paper` uses Eq. 29, V = int D_r dr = c (1/r_i - 1/r_o).
 Dimensionless V = Vbar (Ro - 1) in units of R_i (Eq. 31).
 """
 
@@ -25,10 +26,10 @@ import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, Float, Int
 
-from ._energy import omega, omega_elastic
+from ._constitutive import stress_parts
 from ._quadrature import integrate
 from ._results import RESULTS
-from ._scene import Paper, Scene
+from ._scene import Scene
 
 __all__ = [
     "BaseState",
@@ -59,54 +60,21 @@ def _kinematics(R, lam_i, Jg):
     return r, r / R
 
 
-def _stress_parts(scene: Scene, A, D):
-    """(tau_rr + q, tau_tt + q) = diagonal of A dOmega/dA (Eq. 8), and E = A^-T dOmega/dDg."""
-    if scene.electric is None:
-        dW = jax.grad(lambda a: omega_elastic(scene.material, a))(A)
-        T = A @ dW.T
-        E = jnp.zeros(3)
-    else:
-        Ainv = jnp.diag(1.0 / jnp.diag(A))
-        Dg = Ainv @ D
-        dWA, dWD = jax.grad(lambda a, d: omega(scene.material, scene.electric, a, d), argnums=(0, 1))(A, Dg)
-        T = A @ dWA.T
-        E = Ainv.T @ dWD
-    return T[0, 0], T[1, 1], E[0]
-
-
 def local_state(scene: Scene, R, lam_i, gamma, eta, c) -> Local:
     Jg = gamma * eta**2
     r, lam = _kinematics(R, lam_i, Jg)
     a = lam / eta
     A = jnp.diag(jnp.stack([a**-2, a, a]))
     D = jnp.stack([c / r**2, 0.0 * r, 0.0 * r])
-    srr, stt, _ = _stress_parts(scene, A, D)
+    srr, stt, _ = stress_parts(scene.material, scene.electric, jnp.stack([a**-2, a, a]), D)
     return Local(lam=lam, a=a, A=A, D=D, dlog_r=Jg / lam**3, hoop=stt - srr, I1=a**-4 + 2 * a**2)
 
 
 def _field_constant(scene: Scene, lam_i, gamma, eta):
-    """c in D_r = c/r^2 for the scene's voltage and convention."""
+    """c in D_r = c/r^2 for the scene's voltage: the convention decides (`AbstractConvention`)."""
     if scene.electric is None:
         return jnp.zeros_like(lam_i)
-    Jg = gamma * eta**2
-    V = scene.V * (scene.Ro - 1.0)
-    if isinstance(scene.convention, Paper):
-        r_o = jnp.cbrt(lam_i**3 + Jg * (scene.Ro**3 - 1.0))
-        return V / (1.0 / lam_i - 1.0 / r_o)
-
-    def e_over_r2(t):  # E_r(c = 1) * dr/dt
-        R = jnp.exp(t)
-
-        def one(Rk):
-            r, lam = _kinematics(Rk, lam_i, Jg)
-            a = lam / eta
-            A = jnp.diag(jnp.stack([a**-2, a, a]))
-            D = jnp.stack([1.0 / r**2, 0.0 * r, 0.0 * r])
-            return _stress_parts(scene, A, D)[2] * r * Jg / lam**3
-
-        return jax.vmap(one)(R)
-
-    return V / integrate(e_over_r2, jnp.log(scene.Ro))
+    return scene.convention.field_constant(scene, lam_i, gamma, eta)
 
 
 def _pressure_from_state(scene: Scene, lam_i, gamma, eta, c, upper=None):

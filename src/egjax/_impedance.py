@@ -33,9 +33,9 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from ._base_state import BaseState, local_state
-from ._moduli import principal_components
+from ._constitutive import principal_components
 from ._results import RESULTS
-from ._scene import Paper, Scene
+from ._scene import Scene
 from ._stroh import stroh_at, stroh_blocks, stroh_from_components
 
 __all__ = [
@@ -60,12 +60,10 @@ def stroh_matrix(scene: Scene, state: BaseState, R, tau_rr, kappa):
 
 
 def _components(scene: Scene, loc):
-    """Moduli components of Eq. 57 at a local state (`_moduli.principal_components`)."""
+    """Moduli components of Eq. 57 at a local state (`_constitutive.principal_components`), at the
+    displacement the convention chooses (the paper's printed values need D_R = lambda^2 D_r)."""
     a = jnp.stack([loc.a**-2, loc.a, loc.a])
-    D = None
-    if scene.electric is not None:
-        # The paper's printed values come from Eq. 57 evaluated at D_R = lambda^2 D_r (docs/conventions.md).
-        D = loc.D * loc.lam**2 if isinstance(scene.convention, Paper) else loc.D
+    D = None if scene.electric is None else scene.convention.moduli_displacement(loc.D, loc.lam)
     return principal_components(scene.material, scene.electric, a, D)
 
 

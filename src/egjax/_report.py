@@ -8,14 +8,13 @@ the numbers with the committed page, so the page cannot drift from the code.
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ._api import solve_points
 from ._base_state import base_state
 from ._critical import GrowthSearch
-from ._energy import omega_elastic
+from ._constitutive import elastic_moduli
 from ._impedance import OuterRiccati
 from ._limits import limit_points
 from ._results import status_name
@@ -53,9 +52,8 @@ def _pushforward_gap(gamma: float, eta: float, lam_i: float) -> float:
     a = lam_i / eta
     A = jnp.diag(jnp.array([a**-2, a, a]))
     F = A @ jnp.diag(jnp.array([gamma, eta, eta]))
-    H = jax.hessian(lambda x: omega_elastic(sc.material, x))(A)  # H[i,a,k,b], the elastic part of Omega
-    with_A = jnp.einsum("ja,lb,iakb->jilk", A, A, H)
-    with_F = jnp.einsum("ja,lb,iakb->jilk", F, F, H)
+    with_A = elastic_moduli(sc.material, A)  # the elastic part of Omega
+    with_F = elastic_moduli(sc.material, A, push=F)
     return float(jnp.max(jnp.abs(with_F - with_A)) / jnp.max(jnp.abs(with_A)))
 
 

@@ -15,125 +15,107 @@ import math
 from typing import ClassVar
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from ._checks import check, concrete, f64
+from ._energies import (
+    AbstractDielectric,
+    AbstractMaterial,
+    Electric,
+    ElectricK6,
+    Gent,
+    GentGent,
+    MooneyRivlin,
+    NeoHookean,
+    Ogden,
+    SaturatingDielectric,
+)
+
 __all__ = [
     "AbstractConvention",
-    "AbstractMaterial",
+    "CONVENTIONS",
     "Consistent",
-    "Electric",
-    "Gent",
-    "NeoHookean",
+    "DIELECTRICS",
+    "MATERIALS",
     "Paper",
     "Scene",
+    "convention_of",
     "make_scene",
 ]
 
 
-def _concrete(x) -> float | None:
-    """The Python value of a concrete scalar, or None under tracing / for arrays."""
-    if isinstance(x, jax.core.Tracer):
-        return None
-    if isinstance(x, (int, float, np.number)):
-        return float(x)
-    try:
-        a = np.asarray(x)  # numpy, not jnp: inside jit jnp.asarray of a constant is a tracer
-    except (TypeError, jax.errors.ConcretizationTypeError):
-        return None
-    if a.ndim != 0 or not np.issubdtype(a.dtype, np.number):
-        return None
-    return float(a)
-
-
-def _check(name: str, x, ok, allowed: str) -> None:
-    """Raise a ValueError naming the parameter and its allowed range (concrete values only)."""
-    if isinstance(x, jax.core.Tracer):
-        return
-    try:
-        a = np.asarray(x)
-    except jax.errors.ConcretizationTypeError:
-        return
-    if not bool(np.all(np.isfinite(a))) or not bool(np.all(ok(a))):
-        raise ValueError(f"{name} must be {allowed}; got {x!r}")
-
-
-def _f64(x) -> Float[Array, "..."]:
-    return jnp.asarray(x, dtype=jnp.float64)
-
-
-class AbstractMaterial(eqx.Module):
-    """Elastic part omega(I1) of the energy (Eq. 30), as a function of I1 = tr(A^T A)."""
-
-    def strain_energy(self, I1: Float[Array, ""]) -> Float[Array, ""]:
-        raise NotImplementedError
-
-    def locking_fraction(self, I1: Float[Array, ""]) -> Float[Array, ""]:
-        """(I1 - 3)/J_m for a Gent material, 0 for materials without a limit."""
-        return jnp.zeros_like(I1)
-
-
-class NeoHookean(AbstractMaterial):
-    """omega = (I1 - 3)/2, the J_m -> infinity limit of the Gent model."""
-
-    def strain_energy(self, I1):
-        return 0.5 * (I1 - 3.0)
-
-
-class Gent(AbstractMaterial):
-    """omega = -(J_m/2) ln(1 - (I1 - 3)/J_m) (Section 3.2, below Eq. 34)."""
-
-    Jm: Float[Array, ""] = eqx.field(converter=_f64)
-
-    def __check_init__(self):
-        _check("Jm", self.Jm, lambda a: a > 0, "a positive number (J_m > 0; use NeoHookean for J_m = inf)")
-
-    def strain_energy(self, I1):
-        return -0.5 * self.Jm * jnp.log1p(-(I1 - 3.0) / self.Jm)
-
-    def locking_fraction(self, I1):
-        return (I1 - 3.0) / self.Jm
-
-
-class Electric(eqx.Module):
-    """Electric coupling omega* = (alpha K4 + beta K5)/2 (Eq. 30, eps = 1 in Eq. 31 units)."""
-
-    alpha: Float[Array, ""] = eqx.field(converter=_f64)
-    beta: Float[Array, ""] = eqx.field(converter=_f64)
-
-    def __check_init__(self):
-        _check("alpha", self.alpha, lambda a: a >= 0, "a number >= 0")
-        _check("beta", self.beta, lambda a: a >= 0, "a number >= 0")
-        a, b = _concrete(self.alpha), _concrete(self.beta)
-        if a is not None and b is not None and a + b <= 0:
-            raise ValueError("alpha + beta must be > 0 when the scene has an electric field; got 0")
+_concrete, _check, _f64 = concrete, check, f64
 
 
 class AbstractConvention(eqx.Module):
-    """How the voltage is defined and at which electric displacement the moduli are evaluated.
-
-    See docs/conventions.md: the constitutive law (Eq. 13, 64) gives
-    E = (alpha b_a^-1 + beta) D, so the potential difference is the integral of that field
-    (`Consistent`); the paper's Eq. 29 defines V as the integral of D/eps instead, and its
-    printed critical values come from moduli evaluated with the Lagrangian D_R of Eq. 34 in place
-    of the Eulerian D (`Paper`).
+    """How the voltage fixes the field constant c of D_r = c/r^2, and at which electric
+    displacement the moduli are evaluated: the two things the conventions differ in
+    (docs/conventions.md). The constitutive law (Eq. 13, 64) gives the field
+    E = A^-T dOmega/dD_g, whose integral is the potential difference (`Consistent`); the paper's
+    Eq. 29 defines V as the integral of D/eps instead, and its printed critical values come from
+    moduli evaluated with the Lagrangian D_R of Eq. 34 in place of the Eulerian D (`Paper`).
     """
 
     name: eqx.AbstractClassVar[str]
 
+    def field_constant(self, scene: Scene, lam_i, gamma, eta):
+        """c for the scene's voltage at the state (lam_i, gamma, eta)."""
+        raise NotImplementedError
+
+    def moduli_displacement(self, D, lam):
+        """The displacement the moduli see at a point of Eulerian D and hoop stretch lam."""
+        raise NotImplementedError
+
+    def check(self, scene: Scene) -> None:
+        """Refuse a scene this convention is not defined for (a clear ValueError)."""
+
 
 class Consistent(AbstractConvention):
-    """V = integral of E_r dr with E = (alpha b_a^-1 + beta) D; moduli at the Eulerian D."""
+    """V = integral of E_r dr with the constitutive field (any energy); moduli at the Eulerian D."""
 
     name: ClassVar[str] = "consistent"
 
+    def field_constant(self, scene, lam_i, gamma, eta):
+        from ._constitutive import consistent_field_constant
+
+        return consistent_field_constant(scene, lam_i, gamma, eta)
+
+    def moduli_displacement(self, D, lam):
+        return D
+
 
 class Paper(AbstractConvention):
-    """The paper as published: V from Eq. 29 and Eq. 57 evaluated with D_R (Eq. 34) for D."""
+    """The paper as published: V from Eq. 29 (V = int D_r dr = c (1/r_i - 1/r_o)) and Eq. 57
+    evaluated with D_R = lambda^2 D_r (Eq. 34) for D. Defined for the paper's coupling only."""
 
     name: ClassVar[str] = "paper"
+
+    def field_constant(self, scene, lam_i, gamma, eta):
+        V = scene.V * (scene.Ro - 1.0)
+        r_o = jnp.cbrt(lam_i**3 + gamma * eta**2 * (scene.Ro**3 - 1.0))
+        return V / (1.0 / lam_i - 1.0 / r_o)
+
+    def moduli_displacement(self, D, lam):
+        return D * lam**2
+
+    def check(self, scene):
+        if scene.electric is not None and not type(scene.electric).paper:
+            raise ValueError(f"convention 'paper' is defined for the paper's coupling (alpha K4 + beta K5)/2 "
+                             f"(Electric) only; got {type(scene.electric).__name__}: use convention='consistent'")
+
+
+CONVENTIONS: dict[str, type[AbstractConvention]] = {"consistent": Consistent, "paper": Paper}
+
+
+def convention_of(name: str | AbstractConvention) -> AbstractConvention:
+    """The convention object of a name of `CONVENTIONS` (or the object itself)."""
+    if isinstance(name, AbstractConvention):
+        return name
+    if name not in CONVENTIONS:
+        raise ValueError(f"convention must be one of {sorted(CONVENTIONS)}; got {name!r}")
+    return CONVENTIONS[name]()
 
 
 class Scene(eqx.Module):
@@ -145,8 +127,9 @@ class Scene(eqx.Module):
     - `P`: inner pressure Pbar = P/mu (Eq. 31).
     - `V`: dimensionless voltage Vbar (Eq. 31); must be 0 when `electric` is None.
     - `Gv`: growth-rate ratio of the path gamma = (eta - 1)/Gv + 1 (Section 5.1).
-    - `material`: `Gent(Jm)` or `NeoHookean()`.
-    - `electric`: `Electric(alpha, beta)` or None for a purely mechanical scene.
+    - `material`: an `AbstractMaterial` (`Gent(Jm)`, `NeoHookean()`, `MooneyRivlin(c2)`, ...).
+    - `electric`: an `AbstractDielectric` (`Electric(alpha, beta)`, ...) or None for a purely
+      mechanical scene.
     - `convention`: `Consistent()` (default) or `Paper()`.
     """
 
@@ -155,7 +138,7 @@ class Scene(eqx.Module):
     V: Float[Array, ""] = eqx.field(converter=_f64)
     Gv: Float[Array, ""] = eqx.field(converter=_f64)
     material: AbstractMaterial = NeoHookean()
-    electric: Electric | None = None
+    electric: AbstractDielectric | None = None
     convention: AbstractConvention = Consistent()
 
     def __check_init__(self):
@@ -163,14 +146,34 @@ class Scene(eqx.Module):
         _check("P", self.P, lambda a: np.isfinite(a), "a finite number")
         _check("V", self.V, lambda a: a >= 0, "a number >= 0")
         _check("Gv", self.Gv, lambda a: a > 0, "a number > 0")
+        if not isinstance(self.material, AbstractMaterial):
+            raise TypeError(f"material must be an egjax.AbstractMaterial; got {type(self.material).__name__}")
+        if self.electric is not None and not isinstance(self.electric, AbstractDielectric):
+            raise TypeError(f"electric must be an egjax.AbstractDielectric or None; got {type(self.electric).__name__}")
         if self.electric is None:
             v = _concrete(self.V)
             if v is not None and v != 0.0:
                 raise ValueError("V must be 0 in a scene without electric coupling (give alpha/beta)")
+        self.convention.check(self)
 
     @property
     def is_electric(self) -> bool:
         return self.electric is not None
+
+
+# name -> (class, its parameters in order): one table for make_scene, the CLI and sweep configs
+MATERIALS: dict[str, tuple[type[AbstractMaterial], tuple[str, ...]]] = {
+    "neo-hookean": (NeoHookean, ()),
+    "gent": (Gent, ("Jm",)),
+    "mooney-rivlin": (MooneyRivlin, ("c2",)),
+    "gent-gent": (GentGent, ("Jm", "c2")),
+    "ogden": (Ogden, ("mu", "alpha")),
+}
+DIELECTRICS: dict[str, tuple[type[AbstractDielectric], tuple[str, ...]]] = {
+    "paper": (Electric, ("alpha", "beta")),
+    "k6": (ElectricK6, ("alpha", "beta", "gamma6")),
+    "saturating": (SaturatingDielectric, ("beta", "d_sat")),
+}
 
 
 def make_scene(
@@ -183,24 +186,49 @@ def make_scene(
     alpha: ArrayLike = 0.0,
     beta: ArrayLike = 0.1,
     convention: str | AbstractConvention = "consistent",
-    electric: bool | None = None,
+    electric: bool | AbstractDielectric | None = None,
+    material: str | AbstractMaterial | None = None,
+    **params,
 ) -> Scene:
     """Build a `Scene` from flat parameters, carrying only the physics it needs.
 
-    `Jm=None` or `Jm=inf` selects `NeoHookean`. With `electric=None` the scene is electric
-    exactly when `V` is not the concrete scalar 0 (a batched or traced `V` keeps the coupling).
+    `material`: a name of `MATERIALS` (its parameters as keywords: `c2=` for Mooney-Rivlin,
+    `Jm=`, `c2=` for Gent-Gent, `mu=`, `alpha_ogden=` for Ogden) or an `AbstractMaterial`. Without
+    it, `Jm` selects Gent, and `Jm=None` or `Jm=inf` the neo-Hookean model. `electric`: an
+    `AbstractDielectric`, True/False, or None: then the scene is electric exactly when `V` is not
+    the concrete scalar 0 (a batched or traced `V` keeps the coupling), with `Electric(alpha, beta)`.
     """
-    if isinstance(convention, str):
-        table = {"consistent": Consistent(), "paper": Paper()}
-        if convention not in table:
-            raise ValueError(f"convention must be 'consistent' or 'paper'; got {convention!r}")
-        convention = table[convention]
-    if Jm is None or (_concrete(Jm) is not None and math.isinf(_concrete(Jm)) and _concrete(Jm) > 0):
-        material: AbstractMaterial = NeoHookean()
+    convention = convention_of(convention)
+    if isinstance(material, AbstractMaterial):
+        mat = material
+    elif material is None:
+        if Jm is None or (_concrete(Jm) is not None and math.isinf(_concrete(Jm)) and _concrete(Jm) > 0):
+            mat = NeoHookean()
+        else:
+            mat = Gent(Jm)
     else:
-        material = Gent(Jm)
-    if electric is None:
-        v = _concrete(V)
-        electric = not (v is not None and v == 0.0)
-    coupling = Electric(alpha, beta) if electric else None
-    return Scene(Ro=Ro, P=P, V=V, Gv=Gv, material=material, electric=coupling, convention=convention)
+        if material not in MATERIALS:
+            raise ValueError(f"material must be one of {sorted(MATERIALS)}; got {material!r}")
+        cls, names = MATERIALS[material]
+        given = dict(params)
+        if "Jm" in names:
+            given["Jm"] = Jm
+        if "alpha" in names:  # Ogden's exponents; `alpha` is the electric coupling
+            if "alpha_ogden" not in given:
+                raise ValueError("material 'ogden' needs mu=[...] and alpha_ogden=[...] (one value per term)")
+            given["alpha"] = given.pop("alpha_ogden")
+        missing = [n for n in names if n not in given]
+        if missing:
+            raise ValueError(f"material {material!r} needs {', '.join(missing)}")
+        mat = cls(**{n: given.pop(n) for n in names})
+        params = given
+    if params:
+        raise TypeError(f"make_scene got unexpected parameters {sorted(params)} for material {material!r}")
+    if isinstance(electric, AbstractDielectric):
+        coupling = electric
+    else:
+        if electric is None:
+            v = _concrete(V)
+            electric = not (v is not None and v == 0.0)
+        coupling = Electric(alpha, beta) if electric else None
+    return Scene(Ro=Ro, P=P, V=V, Gv=Gv, material=mat, electric=coupling, convention=convention)

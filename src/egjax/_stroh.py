@@ -53,7 +53,7 @@ _L4 = _layout(_MECH)
 
 def _entries(c: dict, tau):
     """Values of the entries listed in `_SLOTS` (Eq. A1-A2) from the moduli components `c`
-    (`_moduli.COMPONENTS`; without the Gamma/K ones for a mechanical scene)."""
+    (`_constitutive.COMPONENTS`; without the Gamma/K ones for a mechanical scene)."""
     tau = jnp.asarray(tau, jnp.float64)
     q = c["A1212"] - c["A1221"] - tau
     Lam = 2 * c["A1111"] - 4 * c["A1122"] + c["A2222"] + c["A2233"] + 3 * q
@@ -83,7 +83,7 @@ def _entries(c: dict, tau):
 
 def stroh_from_components(c: dict, tau) -> Float[Array, "3 n n"]:
     """(C0, C1, C2) with G(kappa) = C0 + kappa C1 + kappa^2 C2 (Eq. A1-A2) from the moduli
-    components (`_moduli.principal_components`); 4x4 when `c` has no electric components."""
+    components (`_constitutive.principal_components`); 4x4 when `c` has no electric components."""
     L = _L4 if "G122" not in c else _L6
     v = _entries(c, tau)
     zero = jnp.zeros_like(v[0])
@@ -94,7 +94,7 @@ def stroh_from_components(c: dict, tau) -> Float[Array, "3 n n"]:
 
 def stroh_coefficients(A0, G0, K0, tau) -> Float[Array, "3 n n"]:
     """(C0, C1, C2) from full moduli tensors; `G0 = K0 = None` for a mechanical scene (4x4)."""
-    from ._moduli import components_from_tensors
+    from ._constitutive import components_from_tensors
 
     return stroh_from_components(components_from_tensors(A0, G0, K0), tau)
 

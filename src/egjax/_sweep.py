@@ -39,6 +39,7 @@ from ._api import solve_points as api_solve_points
 from ._impedance import AbstractImpedanceMethod
 from ._search import GrowthSearch
 from ._results import STATUS_NAMES
+from ._scene import CONVENTIONS as _SCENE_CONVENTIONS
 from ._scene import make_scene
 
 if sys.version_info >= (3, 11):
@@ -59,7 +60,7 @@ NUMBERS: dict[str, tuple[str, Callable[[float], bool]]] = {
     "Ro": ("a number > 1 (R_o/R_i)", lambda x: x > 1),
 }
 SCENE_KEYS = (*NUMBERS, "convention")
-CONVENTIONS = ("consistent", "paper")
+CONVENTIONS = tuple(_SCENE_CONVENTIONS)  # the one registry of names (`egjax.CONVENTIONS`)
 SOLVER_KEYS = {
     "method": "a method name",
     "rtol": "a number in (0, 1e-3]",

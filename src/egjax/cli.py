@@ -28,6 +28,7 @@ _NUM = {
     "lambda-i": ("a number > 0", lambda x: x > 0),
     "rtol": ("a number in (0, 1e-3]", lambda x: 0 < x <= 1e-3),
     "eta-max": ("a number > 1, or inf (to the asymptote of eta/gamma)", lambda x: x > 1),
+    "c2": ("a number in [0, 1) (the I2 share of the shear modulus)", lambda x: 0 <= x < 1),
     "dpi": ("an integer from 20 to 600", lambda x: 20 <= x <= 600 and float(x).is_integer()),
 }
 
@@ -93,20 +94,89 @@ def _scene_flags(p, *, growth: bool):
     p.add_argument("--P", default="-0.001" if growth else "0", help="inner pressure Pbar = P/mu")
     p.add_argument("--alpha", default="0", help="electric coupling alpha (>= 0), Eq. 30")
     p.add_argument("--beta", default="0.1", help="electric coupling beta (>= 0), Eq. 30")
-    p.add_argument("--Jm", default="20", help="Gent stiffening J_m (> 0); 'inf' selects neo-Hookean")
-    p.add_argument("--convention", default="consistent", choices=["consistent", "paper"],
+    p.add_argument("--Jm", default=None, help="Gent stiffening J_m (> 0; default 20); 'inf' selects neo-Hookean")
+    p.add_argument("--material", default=None, choices=sorted(MATERIAL_FLAGS),
+                   help="strain energy (default: gent, or neo-hookean with --Jm inf); mooney-rivlin and gent-gent "
+                        "take --c2, ogden takes --ogden")
+    p.add_argument("--c2", default=None, help="I2 share of the shear modulus, 0 <= c2 < 1 (mooney-rivlin, gent-gent)")
+    p.add_argument("--ogden", default=None, metavar="MU1:ALPHA1,...",
+                   help="Ogden terms mu_p:alpha_p with sum mu_p alpha_p = 2 (--material ogden)")
+    p.add_argument("--convention", default="consistent", choices=sorted(CONVENTION_NAMES),
                    help="consistent model (default) or the paper as published (docs/conventions.md)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
 
 
+# --material names and the flags each takes (the names are those of `egjax.MATERIALS`)
+MATERIAL_FLAGS = {"neo-hookean": (), "gent": ("Jm",), "mooney-rivlin": ("c2",), "gent-gent": ("Jm", "c2"),
+                  "ogden": ("ogden",)}
+CONVENTION_NAMES = ("consistent", "paper")  # `egjax.CONVENTIONS` (checked equal by tests/test_energies.py)
+
+
+def _material(args):
+    """The material of --material/--Jm/--c2/--ogden; refuses flags the material does not take."""
+    from . import Gent, GentGent, MooneyRivlin, NeoHookean, Ogden
+
+    name = getattr(args, "material", None)
+    Jm = None if args.Jm is None else _num("Jm", args.Jm)
+    c2 = None if getattr(args, "c2", None) is None else _num("c2", args.c2)
+    og = getattr(args, "ogden", None)
+    if name is None:
+        name = "neo-hookean" if Jm is not None and math.isinf(Jm) else "gent"
+        if Jm is not None and math.isinf(Jm):
+            Jm = None
+    takes = MATERIAL_FLAGS[name]
+    for flag, given in (("Jm", Jm is not None), ("c2", c2 is not None), ("ogden", og is not None)):
+        if given and flag not in takes:
+            raise InputError(f"--{flag} does not apply to --material {name} (it takes "
+                             f"{', '.join('--' + t for t in takes) or 'no parameters'})")
+    if name == "gent-gent" and Jm is not None and math.isinf(Jm):
+        raise InputError("--Jm must be finite for --material gent-gent")
+    if name in ("mooney-rivlin", "gent-gent") and c2 is None:
+        raise InputError(f"--material {name} needs --c2 (a number in [0, 1))")
+    if name == "neo-hookean":
+        return NeoHookean()
+    if name == "gent":
+        return Gent(20.0 if Jm is None else Jm)
+    if name == "mooney-rivlin":
+        return MooneyRivlin(c2)
+    if name == "gent-gent":
+        return GentGent(20.0 if Jm is None else Jm, c2)
+    if og is None:
+        raise InputError("--material ogden needs --ogden MU1:ALPHA1[,MU2:ALPHA2...] with sum mu alpha = 2")
+    try:
+        terms = [tuple(float(x) for x in t.split(":")) for t in og.split(",")]
+        if any(len(t) != 2 or not all(math.isfinite(x) for x in t) for t in terms):
+            raise ValueError
+    except ValueError:
+        raise InputError(f"--ogden must be MU1:ALPHA1[,MU2:ALPHA2...] (finite numbers); got {og!r}") from None
+    try:
+        return Ogden([t[0] for t in terms], [t[1] for t in terms])
+    except ValueError as e:
+        raise InputError(f"--ogden: {e}") from None
+
+
+def _material_name(material) -> str:
+    from . import Gent, GentGent, MooneyRivlin, NeoHookean, Ogden
+
+    if isinstance(material, NeoHookean):
+        return "neo-Hookean"
+    if isinstance(material, Gent):
+        return f"Gent(Jm={float(material.Jm)})"
+    if isinstance(material, MooneyRivlin):
+        return f"Mooney-Rivlin(c2={float(material.c2)})"
+    if isinstance(material, GentGent):
+        return f"Gent-Gent(Jm={float(material.Jm)}, c2={float(material.c2)})"
+    if isinstance(material, Ogden):
+        return "Ogden(" + ", ".join(f"{float(m)}:{float(a)}" for m, a in zip(material.mu, material.alpha)) + ")"
+    return type(material).__name__
+
+
 def _make(args, V, Gv=0.5):
     from ._scene import make_scene
 
-    Jm = _num("Jm", args.Jm)
     return make_scene(
-        Ro=_num("Ro", args.Ro), P=_num("P", args.P), V=V, Gv=Gv,
-        Jm=None if math.isinf(Jm) else Jm,
+        Ro=_num("Ro", args.Ro), P=_num("P", args.P), V=V, Gv=Gv, material=_material(args),
         alpha=_num("alpha", args.alpha), beta=_num("beta", args.beta),
         convention=args.convention,
     )
@@ -164,11 +234,10 @@ def cmd_base(args) -> int:
         out = run("base", _base_job, scene, jnp.asarray(gamma), jnp.asarray(eta), R, progress=_progress(args))
     status = status_name(out["result"])
     ok = status == "ok"
-    Jm = _num("Jm", args.Jm)
     res = {
         "lambda_i": _f(out["lam_i"]), "lambda_o": _f(out["lam_o"]), "Pbar": _num("P", args.P), "Vbar": _f(out["V"]),
         "gamma": gamma, "eta": eta, "status": status, "convention": args.convention,
-        "material": "neo-Hookean" if math.isinf(Jm) else f"Gent(Jm={Jm})",
+        "material": _material_name(scene.material),
         "profile": None if not ok else {k: [float(v) for v in np.asarray(out[k])]
                                         for k in ("R", "lambda", "tau_rr", "tau_tt", "D_R")},
         "seconds": time.perf_counter() - t0,
@@ -424,7 +493,12 @@ def cmd_sensitivity_map(args, Gv, V, kw) -> int:
 def cmd_sensitivity(args) -> int:
     Gv = _num("Gv", args.Gv)
     V = _num("V", args.V)
-    Jm = _num("Jm", args.Jm)
+    if args.material not in (None, "gent", "neo-hookean") or args.c2 is not None or args.ogden is not None:
+        raise InputError("--material: egjax sensitivity differentiates the Gent/neo-Hookean parameters (beta, J_m, "
+                         "...); for another energy use egjax.critical_ratio(scene, m) with jax.grad")
+    Jm = 20.0 if args.Jm is None else _num("Jm", args.Jm)
+    if args.material == "neo-hookean":
+        Jm = math.inf
     kw = dict(Jm=None if math.isinf(Jm) else Jm, alpha=_num("alpha", args.alpha), beta=_num("beta", args.beta),
               V=V, P=_num("P", args.P), Ro=_num("Ro", args.Ro), Gv=Gv, convention=args.convention)
     if args.map:

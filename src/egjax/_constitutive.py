@@ -1,0 +1,260 @@
+"""The constitutive layer: Omega(A, D_g) and every derivative of it (Eq. 8, 13, 40-43, 57).
+
+This is the only module that differentiates the energy. The energy is the sum of a material's
+W(A) and a dielectric's Omega_e(A, D_g) (`_energies.py`); here it gives
+
+- the stresses and field of the spherically symmetric state, tau + q I = A dOmega/dA (Eq. 8) and
+  E = A^-T dOmega/dD_g (Eq. 13), by `jax.grad` (`stress_parts`);
+- the moduli A*_aibk = d2 Omega/dA_ia dA_kb, Gamma*_aib = d2 Omega/dA_ia dD_gb,
+  K*_ab = d2 Omega/dD_ga dD_gb by `jax.hessian`, pushed forward with the *elastic* deformation A
+  (docs/conventions.md: the text under Eq. 43 writes F; with F the moduli are wrong by O(1)):
+
+      A0_jilk = A_ja A_lb A*_aibk,  Gamma0_jik = A_ja (A^-1)_bk Gamma*_aib,
+      K0_ij = (A^-1)_ai (A^-1)_bj K*_ab;
+
+- for materials given in the principal stretches (`principal = True`, Ogden), the mechanical
+  moduli at A = diag(l) by the classical principal-axis formulas of incremental elasticity
+  (Ogden, Non-linear Elastic Deformations, Sec. 6.1), with W_i = dW/dl_i, W_ij = d2W/dl_i dl_j by
+  autodiff of W(l1, l2, l3):
+
+      A0_iijj = l_i l_j W_ij,
+      A0_ijij = (l_i W_i - l_j W_j) l_i^2 / (l_i^2 - l_j^2)        (i != j, l_i != l_j),
+      A0_ijij -> (A0_iiii - A0_iijj + l_i W_i) / 2                   (l_i = l_j),
+      A0_ijji = A0_ijij - l_i W_i                                     (i != j),
+
+  so no eigendecomposition is ever differentiated (the equibiaxial base state has repeated
+  stretches, where `eigh` has NaN derivatives);
+- the field constant of the consistent voltage for any dielectric: V = int E_r dr solved for c
+  (a quotient when E is linear in D, Newton otherwise).
+
+Closed forms (Eq. 57, the principal formulas for invariant-based energies) live in the tests.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._energies import AbstractDielectric, AbstractMaterial, invariants
+
+__all__ = [
+    "invariants",
+    "omega",
+    "omega_elastic",
+    "stress_parts",
+    "elastic_moduli",
+    "electroelastic_moduli",
+    "moduli_principal",
+    "principal_components",
+    "components_from_tensors",
+    "consistent_field_constant",
+    "COMPONENTS",
+]
+
+# The components of the pushed-forward moduli that the Stroh matrix of Eq. A1-A2 uses (indices
+# 1 = r, 2 = theta, 3 = phi as in the paper; 0-based in the code).
+COMPONENTS = ("A1111", "A1122", "A2222", "A2233", "A1212", "A2121", "A1221", "G122", "G221", "G111", "K11", "K22")
+
+
+def omega_elastic(material: AbstractMaterial, A: Float[Array, "3 3"]) -> Float[Array, ""]:
+    """Mechanical energy W(A) of a scene without electric field."""
+    return material.energy(A)
+
+
+def omega(material: AbstractMaterial, electric: AbstractDielectric, A: Float[Array, "3 3"],
+          Dg: Float[Array, " 3"]) -> Float[Array, ""]:
+    """Omega(A, D_g) = W(A) + Omega_e(A, D_g) (Eq. 30, 31; the paper: W + (alpha K4 + beta K5)/2)."""
+    return material.energy(A) + electric.energy(A, Dg)
+
+
+# ------------------------------------------------------------------------ first derivatives
+def stress_parts(material: AbstractMaterial, electric: AbstractDielectric | None, a: Float[Array, " 3"], D):
+    """(tau_rr + q, tau_tt + q, E_r) at A = diag(a) and the Eulerian D (radial): the diagonal of
+    A dOmega/dA (Eq. 8) and the radial component of E = A^-T dOmega/dD_g (Eq. 13)."""
+    A = jnp.diag(a)
+    if material.principal:  # l_i dW/dl_i on principal axes
+        T = a * jax.grad(material.principal_energy)(a)
+    else:
+        T = jnp.diag(A @ jax.grad(material.energy)(A).T)
+    if electric is None:
+        return T[0], T[1], jnp.zeros_like(T[0])
+    Dg = D / a
+    dWA, dWD = jax.grad(electric.energy, argnums=(0, 1))(A, Dg)
+    T = T + jnp.diag(A @ dWA.T)
+    E = dWD / a  # A^-T dOmega/dD_g, A diagonal
+    return T[0], T[1], E[0]
+
+
+# ----------------------------------------------------------------------- second derivatives
+def elastic_moduli(material: AbstractMaterial, A: Float[Array, "3 3"], push=None) -> Float[Array, "3 3 3 3"]:
+    """A0 of a purely mechanical scene (no electric unknowns), pushed forward with A (or, to show
+    what the misprint below Eq. 43 would give, with the matrix `push`)."""
+    H = jax.hessian(material.energy)(A)  # H[i,a,k,b]
+    P = A if push is None else push
+    return jnp.einsum("ja,lb,iakb->jilk", P, P, H)
+
+
+def electroelastic_moduli(material: AbstractMaterial, electric: AbstractDielectric, A: Float[Array, "3 3"],
+                          D: Float[Array, " 3"]):
+    """(A0, Gamma0, K0) at the elastic deformation A and the Eulerian displacement D = A D_g."""
+    Ainv = jnp.linalg.inv(A)
+    Dg = Ainv @ D
+    f = lambda a, d: omega(material, electric, a, d)  # noqa: E731
+    (HAA, HAD), (_, HDD) = jax.hessian(f, argnums=(0, 1))(A, Dg)
+    A0 = jnp.einsum("ja,lb,iakb->jilk", A, A, HAA)
+    G0 = jnp.einsum("ja,bk,iab->jik", A, Ainv, HAD)
+    K0 = jnp.einsum("ai,bj,ab->ij", Ainv, Ainv, HDD)
+    return A0, G0, K0
+
+
+def _hessians(material, electric, A, Dg):
+    if electric is None:
+        return jax.hessian(material.energy)(A), None, None
+    f = lambda a, d: omega(material, electric, a, d)  # noqa: E731
+    (HAA, HAD), (_, HDD) = jax.hessian(f, argnums=(0, 1))(A, Dg)
+    return HAA, HAD, HDD
+
+
+def moduli_principal(material: AbstractMaterial, electric: AbstractDielectric | None, a: Float[Array, " 3"], D):
+    """The same push-forward for a diagonal A = diag(a) (the spherically symmetric base state).
+
+    The Hessians are still those of Omega by `jax.hessian`; only the push-forward uses that A is
+    diagonal, A0_jilk = a_j a_l A*_jilk-shaped products. Returns A0 (and Gamma0, K0 when
+    `electric` is given). Not for principal-stretch materials (use `principal_components`)."""
+    A = jnp.diag(a)
+    Dg = None if electric is None else D / a
+    HAA, HAD, HDD = _hessians(material, electric, A, Dg if Dg is not None else jnp.zeros(3))
+    A0 = jnp.transpose(HAA * a[None, :, None, None] * a[None, None, None, :], (1, 0, 3, 2))
+    if electric is None:
+        return A0
+    G0 = jnp.transpose(HAD * a[None, :, None] / a[None, None, :], (1, 0, 2))
+    K0 = HDD / (a[:, None] * a[None, :])
+    return A0, G0, K0
+
+
+def components_from_tensors(A0, G0=None, K0=None) -> dict:
+    """The `COMPONENTS` read off full moduli tensors (G0 = K0 = None: a mechanical scene)."""
+    out = dict(A1111=A0[0, 0, 0, 0], A1122=A0[0, 0, 1, 1], A2222=A0[1, 1, 1, 1], A2233=A0[1, 1, 2, 2],
+               A1212=A0[0, 1, 0, 1], A2121=A0[1, 0, 1, 0], A1221=A0[0, 1, 1, 0])
+    if G0 is not None:
+        out.update(G122=G0[0, 1, 1], G221=G0[1, 1, 0], G111=G0[0, 0, 0], K11=K0[0, 0], K22=K0[1, 1])
+    return out
+
+
+# the 7 directions of (A, D_g) the Stroh matrix needs: A_00, A_11, A_22, A_10, A_01, D_g0, D_g1
+_DIRS = ((0, 0), (1, 1), (2, 2), (1, 0), (0, 1))
+
+
+def _restricted_hessian(f_of_A_Dg, a, Dg, n):
+    """Hessian of f(A, D_g) on the family A = diag(a) + sum z_k E_k, D_g = D_g0 + z_5 e_0 + z_6 e_1."""
+    E = jnp.zeros((n, 3, 3))
+    for k, (i, j) in enumerate(_DIRS):
+        E = E.at[k, i, j].set(1.0)
+    A = jnp.diag(a)
+    if n == 5:
+        f = lambda z: f_of_A_Dg(A + jnp.tensordot(z, E, 1), None)  # noqa: E731
+    else:
+        ED = jnp.zeros((n, 3)).at[5, 0].set(1.0).at[6, 1].set(1.0)
+        f = lambda z: f_of_A_Dg(A + jnp.tensordot(z, E, 1), Dg + z @ ED)  # noqa: E731
+    return jax.hessian(f)(jnp.zeros(n, a.dtype))
+
+
+def _components_of_hessian(H, a, electric: bool) -> dict:
+    a0, a1, a2 = a[0], a[1], a[2]
+    out = dict(
+        A1111=H[0, 0] * a0 * a0,  # HAA[0,0,0,0] a_0^2
+        A1122=H[0, 1] * a0 * a1,  # HAA[0,0,1,1] a_0 a_1
+        A2222=H[1, 1] * a1 * a1,
+        A2233=H[1, 2] * a1 * a2,
+        A1212=H[3, 3] * a0 * a0,  # A0[0,1,0,1] = HAA[1,0,1,0] a_0^2
+        A2121=H[4, 4] * a1 * a1,  # A0[1,0,1,0] = HAA[0,1,0,1] a_1^2
+        A1221=H[3, 4] * a0 * a1,  # A0[0,1,1,0] = HAA[1,0,0,1] a_0 a_1
+    )
+    if electric:
+        out.update(
+            G122=H[3, 6] * a0 / a1,  # G0[0,1,1] = HAD[1,0,1] a_0/a_1
+            G221=H[1, 5] * a1 / a0,  # G0[1,1,0] = HAD[1,1,0] a_1/a_0
+            G111=H[0, 5],  # G0[0,0,0] = HAD[0,0,0]
+            K11=H[5, 5] / (a0 * a0),
+            K22=H[6, 6] / (a1 * a1),
+        )
+    return out
+
+
+def _principal_axis_moduli(material: AbstractMaterial, l: Float[Array, " 3"]) -> dict:
+    """The mechanical `COMPONENTS` of a principal-stretch material at A = diag(l) (formulas above)."""
+    W1 = jax.grad(material.principal_energy)(l)
+    W2 = jax.hessian(material.principal_energy)(l)
+    lW = l * W1
+
+    def shear(i, j):  # A0_ijij, with the equal-stretch limit; a where that keeps gradients finite
+        d = l[i] ** 2 - l[j] ** 2
+        close = jnp.abs(d) <= 1e-7 * l[i] ** 2
+        limit = 0.5 * (l[i] ** 2 * W2[i, i] - l[i] * l[j] * W2[i, j] + lW[i])
+        return jnp.where(close, limit, (lW[i] - lW[j]) * l[i] ** 2 / jnp.where(close, 1.0, d))
+
+    A1212 = shear(0, 1)
+    return dict(A1111=l[0] ** 2 * W2[0, 0], A1122=l[0] * l[1] * W2[0, 1], A2222=l[1] ** 2 * W2[1, 1],
+                A2233=l[1] * l[2] * W2[1, 2], A1212=A1212, A2121=shear(1, 0), A1221=A1212 - lW[0])
+
+
+def principal_components(material: AbstractMaterial, electric: AbstractDielectric | None, a: Float[Array, " 3"],
+                         D) -> dict:
+    """`COMPONENTS` at A = diag(a) and the displacement D (radial) the convention chose.
+
+    The Stroh matrix needs second derivatives of Omega(A, D_g) in seven directions only: the
+    diagonal entries A_11, A_22, A_33, the shear entries A_12, A_21 and D_g1, D_g2. So the Hessian
+    is taken of Omega restricted to that 7-dimensional family at z = 0 (a 7 x 7 Hessian instead of
+    12 x 12, 5 x 5 without field; it is the solver's hot path), and pushed forward as in
+    `moduli_principal`. Equal to the full tensors' components (tested). For a principal-stretch
+    material the mechanical part comes from the principal-axis formulas and only the dielectric
+    is differentiated on the family."""
+    n = 5 if electric is None else 7
+    Dg = None if electric is None else D / a
+    if not material.principal:
+        f = (lambda A, d: material.energy(A)) if electric is None else (lambda A, d: omega(material, electric, A, d))
+        return _components_of_hessian(_restricted_hessian(f, a, Dg, n), a, electric is not None)
+    out = _principal_axis_moduli(material, a)
+    if electric is not None:
+        el = _components_of_hessian(_restricted_hessian(electric.energy, a, Dg, n), a, True)
+        out = {k: out.get(k, 0.0) + v for k, v in el.items()}
+    return out
+
+
+# ---------------------------------------------------------------------- the consistent voltage
+def consistent_field_constant(scene, lam_i, gamma, eta):
+    """c in D_r = c/r^2 such that the potential difference int_{r_i}^{r_o} E_r dr (the constitutive
+    field, Eq. 13) equals the scene's V (Eq. 31: V = Vbar (Ro - 1) in units of R_i). With E linear in
+    D this is V / int e dr, e = E_r(c = 1); otherwise Newton from that quotient (the derivative by
+    forward-mode autodiff), 30 steps at most."""
+    from ._base_state import _kinematics
+    from ._quadrature import integrate
+
+    if scene.electric is None:
+        return jnp.zeros_like(lam_i)
+    Jg = gamma * eta**2
+    V = scene.V * (scene.Ro - 1.0)
+
+    def potential(c):
+        def e_dr(t):  # E_r dr/dt
+            def one(Rk):
+                r, lam = _kinematics(Rk, lam_i, Jg)
+                a = lam / eta
+                return stress_parts(scene.material, scene.electric, jnp.stack([a**-2, a, a]),
+                                    jnp.stack([c / r**2, 0.0 * r, 0.0 * r]))[2] * r * Jg / lam**3
+
+            return jax.vmap(one)(jnp.exp(t))
+
+        return integrate(e_dr, jnp.log(scene.Ro))
+
+    if type(scene.electric).linear:
+        return V / potential(jnp.ones_like(lam_i))
+    slope0 = jax.jvp(potential, (jnp.zeros_like(lam_i),), (jnp.ones_like(lam_i),))[1]
+    c0 = V / slope0
+
+    def step(_, c):
+        g, dg = jax.jvp(potential, (c,), (jnp.ones_like(c),))
+        return c - (g - V) / dg
+
+    return jax.lax.fori_loop(0, 30, step, c0)
