@@ -80,6 +80,7 @@ nav:
       - Quickstart: notebooks/quickstart.ipynb
       - Phase diagram: notebooks/phase_diagram.ipynb
       - Sensitivity and inverse design: notebooks/sensitivity_inverse_design.ipynb
+      - Your own energy: notebooks/your_own_energy.ipynb
   - Figure gallery: gallery.md
   - Command line: cli.md
   - API reference: api.md

@@ -50,7 +50,7 @@ def solver_fn(cls, solver):
     key = (cls, type(solver))
     if key not in _F:
         def f(scene, m, rtol):
-            meth = cls(solver=solver, rtol=rtol, atol=rtol * 1e-2, scan_rtol=jnp.maximum(rtol, 1e-6), max_steps=16384)
+            meth = cls(solver=solver, rtol=rtol, scan_rtol=jnp.maximum(rtol, 1e-6), max_steps=16384)
             c = critical_modes(scene, m, method=meth, eta_max=20.0, rtol=rtol / 10)
             return c.ratio[0], c.result[0]
 

@@ -24,3 +24,8 @@ def closed_form_moduli(A, D, Jm, alpha, beta):
     G0 = beta * (jnp.einsum("jk,i->jik", d, D) + jnp.einsum("ik,j->jik", d, D))
     K0 = alpha * jnp.linalg.inv(b) + beta * d
     return A0, G0, K0
+
+
+def mooney_rivlin(I1, I2, c2):
+    """W = ((1 - c2)(I1 - 3) + c2 (I2 - 3))/2: a user's energy for `[material] energy = "helpers:mooney_rivlin"`."""
+    return 0.5 * ((1.0 - c2) * (I1 - 3.0) + c2 * (I2 - 3.0))

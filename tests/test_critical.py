@@ -119,7 +119,7 @@ def test_biot_surface_instability_limit():
 
 def test_default_tolerance_gives_eight_digits():
     sc = make_scene(**THICK)
-    ref = critical_ratios(sc, jnp.array([8]), method=OuterRiccati(rtol=1e-13, atol=1e-15), rtol=1e-13)
+    ref = critical_ratios(sc, jnp.array([8]), method=OuterRiccati(rtol=1e-13), rtol=1e-13)
     dflt = critical_ratios(sc, jnp.array([8]))
     r0, r1 = float(ref.critical.ratio[0, 0]), float(dflt.critical.ratio[0, 0])
     assert abs(r1 - r0) < 1e-9 * r0

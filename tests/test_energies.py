@@ -203,3 +203,42 @@ def test_one_registry_of_names():
     from egjax._sweep import CONVENTIONS
 
     assert set(CONVENTIONS) == set(egjax.CONVENTIONS)
+
+
+def test_a_mooney_rivlin_sweep_and_a_users_energy_by_name_equal_direct_calls(tmp_path):
+    """`[material] name = "mooney-rivlin"` and `energy = "helpers:mooney_rivlin"` (a function of this
+    test folder): every stored ratio equals the API's on the same scene (1e-12)."""
+    grid = dict(V=[0.0, 0.01], m=[7, 8])
+    base = dict(scene=dict(Gv=0.2, Ro=2.0, P=0.0, beta=0.5), grid=grid, solver=dict(rtol=1e-8, chunk=2))
+    a = egjax.sweep(dict(base, material=dict(name="mooney-rivlin", c2=0.2), output=dict(path=str(tmp_path / "a.nc"))),
+                    progress=False)
+    b = egjax.sweep(dict(base, material=dict(energy="helpers:mooney_rivlin", params=dict(c2=0.2)),
+                         output=dict(path=str(tmp_path / "b.nc"))), progress=False)
+    np.testing.assert_allclose(b.ratio.values, a.ratio.values, rtol=1e-12)
+    for i, V in enumerate(grid["V"]):
+        sc = egjax.Scene(Ro=2.0, P=0.0, V=V, Gv=0.2, material=egjax.MooneyRivlin(0.2),
+                         electric=egjax.Electric(0.0, 0.5) if V else None)
+        from egjax import GrowthSearch, OuterRiccati
+
+        direct = egjax.critical_ratios(sc, [7, 8], method=OuterRiccati(rtol=1e-8), search=GrowthSearch(rtol=1e-10))
+        np.testing.assert_allclose(a.ratio.sel(V=V).values, np.asarray(direct.critical.ratio[0]), rtol=1e-12)
+    with pytest.raises(egjax.ConfigError, match="grid.Jm does not apply"):
+        egjax.load_sweep_config(dict(base, grid=dict(grid, Jm=[5.0, 10.0]), material=dict(name="ogden", mu=[1.0],
+                                     alpha=[2.0]), output=dict(path=str(tmp_path / "c.nc"))))
+    with pytest.raises(egjax.ConfigError, match="material.energy 'nowhere:f' cannot be imported"):
+        egjax.load_sweep_config(dict(base, material=dict(energy="nowhere:f"), output=dict(path=str(tmp_path / "d.nc"))))
+
+
+def test_the_gradient_in_a_material_parameter_is_the_finite_difference():
+    """d(critical ratio)/d c2 of a Mooney-Rivlin shell by forward-mode autodiff through the
+    implicit function theorem, against a central difference (h = 1e-4: truncation ~ h^2 |r'''|)."""
+    sc = egjax.Scene(Ro=2.0, P=0.0, V=0.0, Gv=0.2, material=egjax.MooneyRivlin(0.2))
+
+    def r(c2):
+        return egjax.critical_ratio(eqx.tree_at(lambda s: s.material.c2, sc, c2), 8)[0]
+
+    g = float(jax.jacfwd(r)(jnp.asarray(0.2)))
+    h = 1e-4
+    fd = (float(r(jnp.asarray(0.2 + h))) - float(r(jnp.asarray(0.2 - h)))) / (2 * h)
+    assert abs(g - fd) <= 1e-6 * max(1.0, abs(fd)), (g, fd)
+    assert abs(g) > 1e-3

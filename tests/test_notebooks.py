@@ -10,7 +10,7 @@ import pytest
 from nbclient import NotebookClient
 
 DIR = pathlib.Path(__file__).resolve().parent.parent / "notebooks"
-NAMES = ("quickstart", "phase_diagram", "sensitivity_inverse_design")
+NAMES = ("quickstart", "phase_diagram", "sensitivity_inverse_design", "your_own_energy")
 
 
 def _cells(nb):

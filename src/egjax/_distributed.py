@@ -70,13 +70,7 @@ def require(module: str) -> None:
 
 # --------------------------------------------------------------------------------------- tasks
 def _points(cfg) -> list[dict]:
-    pdims = cfg.point_dims
-    out = []
-    for combo in itertools.product(*(cfg.grid[d] for d in pdims)):
-        p = dict(cfg.scene)
-        p.update(zip(pdims, combo))
-        out.append(p)
-    return out
+    return cfg.points()
 
 
 def plan_tasks(cfg) -> list[dict]:

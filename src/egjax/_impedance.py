@@ -119,7 +119,6 @@ class Residual(eqx.Module):
 
     value: Float[Array, " modes"]
     ok: Bool[Array, " modes"]
-    Z: Float[Array, "modes n n"]  # impedance at the far face
     num_steps: Int[Array, ""]
     code: Int[Array, " modes"]  # RESULTS code: 0 where ok, else why the value is unusable
 
@@ -130,7 +129,8 @@ class AbstractImpedanceMethod(eqx.Module):
     **Arguments:**
 
     - `solver`: a Diffrax solver with an error estimate (default `Tsit5()`; `OuterRiccati`: `Dopri8()`).
-    - `rtol`, `atol`: tolerances of the `PIDController` for the refinement of a root.
+    - `rtol`: relative tolerance of the `PIDController` for the refinement of a root (its
+      absolute tolerance is rtol/100: the impedance is O(1) in units of the moduli).
     - `scan_rtol`: tolerance while bracketing along the path (only signs are needed there).
       (Python floats are compile-time constants; pass JAX arrays to vary tolerances without
       recompiling, as the work-precision benchmark does.)
@@ -140,7 +140,6 @@ class AbstractImpedanceMethod(eqx.Module):
 
     solver: diffrax.AbstractAdaptiveSolver = diffrax.Tsit5()
     rtol: float = 1e-10
-    atol: float = 1e-12
     scan_rtol: float = 1e-6
     max_steps: int = eqx.field(static=True, default=4096)
     blowup: float = eqx.field(static=True, default=1e2)
@@ -194,7 +193,7 @@ def _finish(sol, bound, D, Zfar):
     ok = solved & bounded & jnp.isfinite(det)
     # A frozen (blown-up) mode is a pole; a failed solve of a bounded impedance is the ODE's failure.
     code = jnp.where(ok, 0, jnp.where(bounded, RESULTS.ode_failed._value, RESULTS.riccati_blowup._value))
-    return Residual(det, ok, Zfar, sol.stats["num_steps"], code.astype(jnp.int32))
+    return Residual(det, ok, sol.stats["num_steps"], code.astype(jnp.int32))
 
 
 class OuterRiccati(AbstractImpedanceMethod):
@@ -271,8 +270,7 @@ class OuterOrthonormal(AbstractImpedanceMethod):
         U, S = Phi[..., :n, :], Phi[..., n:, :]
         value = jnp.linalg.det(S - Zi @ U)
         ok = (sol.result == diffrax.RESULTS.successful) & jnp.isfinite(value)
-        Z = S @ jnp.linalg.pinv(U)
-        return Residual(value, ok, Z, sol.stats["num_steps"], _codes(ok, RESULTS.ode_failed._value))
+        return Residual(value, ok, sol.stats["num_steps"], _codes(ok, RESULTS.ode_failed._value))
 
 
 class LambdaRiccati(AbstractImpedanceMethod):
@@ -316,7 +314,7 @@ class LambdaRiccati(AbstractImpedanceMethod):
         r = _finish(sol, bound, Z - Zi, Z)
         ok = r.ok & ~singular
         code = jnp.where(singular, RESULTS.singular_coordinate._value, r.code).astype(jnp.int32)
-        return Residual(r.value, ok, Z, r.num_steps, code)
+        return Residual(r.value, ok, r.num_steps, code)
 
 
 def _shoot_field(t, y, args):
@@ -363,8 +361,7 @@ class DeterminantShooting(AbstractImpedanceMethod):
         precise = cond * rtol <= jnp.where(scan, 0.1, self.max_loss)
         ok = solved & precise
         code = jnp.where(ok, 0, jnp.where(solved, RESULTS.precision_loss._value, RESULTS.ode_failed._value))
-        Z = S @ jnp.linalg.pinv(U)
-        return Residual(value, ok, Z, sol.stats["num_steps"], code.astype(jnp.int32))
+        return Residual(value, ok, sol.stats["num_steps"], code.astype(jnp.int32))
 
 
 # Names used by configuration files and the CLI (`[solver] method = "outer_riccati"`).

@@ -156,10 +156,6 @@ class Scene(eqx.Module):
                 raise ValueError("V must be 0 in a scene without electric coupling (give alpha/beta)")
         self.convention.check(self)
 
-    @property
-    def is_electric(self) -> bool:
-        return self.electric is not None
-
 
 # name -> (class, its parameters in order): one table for make_scene, the CLI and sweep configs
 MATERIALS: dict[str, tuple[type[AbstractMaterial], tuple[str, ...]]] = {

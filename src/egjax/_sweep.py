@@ -96,6 +96,7 @@ class SweepConfig:
     path: str
     solver: dict[str, Any]
     executor: dict[str, Any] = dataclasses.field(default_factory=dict)  # how, not what: not in the hash
+    material: dict[str, Any] = dataclasses.field(default_factory=dict)  # [material]; {} = Gent / neo-Hookean by Jm
 
     @property
     def dims(self) -> list[str]:
@@ -106,8 +107,23 @@ class SweepConfig:
         return [d for d in self.grid if d != "m"]
 
     def to_json(self) -> str:
-        return json.dumps(dict(scene=self.scene, grid=self.grid, output=dict(path=self.path), solver=self.solver),
-                          sort_keys=True, default=_json_default)
+        d = dict(scene=self.scene, grid=self.grid, output=dict(path=self.path), solver=self.solver)
+        if self.material:
+            d["material"] = self.material
+        return json.dumps(d, sort_keys=True, default=_json_default)
+
+    def points(self) -> list[dict]:
+        """Every point of the grid (C order over the swept names), each a dict of scene values
+        (and the material spec of `[material]`)."""
+        pdims = self.point_dims
+        out = []
+        for combo in itertools.product(*(self.grid[d] for d in pdims)):
+            p = dict(self.scene)
+            p.update(zip(pdims, combo))
+            if self.material:
+                p["material"] = material_spec(self.material)
+            out.append(p)
+        return out
 
     def digest(self) -> str:
         from . import __version__
@@ -185,9 +201,10 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
             raise ConfigError(f"{source}: not valid TOML ({e})") from None
         base_dir = os.path.dirname(os.path.abspath(source))
     for k in raw:
-        if k not in ("scene", "grid", "output", "solver", "executor"):
-            raise ConfigError(f"unknown section [{k}]; allowed: [scene], [grid], [output], [solver], [executor]")
-    for k in ("scene", "grid", "output", "solver", "executor"):
+        if k not in ("scene", "grid", "output", "solver", "executor", "material"):
+            raise ConfigError(f"unknown section [{k}]; allowed: [scene], [grid], [output], [solver], [executor], "
+                              "[material]")
+    for k in ("scene", "grid", "output", "solver", "executor", "material"):
         if k in raw and not isinstance(raw[k], Mapping):
             raise ConfigError(f"[{k}] must be a table")
     scene = dict(DEFAULT_SCENE)
@@ -225,8 +242,101 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
                           f"write); got {path!r}")
     if not os.path.isabs(path):
         path = os.path.join(base_dir, path)
+    material = _material_table(raw.get("material", {}))
+    if material:
+        takes_Jm = material.get("name") in ("gent", "gent-gent")
+        if "Jm" in grid and not takes_Jm:
+            raise ConfigError(f"grid.Jm does not apply to [material] {material.get('name') or material.get('energy')!r}")
+        if takes_Jm and math.isinf(scene.get("Jm", 20.0)) and "Jm" not in grid:
+            raise ConfigError("scene.Jm must be finite for [material] gent / gent-gent")
     return SweepConfig(scene=scene, grid=grid, path=path, solver=_solver(raw.get("solver", {})),
-                       executor=_executor(raw.get("executor", {})))
+                       executor=_executor(raw.get("executor", {})), material=material)
+
+
+MATERIAL_PARAMS = {"neo-hookean": (), "gent": (), "mooney-rivlin": ("c2",), "gent-gent": ("c2",),
+                   "ogden": ("mu", "alpha")}  # J_m of gent / gent-gent comes from [scene] or [grid]
+
+
+def _material_table(d: Mapping) -> dict:
+    """`[material]`: `name` (one of `egjax.MATERIALS`) and its fixed parameters, or `energy =
+    "package.module:function"` (W = function(I1, I2, **params)) with `params = {...}`."""
+    if not d:
+        return {}
+    d = dict(d)
+    if ("name" in d) == ("energy" in d):
+        raise ConfigError("[material] needs exactly one of name = \"mooney-rivlin\" (etc.) and energy = "
+                          "\"package.module:function\"")
+    if "energy" in d:
+        spec = d.pop("energy")
+        params = d.pop("params", {})
+        if d:
+            raise ConfigError(f"unknown key material.{sorted(d)[0]}; with energy = ... allowed: ['energy', 'params']")
+        if not isinstance(spec, str) or spec.count(":") != 1:
+            raise ConfigError(f"material.energy must be \"package.module:function\"; got {spec!r}")
+        if not isinstance(params, Mapping) or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                                  for v in params.values()):
+            raise ConfigError(f"material.params must be a table of numbers; got {params!r}")
+        _import_energy(spec)  # refused now if it cannot be imported
+        return dict(energy=spec, params={k: float(v) for k, v in params.items()})
+    name = d.pop("name")
+    if name not in MATERIAL_PARAMS:
+        raise ConfigError(f"material.name must be one of {sorted(MATERIAL_PARAMS)}; got {name!r}")
+    out: dict[str, Any] = dict(name=name)
+    for k in MATERIAL_PARAMS[name]:
+        if k not in d:
+            raise ConfigError(f"material.{k} is required for {name!r}")
+    for k, v in d.items():
+        if k not in MATERIAL_PARAMS[name]:
+            raise ConfigError(f"unknown key material.{k} for {name!r}; allowed: {list(MATERIAL_PARAMS[name])}")
+        if k == "c2":
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0 <= v < 1):
+                raise ConfigError(f"material.c2 must be a number in [0, 1); got {v!r}")
+            out[k] = float(v)
+        else:  # ogden mu, alpha: lists of numbers, one per term
+            if not isinstance(v, list) or not v or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in v):
+                raise ConfigError(f"material.{k} must be a non-empty list of numbers; got {v!r}")
+            out[k] = [float(x) for x in v]
+    if name == "ogden":
+        try:
+            from ._energies import Ogden
+
+            Ogden(out["mu"], out["alpha"])
+        except ValueError as e:
+            raise ConfigError(f"[material] ogden: {e}") from None
+    return out
+
+
+def _import_energy(spec: str):
+    import importlib
+
+    mod, _, fn = spec.partition(":")
+    try:
+        f = getattr(importlib.import_module(mod), fn)
+    except (ImportError, AttributeError) as e:
+        raise ConfigError(f"material.energy {spec!r} cannot be imported ({e})") from None
+    if not callable(f):
+        raise ConfigError(f"material.energy {spec!r} is not a function")
+    return f
+
+
+def material_spec(table: Mapping) -> tuple:
+    """A hashable form of a `[material]` table (part of a point's structure)."""
+    return tuple(sorted((k, tuple(v.items()) if isinstance(v, Mapping) else tuple(v) if isinstance(v, list) else v)
+                        for k, v in table.items()))
+
+
+def _material_of(spec: tuple | None, Jm: float):
+    """The material of a point: from its `[material]` spec, or Gent(Jm) / neo-Hookean."""
+    from ._energies import Gent, GentGent, MooneyRivlin, NeoHookean, Ogden, energy_from_function
+
+    if spec is None:
+        return NeoHookean() if math.isinf(Jm) else Gent(Jm)
+    d = dict(spec)
+    if "energy" in d:
+        return energy_from_function(_import_energy(d["energy"]), **dict(d.get("params", ())))
+    name = d["name"]
+    return {"neo-hookean": lambda: NeoHookean(), "gent": lambda: Gent(Jm), "mooney-rivlin": lambda: MooneyRivlin(d["c2"]),
+            "gent-gent": lambda: GentGent(Jm, d["c2"]), "ogden": lambda: Ogden(list(d["mu"]), list(d["alpha"]))}[name]()
 
 
 def _executor(d: Mapping) -> dict:
@@ -253,12 +363,13 @@ EXTREME = ("extreme_ratio", "m_cr", "extreme_status", "gap")
 
 def _structure(p: Mapping) -> tuple:
     """What the scene of point p needs at compile time: convention, material kind, coupling."""
-    return (p["convention"], math.isinf(p["Jm"]), p["V"] != 0.0)
+    return (p["convention"], math.isinf(p["Jm"]), p["V"] != 0.0, p.get("material"))
 
 
 def _template(key: tuple):
-    conv, nh, electric = key
-    return make_scene(Ro=1.5, P=0.0, V=1.0 if electric else 0.0, Gv=0.5, Jm=None if nh else 20.0,
+    conv, nh, electric, spec = key
+    return make_scene(Ro=1.5, P=0.0, V=1.0 if electric else 0.0, Gv=0.5,
+                      material=_material_of(spec, math.inf if nh else 20.0),
                       alpha=0.0, beta=0.1, convention=conv, electric=electric)
 
 
@@ -548,11 +659,7 @@ def sweep(
         raise ConfigError(f"output.path {final} holds a different sweep; remove it or use --force")
     pdims = cfg.point_dims
     shape = [len(cfg.grid[d]) for d in pdims]
-    points = []
-    for combo in itertools.product(*(cfg.grid[d] for d in pdims)):
-        p = dict(cfg.scene)
-        p.update(zip(pdims, combo))
-        points.append(p)
+    points = cfg.points()
     modes = sorted(cfg.grid["m"])
     M = len(modes)
     _preflight(final, len(points), M)
