@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -88,3 +90,4 @@ g = jax.jacfwd(ratio_of_c2)(c2)
 h = 1e-4
 fd = (ratio_of_c2(c2 + h) - ratio_of_c2(c2 - h)) / (2 * h)
 print(f"d ratio / d c2 at m = {m}: {float(g):.8f} (central difference {float(fd):.8f})")
+assert abs(float(g) - float(fd)) <= 1e-6 * max(1.0, abs(float(fd)))  # the implicit derivative is the derivative

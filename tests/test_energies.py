@@ -229,6 +229,7 @@ def test_a_mooney_rivlin_sweep_and_a_users_energy_by_name_equal_direct_calls(tmp
         egjax.load_sweep_config(dict(base, material=dict(energy="nowhere:f"), output=dict(path=str(tmp_path / "d.nc"))))
 
 
+@pytest.mark.slow  # the default suite checks the same derivative in notebooks/your_own_energy (Yeoh's c2)
 def test_the_gradient_in_a_material_parameter_is_the_finite_difference():
     """d(critical ratio)/d c2 of a Mooney-Rivlin shell by forward-mode autodiff through the
     implicit function theorem, against a central difference (h = 1e-4: truncation ~ h^2 |r'''|)."""
