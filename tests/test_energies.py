@@ -243,3 +243,21 @@ def test_the_gradient_in_a_material_parameter_is_the_finite_difference():
     fd = (float(r(jnp.asarray(0.2 + h))) - float(r(jnp.asarray(0.2 - h)))) / (2 * h)
     assert abs(g - fd) <= 1e-6 * max(1.0, abs(fd)), (g, fd)
     assert abs(g) > 1e-3
+
+
+def test_programs_with_user_code_are_never_saved_to_or_loaded_from_disk():
+    """The disk key covers egjax's source and the library versions, not a user's code: an edited
+    user energy keeps its tree structure, so its program must be traced again in every process
+    (XLA's own cache, keyed by the traced HLO, still avoids recompiling an unchanged one)."""
+    from egjax import _programs
+    from egjax._impedance import OuterRiccati
+    from egjax._search import GrowthSearch
+
+    ours = egjax.make_scene(Ro=2.0, Jm=20.0, V=0.1)
+    assert not _programs._foreign((ours, OuterRiccati(), GrowthSearch()))
+    assert _programs._foreign((egjax.Scene(**THICK, material=Yeoh(0.05)), OuterRiccati()))
+    user = egjax.energy_from_function(lambda I1, I2: 0.5 * (I1 - 3.0))
+    assert _programs._foreign(egjax.Scene(**THICK, material=user))
+    egjax.critical_ratios(egjax.Scene(**THICK, material=user), [8])
+    progs = [p for p in _programs._MEMO.values() if p.name == "critical" and not p.disk]
+    assert progs and all(p.info.get("source") == "traced" for p in progs)

@@ -113,9 +113,35 @@ def _canonical(x):
     return x
 
 
+# Modules whose code is covered by the key (egjax's source hash, the library versions). Code from
+# anywhere else (a user's material class or energy function) is not: its program is never saved to
+# or loaded from disk, since an edit of that code would leave the tree structure - and so the key -
+# unchanged and load a stale program. (XLA's own cache stays safe: it is keyed by the traced HLO.)
+_KNOWN = ("egjax", "jax", "jaxlib", "diffrax", "optimistix", "equinox", "lineax", "numpy", "builtins")
+
+
+def _foreign(obj, depth: int = 0) -> bool:
+    """True if `obj` holds a module or function from outside `_KNOWN` (user code)."""
+    if depth > 8:
+        return False
+    if isinstance(obj, (list, tuple)):
+        return any(_foreign(o, depth + 1) for o in obj)
+    if isinstance(obj, dict):
+        return any(_foreign(o, depth + 1) for o in obj.values())
+    if isinstance(obj, type) or callable(obj) and not hasattr(obj, "__dataclass_fields__"):
+        mod = getattr(obj, "__module__", None) or ""
+        return bool(mod) and mod.split(".")[0] not in _KNOWN
+    if hasattr(obj, "__dataclass_fields__"):  # eqx.Module and other dataclasses
+        if type(obj).__module__.split(".")[0] not in _KNOWN:
+            return True
+        return any(_foreign(getattr(obj, f, None), depth + 1) for f in obj.__dataclass_fields__)
+    return False
+
+
 class _Program:
-    def __init__(self, name, fn, treedef, specs, key):
+    def __init__(self, name, fn, treedef, specs, key, disk: bool = True):
         self.name, self.fn, self.treedef, self.specs, self.key = name, fn, treedef, specs, key
+        self.disk = disk
         self.compiled = None
         self.info: dict[str, Any] = {}
 
@@ -125,7 +151,7 @@ class _Program:
 
     def build(self, progress: Callable[[str], None] | None):
         t0 = time.perf_counter()
-        d = cache_dir()
+        d = cache_dir() if self.disk else None
         path = None if d is None else d / "programs" / f"{self.name}-{self.key}.exported"
         exported = None
         if path is not None and path.exists():
@@ -173,7 +199,11 @@ def run(name: str, fn: Callable, *args, progress: Callable[[str], None] | None =
     with _LOCK:
         prog = _MEMO.get(key)
         if prog is None:
-            prog = _MEMO[key] = _Program(name, fn, treedef, specs, key)
+            try:
+                disk = not _foreign(args)
+            except Exception:  # noqa: BLE001 - when in doubt, keep the program off the disk
+                disk = False
+            prog = _MEMO[key] = _Program(name, fn, treedef, specs, key, disk=disk)
         if in_memory:
             if prog.compiled is None:
                 prog.compiled = jax.jit(prog._flat)
