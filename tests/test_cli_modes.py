@@ -116,7 +116,7 @@ def test_success_paths_agree_with_the_api(tmp_path):
     sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
     api_sens = egjax.sensitivity(4, Gv=0.5, V=0.8, P=-0.001, beta=0.1, Jm=20.0, Ro=1.1, convention="paper")
     from egjax._api import solve_points
-    from egjax.cli import PAPER_TABLE
+    from egjax._report import PAPER_TABLE
 
     demo_api = {conv: solve_points([egjax.make_scene(Ro=1.1, P=-0.001, V=V, Gv=Gv, Jm=20.0, beta=0.1, convention=conv)
                                     for Gv, V, _, _ in PAPER_TABLE], [3, 4, 5, 6], method=egjax.OuterRiccati(rtol=1e-10),

@@ -596,14 +596,6 @@ def cmd_sweep(args) -> int:
 
 
 # ----------------------------------------------------------------------------------------- demo
-PAPER_TABLE = [  # Section 5.2 after Eq. 64; Vbar = 0.9 for Gv = 0.9 (docs/conventions.md: the text's 1.0 is a misprint)
-    (0.5, 0.8, 0.57396, 4),
-    (0.7, 0.9, 0.81605, 5),
-    (0.9, 0.9, 0.95574, 5),
-    (1.1, 0.1, 1.09105, 6),
-    (1.3, 0.2, 1.22764, 6),
-    (1.5, 0.3, 1.29414, 6),
-]
 
 
 def cmd_demo(args) -> int:
@@ -613,6 +605,7 @@ def cmd_demo(args) -> int:
 
     from . import GrowthSearch, OuterRiccati, make_scene, status_name
     from ._api import solve_points
+    from ._report import PAPER_TABLE  # Section 5.2 (Vbar = 0.9 for Gv = 0.9: the printed 1.0 is a misprint)
 
     modes = _modes(args.modes)
     say = (lambda *a, **k: None) if args.json else print
