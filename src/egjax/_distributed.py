@@ -69,10 +69,6 @@ def require(module: str) -> None:
 
 
 # --------------------------------------------------------------------------------------- tasks
-def _points(cfg) -> list[dict]:
-    return cfg.points()
-
-
 def plan_tasks(cfg) -> list[dict]:
     """The tasks of a sweep, in order: each a dict with `lead` (index over all swept coordinates
     but the last), `block` (slice of the last), `index` (flat point indices, C order)."""
@@ -105,7 +101,7 @@ def run_task(config_json: str, k: int, zarr_path: str | None = None) -> dict:
     t0 = time.perf_counter()
     cfg = load_sweep_config(json.loads(config_json))
     task = plan_tasks(cfg)[k]
-    points = _points(cfg)
+    points = cfg.points()
     pts = [points[i] for i in task["index"]]
     solver = dict(cfg.solver, chunk=len(pts))  # one compiled call per structure within the task
     per_mode, per_point = solve_points(pts, sorted(cfg.grid["m"]), solver, progress=False)
