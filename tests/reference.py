@@ -3,7 +3,8 @@
 It shares no function with `src/egjax` (`test_reference.py` checks that this module imports
 nothing from egjax) and takes another route wherever one exists:
 
-- **moduli**: the closed forms of Eq. 57 (Gent W' and W'' typed here), not autodiff;
+- **moduli**: the closed forms of Eq. 57 (Gent W' and W'' typed here), not autodiff; for a
+  Mooney-Rivlin material (`c2 > 0`) the principal-axis closed forms derived in `moduli`;
 - **base state**: the radial equilibrium d tau_rr/dr = 2 (tau_tt - tau_rr)/r integrated in r by
   `scipy.integrate.solve_ivp` from tau_rr(r_i) = -P, and lambda_i found by `scipy.optimize.brentq`
   on tau_rr(r_o) = 0 (egjax: a quadrature in ln R and Newton); the field constant c from Eq. 29
@@ -34,7 +35,8 @@ class Model:
     P: float = 0.0
     V: float = 0.0  # Vbar
     Gv: float = 0.5
-    Jm: float | None = 20.0  # None: neo-Hookean
+    Jm: float | None = 20.0  # None: neo-Hookean (or Mooney-Rivlin with c2 > 0)
+    c2: float = 0.0  # Mooney-Rivlin W = ((1 - c2)(I1 - 3) + c2 (I2 - 3))/2 (needs Jm = None)
     alpha: float = 0.0
     beta: float = 0.1
     convention: str = "consistent"
@@ -47,6 +49,10 @@ class Model:
             return 0.5, 0.0
         x = 1.0 - (I1 - 3.0) / self.Jm
         return 0.5 / x, 0.5 / (self.Jm * x * x)
+
+    def __post_init__(self):
+        if self.c2 and self.Jm is not None:
+            raise ValueError("Mooney-Rivlin (c2 > 0) needs Jm = None")
 
     def gamma_of(self, eta):
         return (eta - 1.0) / self.Gv + 1.0
@@ -78,10 +84,14 @@ class Model:
         return V / si.quad(e_r, li, ro, epsabs=0.0, epsrel=1e-13, limit=200)[0]
 
     def hoop(self, r, li, g, e, c):
-        """tau_tt - tau_rr = 2 W1 (a^2 - a^-4) - beta D_r^2 (total Cauchy stress 2 W1 b + beta D D - q I)."""
+        """tau_tt - tau_rr = 2 W1 (a^2 - a^-4) - beta D_r^2 (total Cauchy stress 2 W1 b + beta D D - q I);
+        Mooney-Rivlin: l_2 W_2 - l_1 W_1 = ((1 - c2) + c2 a^2)(a^2 - a^-4) (see `moduli`)."""
         a = self.kin(r, li, g, e)[2]
         W1, _ = self.W(a**-4 + 2 * a * a)
-        return 2 * W1 * (a * a - a**-4) - self.beta * (c / r**2) ** 2
+        el = self.beta * (c / r**2) ** 2 if self.electric else 0.0
+        if self.c2:
+            return ((1 - self.c2) + self.c2 * a * a) * (a * a - a**-4) - el
+        return 2 * W1 * (a * a - a**-4) - el
 
     def stress_ode(self, li, g, e, c, dense=False, P=None):
         ro = self.r_outer(li, g, e)
@@ -155,6 +165,22 @@ class Model:
             G122=be * D1, G221=0.0, G111=2 * be * D1,
             K11=self.alpha * a**4 + be, K22=self.alpha * a**-2 + be,
         )
+        if self.c2:
+            # Mooney-Rivlin on principal axes, W(l) = ((1 - c2)(sum l^2 - 3) + c2 (sum_{i<j} l_i^2 l_j^2 - 3))/2,
+            # b_i = l_i^2: l_i W_i = (1 - c2) b_i + c2 b_i (b_j + b_k), l_i l_j W_ij = 2 c2 b_i b_j
+            # (i != j), l_i^2 W_ii = l_i W_i, and A0_ijij = (l_i W_i - l_j W_j) b_i / (b_i - b_j)
+            # = ((1 - c2) + c2 b_k) b_i, A0_ijji = A0_ijij - l_i W_i = -c2 b_i b_j (no limit needed);
+            # the electric terms of Eq. 57 (be D1^2 in A1111 and A1212) are added unchanged.
+            c2, el = self.c2, be * D1 * D1
+            A.update(
+                A1111=(1 - c2) * b[0] + c2 * b[0] * (b[1] + b[2]) + el,
+                A1122=2 * c2 * b[0] * b[1],
+                A2222=(1 - c2) * b[1] + c2 * b[1] * (b[0] + b[2]),
+                A2233=2 * c2 * b[1] * b[2],
+                A1212=((1 - c2) + c2 * b[2]) * b[0] + el,
+                A2121=((1 - c2) + c2 * b[2]) * b[1],
+                A1221=-c2 * b[0] * b[1],
+            )
         return A
 
     def stroh(self, r, li, g, e, c, tau, m):

@@ -19,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.integrate as si
+import scipy.optimize as so
 from jaxtyping import Array, Float
 
 import egjax
@@ -177,6 +178,62 @@ def test_mooney_rivlin_critical_growth_by_two_methods():
     b = egjax.critical_ratios(sc, [8], method=egjax.DeterminantShooting(rtol=1e-10)).critical
     assert egjax.status_name(a.result[0, 0]) == "ok" and egjax.status_name(b.result[0, 0]) == "ok"
     assert abs(float(a.ratio[0, 0]) - float(b.ratio[0, 0])) <= 1e-8 * float(a.ratio[0, 0])
+
+
+def test_mooney_rivlin_large_m_trend_towards_the_surface_instability():
+    """As m grows the wrinkles shrink to a surface mode of the compressed (inner) face, and the
+    critical ratio tends to the ratio at which that face meets Biot's surface instability.
+
+    Derivation. Locally the face is a half-space x2 < 0 (x2 = the radial direction, normal to the
+    face) under the principal elastic stretches (l1 along the face, l2 normal, l3 = l1), perturbed
+    in plane strain (the equibiaxial state is isotropic in the face, so the wave direction does
+    not matter). With alpha = A0_1212 (= the paper's A0_2121), gamma = A0_2121 (the paper's A0_1212),
+    2 beta = A0_1111 + A0_2222 - 2 A0_1122 - 2 A0_1221, the stream function psi (u1 = psi_2,
+    u2 = -psi_1) obeys alpha psi_1111 + 2 beta psi_1122 + gamma psi_2222 = 0; with
+    psi = exp(i k x1 + k s x2): gamma s^4 - 2 beta s^2 + alpha = 0, roots s1, s2 with Re s > 0.
+    Zero incremental traction on the face (tau_22 = 0 there, so A0_2112 + q = gamma) gives
+    psi_22 - psi_11 = 0 and (2 beta + gamma) psi_112 + gamma psi_222 = 0 at x2 = 0; the
+    determinant of the two conditions, divided by s1 - s2 and with s1 s2 = sqrt(alpha/gamma),
+    s1^2 + s2^2 = 2 beta/gamma, is
+
+        2 alpha beta + 2 alpha gamma + sqrt(alpha gamma) (alpha - gamma) = 0.
+
+    For Mooney-Rivlin at A = diag(a^-2, a, a) (b_i = l_i^2, closed forms of `reference.Model.moduli`)
+    alpha = k b_1', gamma = k b_2', 2 beta = k (b_1' + b_2') with the common factor
+    k = (1 - c2) + c2 a^2 (primes: the half-space labels), so c2 drops out: with x = a^3
+    (the along/normal stretch ratio) the condition is x^3 + x^2 + 3 x - 1 = 0, x = 0.29559 and
+    a_cr = x^(1/3) = 0.66614, Biot's neo-Hookean value (l = sqrt(x) = 0.5437 in plane strain).
+    The material still matters through the base state: the growth eta at which the inner face
+    reaches a_cr (here 1.4235 for c2 = 0.6 against 1.6223 for c2 = 0.2). Curvature and thickness
+    corrections are O(1/m), so the gap halves as m doubles."""
+    x = float(np.real([r for r in np.roots([1.0, 1.0, 3.0, -1.0]) if abs(r.imag) < 1e-12][0]))
+    a_cr = x ** (1 / 3)
+    c2 = 0.6
+    b1, b2 = a_cr**-4, a_cr**2  # radial, hoop
+    k = (1 - c2) + c2 * b2
+    A = dict(A1111=(1 - c2) * b1 + 2 * c2 * b1 * b2, A2222=(1 - c2) * b2 + c2 * b2 * (b1 + b2),
+             A1122=2 * c2 * b1 * b2, A1221=-c2 * b1 * b2, A1212=k * b1, A2121=k * b2)
+    alp, gam = A["A2121"], A["A1212"]
+    beta2 = A["A1111"] + A["A2222"] - 2 * A["A1122"] - 2 * A["A1221"]
+    assert abs(alp * beta2 + 2 * alp * gam + np.sqrt(alp * gam) * (alp - gam)) < 1e-12 * alp * gam
+    sc = egjax.Scene(Ro=2.0, P=0.0, V=0.0, Gv=0.2, material=egjax.MooneyRivlin(c2))
+    path_gamma = lambda eta: (eta - 1.0) / 0.2 + 1.0  # noqa: E731
+
+    def a_inner(eta):
+        return float(egjax.base_state(sc, path_gamma(eta), eta).lam_i) / eta
+
+    eta_s = so.brentq(lambda e: a_inner(e) - a_cr, 1.01, 3.0, xtol=1e-13)
+    ratio_s = eta_s / path_gamma(eta_s)
+    ms = [64, 128, 256, 512]
+    crit = egjax.critical_ratios(sc, ms).critical
+    assert all(egjax.status_name(r) == "ok" for r in crit.result[0])
+    r = np.asarray(crit.ratio[0])
+    gap = r - ratio_s
+    assert np.all(gap > 0) and np.all(np.diff(r) < 0), (r, ratio_s)
+    halving = gap[:-1] / gap[1:]
+    assert np.all((halving > 1.6) & (halving < 2.1)) and np.all(np.diff(halving) > 0), halving
+    assert abs(2 * r[-1] - r[-2] - ratio_s) < 2.5e-4, (2 * r[-1] - r[-2], ratio_s)
+    assert abs(a_inner(float(crit.eta[0, -1])) / a_cr - 1) < 5e-3
 
 
 def test_only_the_constitutive_layer_differentiates_the_energy():

@@ -33,6 +33,8 @@ def test_reference_shares_nothing_with_egjax():
 def scene_of(md: Model, **kw):
     p = dict(Ro=md.Ro, P=md.P, V=md.V, Gv=md.Gv, Jm=md.Jm, alpha=md.alpha, beta=md.beta, convention=md.convention,
              electric=md.electric)
+    if md.c2:
+        p.update(Jm=None, material=egjax.MooneyRivlin(md.c2))
     p.update(kw)
     return egjax.make_scene(**p)
 
@@ -42,11 +44,12 @@ LOADED = [
     Model(Ro=1.6, P=0.04, V=0.15, Jm=None, alpha=0.2, beta=0.5, convention="consistent"),
     Model(Ro=1.6, P=0.04, V=0.15, Jm=8.0, alpha=0.3, beta=0.5, convention="paper"),
     Model(Ro=1.6, P=0.04, V=0.0, Jm=8.0, electric=False),
+    Model(Ro=1.6, P=0.04, V=0.15, Jm=None, c2=0.3, alpha=0.2, beta=0.5, convention="consistent"),
 ]
 G, E = 1.15, 1.05
 
 
-@pytest.mark.parametrize("md", LOADED, ids=lambda m: f"{m.convention}-{m.Jm}-{m.electric}")
+@pytest.mark.parametrize("md", LOADED, ids=lambda m: f"{m.convention}-{m.Jm}-{m.electric}-c2{m.c2}")
 def test_base_state_matches_shooting_of_the_radial_equilibrium(md):
     li_ref = md.follow(G, E, steps=12)
     st = egjax.base_state(scene_of(md), G, E)
@@ -57,7 +60,7 @@ def test_base_state_matches_shooting_of_the_radial_equilibrium(md):
         assert abs(float(st.c) - c_ref) <= 1e-10 * abs(c_ref)
 
 
-@pytest.mark.parametrize("md", LOADED, ids=lambda m: f"{m.convention}-{m.Jm}-{m.electric}")
+@pytest.mark.parametrize("md", LOADED, ids=lambda m: f"{m.convention}-{m.Jm}-{m.electric}-c2{m.c2}")
 def test_stroh_matrix_entry_by_entry_at_loaded_states(md):
     """Eq. A1-A2 as typed in the reference, with Eq. 57 in closed form, against egjax's Stroh
     matrix from autodiff moduli, at states with D != 0, tau_rr != 0, alpha != 0 (both conventions)
@@ -90,6 +93,9 @@ CRITICAL = {
     "consistent_alpha": (Model(Ro=2.0, P=0.0, V=0.02, Gv=0.2, Jm=20.0, alpha=0.3, beta=0.5), 6),
     "neo_hookean_P": (Model(Ro=2.0, P=0.05, V=0.0, Gv=0.2, Jm=None, electric=False), 5),
     "thick_Ro2": (Model(Ro=2.0, P=-0.001, V=0.0, Gv=0.2, Jm=20.0, electric=False), 8),
+    # Mooney-Rivlin (closed-form moduli in the reference, autodiff of W(I1, I2) in egjax)
+    "mooney_rivlin": (Model(Ro=2.0, P=0.0, V=0.0, Gv=0.2, Jm=None, c2=0.2, electric=False), 8),
+    "mooney_rivlin_field": (Model(Ro=1.6, P=0.02, V=0.1, Gv=0.3, Jm=None, c2=0.3, alpha=0.2, beta=0.5), 6),
 }
 
 

@@ -11,7 +11,14 @@ Every entry of Eq. A1 is a constant, a constant times kappa or a constant times 
 
     G(kappa) = C0 + kappa C1 + kappa^2 C2,
 
-with C0, C1, C2 independent of the mode. `stroh_coefficients` assembles (C0, C1, C2) once per
+with C0, C1, C2 independent of the mode.
+
+Eq. A1-A2 were printed for the paper's energy but hold for any objective isotropic energy at the
+spherically symmetric state (objectivity gives q = A0_1212 - A0_1221 - tau_rr and
+Gamma0_jik = Gamma0_ijk; rotational symmetry about e_r ties the theta-phi moduli to these twelve
+components): `tests/test_stroh_general.py` checks G against the general incremental equations
+(Eq. 42-51) with the full moduli tensors of Gent, Mooney-Rivlin, Gent-Gent and Ogden energies and
+K4/K5, K6 and saturating dielectrics (docs/energies.md). `stroh_coefficients` assembles (C0, C1, C2) once per
 radius (a few dozen scalar expressions placed into three small matrices),
 and `stroh_at` evaluates G for any array of kappa (all modes share the moduli).
 """
