@@ -24,13 +24,46 @@ def run(args):
      (["cgr", "--modes", "1-4"], "--modes"), (["cgr", "--V", "0.1,x"], "--V"), (["base", "--bogus", "1"], "bogus"),
      (["sensitivity", "--map", "--beta-grid", "0.1:0.2"], "--beta-grid"),
      (["sensitivity", "--map", "--Jm-grid", "5,-1"], "--Jm"),
-     (["sensitivity", "--map", "--Jm", "inf"], "--Jm-grid")],
+     (["sensitivity", "--map", "--Jm", "inf"], "--Jm-grid"),
+     (["cgr", "--gamma6", "0.1"], "--gamma6"), (["cgr", "--dielectric", "k6"], "--gamma6"),
+     (["cgr", "--dielectric", "saturating", "--d-sat", "0"], "--d-sat"),
+     (["cgr", "--dielectric", "saturating", "--d-sat", "1", "--alpha", "0.2"], "--alpha"),
+     (["cgr", "--dielectric", "k6", "--gamma6", "0.1", "--convention", "paper"], "paper"),
+     (["sensitivity", "--map", "--material", "mooney-rivlin", "--c2", "0.2"], "--map"),
+     (["sensitivity", "--material", "ogden"], "--ogden")],
 )
-def test_bad_input_exits_2_with_one_line(args, name):
-    rc, out, err = run(args)
+def test_bad_input_exits_2_with_one_line(args, name, capsys):
+    """In process (the exit code and stderr of `python -m egjax.cli` are main's, tested below)."""
+    try:
+        rc = cli.main(args)
+    except SystemExit as e:  # argparse's own errors
+        rc = e.code
+    err = capsys.readouterr().err
     assert rc == 2
     lines = [x for x in err.strip().splitlines() if x]
     assert len(lines) == 1 and name in lines[0] and "Traceback" not in err
+
+
+def test_dielectric_flags_reach_the_scene(capsys):
+    """--dielectric k6 --gamma6 0 is the paper's coupling (same ratio to 1e-12); --gamma6 > 0 and the
+    saturating dielectric change it; the numbers equal the API's."""
+    common = ["cgr", "--modes", "8", "--Ro", "2", "--P", "0", "--V", "0.1", "--Gv", "0.2", "--beta", "0.4", "--json", "-q"]
+
+    def ratio(*extra):
+        assert cli.main([*common, *extra]) in (0, 1)
+        return json.loads(capsys.readouterr().out)["results"][0]["modes"][0]["ratio"]
+
+    paper, k0 = ratio(), ratio("--dielectric", "k6", "--gamma6", "0")
+    k6, sat = ratio("--dielectric", "k6", "--gamma6", "0.3"), ratio("--dielectric", "saturating", "--d-sat", "0.5")
+    assert abs(k0 - paper) <= 1e-12 * paper and abs(k6 - paper) > 1e-6 and abs(sat - paper) > 1e-6
+    sc = egjax.Scene(Ro=2.0, P=0.0, V=0.1, Gv=0.2, material=egjax.Gent(20.0),
+                     electric=egjax.SaturatingDielectric(0.4, 0.5))
+    assert abs(float(egjax.critical_ratios(sc, [8]).critical.ratio[0, 0]) - sat) <= 1e-12 * sat
+
+
+def test_bad_input_in_a_subprocess():
+    rc, out, err = run(["base", "--Ro", "1"])
+    assert rc == 2 and out == "" and err.strip().count("\n") == 0 and "--Ro" in err
 
 
 def test_base_json(capsys):

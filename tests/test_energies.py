@@ -286,6 +286,55 @@ def test_a_mooney_rivlin_sweep_and_a_users_energy_by_name_equal_direct_calls(tmp
         egjax.load_sweep_config(dict(base, material=dict(energy="nowhere:f"), output=dict(path=str(tmp_path / "d.nc"))))
 
 
+def test_a_dielectric_table_builds_the_scenes_it_names(tmp_path):
+    """`[dielectric]`: each point's scene carries the named dielectric with the point's alpha/beta
+    and the table's parameter (V = 0 points no field), and the table is refused where it cannot
+    apply. (The solve of such scenes is the API's; `test_a_dielectric_sweep_equals_direct_calls`,
+    slow, compares the stored numbers.)"""
+    from egjax._sweep import _scene_of, _structure, _template
+
+    out = dict(path=str(tmp_path / "b.nc"))
+    base = dict(scene=dict(Gv=0.2, Ro=2.0, P=0.0, beta=0.4), grid=dict(V=[0.0, 0.1], alpha=[0.0, 0.3], m=[8]),
+                output=out)
+    cfg = egjax.load_sweep_config(dict(base, dielectric=dict(name="k6", gamma6=0.25)))
+    for p in cfg.points():
+        sc = _scene_of(_template(_structure(p)), p)
+        if p["V"] == 0.0:
+            assert sc.electric is None
+        else:
+            assert isinstance(sc.electric, egjax.ElectricK6)
+            assert (float(sc.electric.alpha), float(sc.electric.beta), float(sc.electric.gamma6)) == (p["alpha"], 0.4, 0.25)
+    assert cfg.digest() != egjax.load_sweep_config(dict(base, dielectric=dict(name="k6", gamma6=0.3))).digest()
+    no_alpha = dict(base, grid=dict(V=[0.1], m=[8]))
+    with pytest.raises(egjax.ConfigError, match="saturating has no K4 term"):
+        egjax.load_sweep_config(dict(base, dielectric=dict(name="saturating", d_sat=0.5)))
+    with pytest.raises(egjax.ConfigError, match="paper convention is defined"):
+        egjax.load_sweep_config(dict(no_alpha, scene=dict(base["scene"], convention="paper"),
+                                     dielectric=dict(name="k6", gamma6=0.1)))
+    with pytest.raises(egjax.ConfigError, match="dielectric.gamma6 is required"):
+        egjax.load_sweep_config(dict(no_alpha, dielectric=dict(name="k6")))
+    with pytest.raises(egjax.ConfigError, match="dielectric.d_sat must be a number > 0"):
+        egjax.load_sweep_config(dict(no_alpha, dielectric=dict(name="saturating", d_sat=0)))
+    with pytest.raises(egjax.ConfigError, match="dielectric.name must be one of"):
+        egjax.load_sweep_config(dict(no_alpha, dielectric=dict(name="k5")))
+
+
+@pytest.mark.slow
+def test_a_dielectric_sweep_equals_direct_calls(tmp_path):
+    """`[dielectric] name = "saturating"`: stored ratios equal the API's on the same scenes (1e-12)."""
+    grid = dict(V=[0.0, 0.1], m=[8])
+    base = dict(scene=dict(Gv=0.2, Ro=2.0, P=0.0, beta=0.4), grid=grid, solver=dict(rtol=1e-8, chunk=2))
+    a = egjax.sweep(dict(base, dielectric=dict(name="saturating", d_sat=0.5), output=dict(path=str(tmp_path / "a.nc"))),
+                    progress=False)
+    from egjax import GrowthSearch, OuterRiccati
+
+    for V in grid["V"]:
+        sc = egjax.Scene(Ro=2.0, P=0.0, V=V, Gv=0.2, material=egjax.Gent(20.0),
+                         electric=egjax.SaturatingDielectric(0.4, 0.5) if V else None)
+        direct = egjax.critical_ratios(sc, [8], method=OuterRiccati(rtol=1e-8), search=GrowthSearch(rtol=1e-10))
+        np.testing.assert_allclose(a.ratio.sel(V=V).values, np.asarray(direct.critical.ratio[0]), rtol=1e-12)
+
+
 @pytest.mark.slow  # the default suite checks the same derivative in notebooks/your_own_energy (Yeoh's c2)
 def test_the_gradient_in_a_material_parameter_is_the_finite_difference():
     """d(critical ratio)/d c2 of a Mooney-Rivlin shell by forward-mode autodiff through the

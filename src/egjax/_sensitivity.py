@@ -18,6 +18,8 @@ jumps where m_cr changes (`Extreme.gap` small).
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -80,14 +82,32 @@ def _root_jacobian(scene: Scene, m, eta, lam, method):
     return jax.jacfwd(g, argnums=(0, 1))(e0, jax.lax.stop_gradient(scene))
 
 
+def _leaves(module, prefix: str = "") -> dict:
+    """The float parameters of an energy object by field name (array fields as name1, name2, ...;
+    a user function's params by their keys), for derivative reports."""
+    out = {}
+    for f in dataclasses.fields(module):
+        v = getattr(module, f.name)
+        items = v.items() if isinstance(v, dict) else [(f.name, v)]
+        for name, x in items:
+            if not eqx.is_inexact_array(x):
+                continue
+            if x.ndim == 0:
+                out[prefix + name] = x
+            else:
+                out.update({f"{prefix}{name}{i + 1}": x[i] for i in range(x.shape[0])})
+    return out
+
+
 def _named(grad_scene: Scene) -> dict:
-    """Scene-shaped derivatives as a dict over the CLI's parameter names."""
+    """Scene-shaped derivatives as a dict over parameter names: Ro, P, V, Gv, the material's
+    parameters (Jm, c2, ...; Ogden's as ogden_mu1, ogden_alpha1, ... so that they do not clash with
+    the electric alpha) and the dielectric's (alpha, beta, gamma6, d_sat)."""
     out = dict(Ro=grad_scene.Ro, P=grad_scene.P, V=grad_scene.V, Gv=grad_scene.Gv)
-    if isinstance(grad_scene.material, Gent):
-        out["Jm"] = grad_scene.material.Jm
+    mat = grad_scene.material
+    out.update(_leaves(mat, "ogden_" if type(mat).__name__ == "Ogden" else ""))
     if grad_scene.electric is not None:
-        out["alpha"] = grad_scene.electric.alpha
-        out["beta"] = grad_scene.electric.beta
+        out.update(_leaves(grad_scene.electric))
     return out
 
 
@@ -148,22 +168,29 @@ def _sensitivity_job(scene: Scene, m, method, search) -> dict:
 
 
 def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5, convention="consistent",
-                method=OuterRiccati(), search: GrowthSearch | None = None, progress=None, **settings):
-    """Critical ratio of mode m and its derivatives with respect to beta, J_m, alpha, V, P, Ro.
+                material=None, electric=None, method=OuterRiccati(), search: GrowthSearch | None = None,
+                progress=None, **settings):
+    """Critical ratio of mode m and its derivatives with respect to every parameter of the scene.
 
-    One compiled program (cached like every egjax program, `_programs.py`).
+    One compiled program (cached like every egjax program, `_programs.py`). `material` (an
+    `AbstractMaterial`, replacing `Jm`) and `electric` (an `AbstractDielectric`, replacing `alpha`,
+    `beta`; False for no field) select another energy, as in `make_scene`.
 
-    **Returns:** dict with `ratio`, `status` (int code) and `grad` (a dict over `PARAMETERS`; the
-    `Jm` entry is absent for a neo-Hookean material, `Jm=None`). Derivatives are at fixed values
-    of the other parameters, in the given convention; NaN where the status is not ok.
+    **Returns:** dict with `ratio`, `status` (int code) and `grad` (a dict over parameter names:
+    `PARAMETERS` for the Gent model with the paper's coupling, the `Jm` entry absent for a
+    neo-Hookean material, `Jm=None`; `c2`, `ogden_mu1`, `gamma6`, `d_sat`, ... for other energies).
+    Derivatives are at fixed values of the other parameters, in the given convention; NaN where the
+    status is not ok.
     """
     search = GrowthSearch() if search is None else search
     if settings:
         search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
     scene = canonical_scene(make_scene(Jm=Jm, alpha=alpha, beta=beta, V=V, P=P, Ro=Ro, Gv=Gv, convention=convention,
-                                       electric=True))
+                                       material=material, electric=True if electric is None else electric))
     out = run("sensitivity", _sensitivity_job, scene, jnp.asarray(float(m)), method, search, progress=progress)
-    grad = {k: out[f"d_{k}"] for k in PARAMETERS if f"d_{k}" in out}
+    order = [k for k in PARAMETERS if f"d_{k}" in out] + sorted(k[2:] for k in out if k.startswith("d_")
+                                                                and k[2:] not in PARAMETERS and k != "d_Gv")
+    grad = {k: out[f"d_{k}"] for k in order}
     return {"ratio": out["ratio"], "status": out["status"], "grad": grad}
 
 

@@ -97,6 +97,7 @@ class SweepConfig:
     solver: dict[str, Any]
     executor: dict[str, Any] = dataclasses.field(default_factory=dict)  # how, not what: not in the hash
     material: dict[str, Any] = dataclasses.field(default_factory=dict)  # [material]; {} = Gent / neo-Hookean by Jm
+    dielectric: dict[str, Any] = dataclasses.field(default_factory=dict)  # [dielectric]; {} = the paper's coupling
 
     @property
     def dims(self) -> list[str]:
@@ -110,11 +111,13 @@ class SweepConfig:
         d = dict(scene=self.scene, grid=self.grid, output=dict(path=self.path), solver=self.solver)
         if self.material:
             d["material"] = self.material
+        if self.dielectric:
+            d["dielectric"] = self.dielectric
         return json.dumps(d, sort_keys=True, default=_json_default)
 
     def points(self) -> list[dict]:
         """Every point of the grid (C order over the swept names), each a dict of scene values
-        (and the material spec of `[material]`)."""
+        (and the specs of `[material]` and `[dielectric]`)."""
         pdims = self.point_dims
         out = []
         for combo in itertools.product(*(self.grid[d] for d in pdims)):
@@ -122,6 +125,8 @@ class SweepConfig:
             p.update(zip(pdims, combo))
             if self.material:
                 p["material"] = material_spec(self.material)
+            if self.dielectric:
+                p["dielectric"] = material_spec(self.dielectric)
             out.append(p)
         return out
 
@@ -201,10 +206,10 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
             raise ConfigError(f"{source}: not valid TOML ({e})") from None
         base_dir = os.path.dirname(os.path.abspath(source))
     for k in raw:
-        if k not in ("scene", "grid", "output", "solver", "executor", "material"):
+        if k not in ("scene", "grid", "output", "solver", "executor", "material", "dielectric"):
             raise ConfigError(f"unknown section [{k}]; allowed: [scene], [grid], [output], [solver], [executor], "
-                              "[material]")
-    for k in ("scene", "grid", "output", "solver", "executor", "material"):
+                              "[material], [dielectric]")
+    for k in ("scene", "grid", "output", "solver", "executor", "material", "dielectric"):
         if k in raw and not isinstance(raw[k], Mapping):
             raise ConfigError(f"[{k}] must be a table")
     scene = dict(DEFAULT_SCENE)
@@ -249,8 +254,51 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
             raise ConfigError(f"grid.Jm does not apply to [material] {material.get('name') or material.get('energy')!r}")
         if takes_Jm and math.isinf(scene.get("Jm", 20.0)) and "Jm" not in grid:
             raise ConfigError("scene.Jm must be finite for [material] gent / gent-gent")
+    dielectric = _dielectric_table(raw.get("dielectric", {}), scene, grid)
     return SweepConfig(scene=scene, grid=grid, path=path, solver=_solver(raw.get("solver", {})),
-                       executor=_executor(raw.get("executor", {})), material=material)
+                       executor=_executor(raw.get("executor", {})), material=material, dielectric=dielectric)
+
+
+DIELECTRIC_PARAMS = {"paper": (), "k6": ("gamma6",), "saturating": ("d_sat",)}  # alpha, beta: [scene] / [grid]
+
+
+def _dielectric_table(d: Mapping, scene: Mapping, grid: Mapping) -> dict:
+    """`[dielectric]`: `name` (one of `egjax.DIELECTRICS`) and its fixed parameter (`gamma6` for
+    k6, `d_sat` for saturating); alpha and beta come from [scene] or [grid] as for the paper's
+    coupling. Other dielectrics need the consistent convention; saturating has no alpha."""
+    if not d:
+        return {}
+    d = dict(d)
+    name = d.pop("name", None)
+    if name not in DIELECTRIC_PARAMS:
+        raise ConfigError(f"dielectric.name must be one of {sorted(DIELECTRIC_PARAMS)}; got {name!r}")
+    out: dict[str, Any] = dict(name=name)
+    for k in DIELECTRIC_PARAMS[name]:
+        if k not in d:
+            raise ConfigError(f"dielectric.{k} is required for {name!r}")
+    for k, v in d.items():
+        if k not in DIELECTRIC_PARAMS[name]:
+            raise ConfigError(f"unknown key dielectric.{k} for {name!r}; allowed: {list(DIELECTRIC_PARAMS[name])}")
+        ok = (lambda x: x >= 0) if k == "gamma6" else (lambda x: x > 0)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not ok(v):
+            raise ConfigError(f"dielectric.{k} must be a number {'>= 0' if k == 'gamma6' else '> 0'}; got {v!r}")
+        out[k] = float(v)
+    if name != "paper":
+        convs = grid.get("convention", [scene.get("convention", "consistent")])
+        if "paper" in convs:
+            raise ConfigError(f"[dielectric] {name}: the paper convention is defined for the paper's coupling only")
+    if name == "saturating" and ("alpha" in grid or scene.get("alpha", 0.0) != 0.0):
+        raise ConfigError("[dielectric] saturating has no K4 term: scene.alpha must be 0 and alpha not swept")
+    return out
+
+
+def _dielectric_of(spec: tuple | None, alpha: float = 0.0, beta: float = 0.1):
+    """The dielectric of a point's `[dielectric]` spec (None: the paper's coupling)."""
+    from ._energies import Electric, ElectricK6, SaturatingDielectric
+
+    d = dict(spec or (("name", "paper"),))
+    return {"paper": lambda: Electric(alpha, beta), "k6": lambda: ElectricK6(alpha, beta, d.get("gamma6")),
+            "saturating": lambda: SaturatingDielectric(beta, d.get("d_sat"))}[d["name"]]()
 
 
 MATERIAL_PARAMS = {"neo-hookean": (), "gent": (), "mooney-rivlin": ("c2",), "gent-gent": ("c2",),
@@ -363,21 +411,23 @@ EXTREME = ("extreme_ratio", "m_cr", "extreme_status", "gap")
 
 def _structure(p: Mapping) -> tuple:
     """What the scene of point p needs at compile time: convention, material kind, coupling."""
-    return (p["convention"], math.isinf(p["Jm"]), p["V"] != 0.0, p.get("material"))
+    return (p["convention"], math.isinf(p["Jm"]), p["V"] != 0.0, p.get("material"), p.get("dielectric"))
 
 
 def _template(key: tuple):
-    conv, nh, electric, spec = key
+    conv, nh, electric, spec, dspec = key
     return make_scene(Ro=1.5, P=0.0, V=1.0 if electric else 0.0, Gv=0.5,
                       material=_material_of(spec, math.inf if nh else 20.0),
-                      alpha=0.0, beta=0.1, convention=conv, electric=electric)
+                      convention=conv, electric=_dielectric_of(dspec) if electric else False)
 
 
 def _with(template, x):
     """The template scene with the numbers of one point (x ordered as VARYING)."""
     sc = eqx.tree_at(lambda s: (s.Gv, s.P, s.V, s.Ro), template, (x[0], x[1], x[2], x[6]))
     if template.electric is not None:
-        sc = eqx.tree_at(lambda s: (s.electric.beta, s.electric.alpha), sc, (x[3], x[4]))
+        sc = eqx.tree_at(lambda s: s.electric.beta, sc, x[3])
+        if hasattr(sc.electric, "alpha"):
+            sc = eqx.tree_at(lambda s: s.electric.alpha, sc, x[4])
     if hasattr(sc.material, "Jm"):
         sc = eqx.tree_at(lambda s: s.material.Jm, sc, x[5])
     return sc

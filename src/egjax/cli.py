@@ -29,6 +29,8 @@ _NUM = {
     "rtol": ("a number in (0, 1e-3]", lambda x: 0 < x <= 1e-3),
     "eta-max": ("a number > 1, or inf (to the asymptote of eta/gamma)", lambda x: x > 1),
     "c2": ("a number in [0, 1) (the I2 share of the shear modulus)", lambda x: 0 <= x < 1),
+    "gamma6": ("a number >= 0", lambda x: x >= 0),
+    "d-sat": ("a number > 0 (the saturation displacement)", lambda x: x > 0),
     "dpi": ("an integer from 20 to 600", lambda x: 20 <= x <= 600 and float(x).is_integer()),
 }
 
@@ -101,6 +103,11 @@ def _scene_flags(p, *, growth: bool):
     p.add_argument("--c2", default=None, help="I2 share of the shear modulus, 0 <= c2 < 1 (mooney-rivlin, gent-gent)")
     p.add_argument("--ogden", default=None, metavar="MU1:ALPHA1,...",
                    help="Ogden terms mu_p:alpha_p with sum mu_p alpha_p = 2 (--material ogden)")
+    p.add_argument("--dielectric", default=None, choices=sorted(DIELECTRIC_FLAGS),
+                   help="electric energy (default paper: (alpha K4 + beta K5)/2); k6 adds gamma6 K6/2 (--gamma6), "
+                        "saturating is (beta/2) K5 (1 + K5/(2 d_sat^2)) (--d-sat, alpha = 0); consistent convention only")
+    p.add_argument("--gamma6", default=None, help="K6 coupling gamma6 >= 0 (--dielectric k6)")
+    p.add_argument("--d-sat", dest="d_sat", default=None, help="saturation displacement d_sat > 0 (--dielectric saturating)")
     p.add_argument("--convention", default="consistent", choices=sorted(CONVENTION_NAMES),
                    help="consistent model (default) or the paper as published (docs/conventions.md)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -110,6 +117,8 @@ def _scene_flags(p, *, growth: bool):
 # --material names and the flags each takes (the names are those of `egjax.MATERIALS`)
 MATERIAL_FLAGS = {"neo-hookean": (), "gent": ("Jm",), "mooney-rivlin": ("c2",), "gent-gent": ("Jm", "c2"),
                   "ogden": ("ogden",)}
+# --dielectric names (those of `egjax.DIELECTRICS`) and the extra flag each takes
+DIELECTRIC_FLAGS = {"paper": (), "k6": ("gamma6",), "saturating": ("d_sat",)}
 CONVENTION_NAMES = ("consistent", "paper")  # `egjax.CONVENTIONS` (checked equal by tests/test_energies.py)
 
 
@@ -156,6 +165,38 @@ def _material(args):
         raise InputError(f"--ogden: {e}") from None
 
 
+def _dielectric(args, V):
+    """The dielectric of --dielectric/--gamma6/--d-sat (None: the paper's coupling from --alpha,
+    --beta, or no field at V = 0); refuses flags the dielectric does not take."""
+    from . import ElectricK6, SaturatingDielectric
+
+    name = getattr(args, "dielectric", None) or "paper"
+    given = {"gamma6": getattr(args, "gamma6", None), "d_sat": getattr(args, "d_sat", None)}
+    for flag, v in given.items():
+        if v is not None and flag not in DIELECTRIC_FLAGS[name]:
+            raise InputError(f"--{flag.replace('_', '-')} does not apply to --dielectric {name} (it takes "
+                             f"{', '.join('--' + t.replace('_', '-') for t in DIELECTRIC_FLAGS[name]) or 'no parameters'})")
+    if name == "paper":
+        return None
+    for flag in DIELECTRIC_FLAGS[name]:
+        if given[flag] is None:
+            raise InputError(f"--dielectric {name} needs --{flag.replace('_', '-')}")
+    if args.convention == "paper":
+        raise InputError(f"--dielectric {name}: the paper convention is defined for the paper's coupling only; "
+                         "use --convention consistent")
+    if float(V) == 0.0:
+        return False  # no field: the scene carries no electric unknowns
+    alpha, beta = _num("alpha", args.alpha), _num("beta", args.beta)
+    try:
+        if name == "k6":
+            return ElectricK6(alpha, beta, _num("gamma6", given["gamma6"]))
+        if alpha != 0.0:
+            raise InputError("--alpha does not apply to --dielectric saturating (its energy has no K4 term)")
+        return SaturatingDielectric(beta, _num("d-sat", given["d_sat"]))
+    except ValueError as e:
+        raise InputError(f"--dielectric {name}: {e}") from None
+
+
 def _material_name(material) -> str:
     from . import Gent, GentGent, MooneyRivlin, NeoHookean, Ogden
 
@@ -178,7 +219,7 @@ def _make(args, V, Gv=0.5):
     return make_scene(
         Ro=_num("Ro", args.Ro), P=_num("P", args.P), V=V, Gv=Gv, material=_material(args),
         alpha=_num("alpha", args.alpha), beta=_num("beta", args.beta),
-        convention=args.convention,
+        convention=args.convention, electric=_dielectric(args, V),
     )
 
 
@@ -493,14 +534,18 @@ def cmd_sensitivity_map(args, Gv, V, kw) -> int:
 def cmd_sensitivity(args) -> int:
     Gv = _num("Gv", args.Gv)
     V = _num("V", args.V)
-    if args.material not in (None, "gent", "neo-hookean") or args.c2 is not None or args.ogden is not None:
-        raise InputError("--material: egjax sensitivity differentiates the Gent/neo-Hookean parameters (beta, J_m, "
-                         "...); for another energy use egjax.critical_ratio(scene, m) with jax.grad")
+    material, dielectric = _material(args), _dielectric(args, V)
+    plain = type(material).__name__ in ("Gent", "NeoHookean") and dielectric is None
+    if args.map and not plain:
+        raise InputError("--map: the (beta, J_m) map is for the Gent/neo-Hookean model with the paper's coupling; "
+                         "drop --material/--dielectric, or use egjax sensitivity without --map")
     Jm = 20.0 if args.Jm is None else _num("Jm", args.Jm)
     if args.material == "neo-hookean":
         Jm = math.inf
     kw = dict(Jm=None if math.isinf(Jm) else Jm, alpha=_num("alpha", args.alpha), beta=_num("beta", args.beta),
               V=V, P=_num("P", args.P), Ro=_num("Ro", args.Ro), Gv=Gv, convention=args.convention)
+    if not plain:
+        kw.update(material=material, electric=dielectric)
     if args.map:
         return cmd_sensitivity_map(args, Gv, V, kw)
     m = _modes(str(args.m))
