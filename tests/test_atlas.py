@@ -187,7 +187,9 @@ def pull_in_voltage(kw):
 PULL_IN = dict(Ro=2.0, P=0.0, Gv=0.2, beta=0.5, convention="consistent")
 ELECTRIC = {
     # paper convention, Section 5.2 settings, thin shell
-    "thin_Ro1.02_paper": (dict(Ro=1.02, P=-0.001, Gv=0.5, V=0.8, convention="paper"), 4, (OK, OK, OK, OK, OK), False),
+    # (slow: 80 s; every method ok; the thin mechanical case and the paper's Ro = 1.1 values stay
+    # in the default suite)
+    "thin_Ro1.02_paper": (dict(Ro=1.02, P=-0.001, Gv=0.5, V=0.8, convention="paper"), 4, (OK, OK, OK, OK, OK), True),
     # consistent model, Ro = 2, beta = 0.5, at 0.95 of the ungrown shell's pull-in voltage (the
     # reference's fold: 0.48419), a thick shell with the field
     "near_pull_in": (dict(PULL_IN, V="0.95 pull-in"), 8, (OK, BLOW, OK, LOSS, OK), False),

@@ -80,6 +80,7 @@ def test_two_workers_equal_the_in_process_engine_and_export_equals_its_store(ref
             assert e[v].attrs.keys() == reference[v].attrs.keys()
 
 
+@pytest.mark.slow  # 30 s; the dask path (two workers, export to netCDF) stays in the default suite
 def test_any_concurrent_futures_pool_and_a_netcdf_output(reference, tmp_path):
     """`executor=` a ProcessPoolExecutor (spawned), output netCDF: the client writes the parts."""
     import concurrent.futures as cf

@@ -252,6 +252,26 @@ def test_only_the_constitutive_layer_differentiates_the_energy():
     assert offenders == []
 
 
+def test_the_cli_imports_only_public_names():
+    """cli.py imports egjax's public names (`egjax.__all__`) and public modules (`egjax.programs`,
+    `egjax.report`, `egjax.plot`) only: no `._private` module, no `_name`."""
+    tree = ast.parse((SRC / "cli.py").read_text())
+    bad = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level >= 1:
+            if node.module and node.module.split(".")[0].startswith("_"):
+                bad.append(f"from .{node.module} import ...")
+            for a in node.names:
+                if node.module is None and a.name not in egjax.__all__ and a.name not in ("programs", "report", "plot"):
+                    bad.append(f"from . import {a.name}")
+                if a.name.startswith("_"):
+                    bad.append(f"import of {a.name}")
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "egjax" \
+                and node.attr.startswith("_"):
+            bad.append(f"egjax.{node.attr}")
+    assert bad == []
+
+
 def test_one_registry_of_names():
     from egjax import cli
 

@@ -18,6 +18,10 @@ _EXPORTS = {
     "branch": "_limits",
     "fold_value": "_limits",
     "first_events": "_events",
+    "EVENTS": "_events",
+    "METHOD_FAILURES": "_results",
+    "solve_point": "_api",
+    "solve_points": "_api",
     "CGRSolution": "_api",
     "critical_ratios": "_api",
     "BaseState": "_base_state",
@@ -111,7 +115,8 @@ def __dir__():
 
 if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._api import CGRSolution as CGRSolution, critical_ratios as critical_ratios  # noqa: F401
-    from ._events import first_events as first_events  # noqa: F401
+    from ._events import EVENTS as EVENTS, first_events as first_events  # noqa: F401
+    from ._api import solve_point as solve_point, solve_points as solve_points  # noqa: F401
     from ._limits import branch as branch, fold_value as fold_value, limit_points as limit_points  # noqa: F401
     from ._base_state import BaseState as BaseState, base_state as base_state, base_state_at as base_state_at, base_state_for_stretch as base_state_for_stretch, pressure_voltage as pressure_voltage, profile as profile, voltage_for_stretch as voltage_for_stretch  # noqa: F401
     from ._critical import Critical as Critical, Extreme as Extreme, GrowthSearch as GrowthSearch, critical_modes as critical_modes, extreme as extreme, path_eta as path_eta, path_gamma as path_gamma  # noqa: F401
@@ -124,7 +129,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._distributed import SweepIncomplete as SweepIncomplete, export_netcdf as export_netcdf, local_cluster as local_cluster, worker_env as worker_env  # noqa: F401
     from ._sweep import ConfigError as ConfigError, SweepConfig as SweepConfig, load_sweep_config as load_sweep_config, sweep as sweep  # noqa: F401
     from ._rootfind import Chandrupatla as Chandrupatla  # noqa: F401
-    from ._results import RESULTS as RESULTS, status_name as status_name  # noqa: F401
+    from ._results import METHOD_FAILURES as METHOD_FAILURES, RESULTS as RESULTS, status_name as status_name  # noqa: F401
     from ._scene import CONVENTIONS as CONVENTIONS, DIELECTRICS as DIELECTRICS, MATERIALS as MATERIALS, AbstractConvention as AbstractConvention, Consistent as Consistent, Paper as Paper, Scene as Scene, make_scene as make_scene  # noqa: F401
 
 try:

@@ -86,7 +86,7 @@ def _progress(args):
     """A progress callback printing on stderr (stdout stays clean for --json); None with --quiet."""
     if getattr(args, "quiet", False):
         return None
-    from ._programs import say
+    from .programs import say
 
     return say
 
@@ -214,7 +214,7 @@ def _material_name(material) -> str:
 
 
 def _make(args, V, Gv=0.5):
-    from ._scene import make_scene
+    from . import make_scene
 
     return make_scene(
         Ro=_num("Ro", args.Ro), P=_num("P", args.P), V=V, Gv=Gv, material=_material(args),
@@ -230,7 +230,7 @@ def _f(x):
 
 # ----------------------------------------------------------------------------------------- base
 def _base_job(scene, gamma, eta, R):
-    from ._base_state import base_state, profile
+    from . import base_state, profile
 
     st = base_state(scene, gamma, eta)
     prof = profile(scene, st, R=R)
@@ -238,7 +238,7 @@ def _base_job(scene, gamma, eta, R):
 
 
 def _stretch_job(scene, lam_i, gamma, eta, R):
-    from ._base_state import base_state_for_stretch, profile
+    from . import base_state_for_stretch, profile
 
     V, st = base_state_for_stretch(scene, lam_i, gamma, eta)
     sc = eqx_tree_at_V(scene, V)
@@ -261,8 +261,8 @@ def cmd_base(args) -> int:
     _setup_jax()
     import jax.numpy as jnp
 
-    from ._programs import run
-    from ._results import status_name
+    from .programs import run
+    from . import status_name
 
     R = jnp.linspace(1.0, _num("Ro", args.Ro), args.points)
     t0 = time.perf_counter()
@@ -307,7 +307,7 @@ def cmd_limits(args) -> int:
     along = args.along
     Gv = _num("Gv", args.Gv)
     _setup_jax()
-    from ._limits import limit_points
+    from . import limit_points
 
     V_given = _num("V", args.V)  # validated even where it is ignored: the swept quantity's own flag
     V = 1.0 if along == "V" else V_given
@@ -338,7 +338,7 @@ def cmd_events(args) -> int:
     _setup_jax()
     import numpy as np
 
-    from ._events import EVENTS, first_events
+    from . import EVENTS, first_events
 
     scene = _make(args, 1.0, _num("Gv", args.Gv))
     t0 = time.perf_counter()
@@ -376,7 +376,7 @@ def run_cgr(scene, modes, voltages, *, rtol, eta_max, progress=None):
     import jax
 
     from . import GrowthSearch, OuterRiccati, critical_ratios
-    from ._programs import stats as program_stats
+    from .programs import stats as program_stats
 
     t0 = time.perf_counter()
     search = GrowthSearch(eta_max=eta_max, rtol=min(rtol, 1e-9) / 10)
@@ -462,7 +462,7 @@ def cmd_cgr(args) -> int:
         sys.stderr.write(f"egjax: wrote {plot_path}\n")
     # Physics outcomes (no_bifurcation, no_equilibrium, gent_locking) are results; a method failure
     # (a pole, a failed refinement, ...) means the computation did not answer: exit 1.
-    from ._results import METHOD_FAILURES
+    from . import METHOD_FAILURES
 
     failed = sorted({r["extreme"]["status"] for r in results} & set(METHOD_FAILURES))
     if failed:
@@ -572,7 +572,7 @@ def cmd_sensitivity(args) -> int:
 
 # ---------------------------------------------------------------------------------------- sweep
 def cmd_sweep(args) -> int:
-    from ._sweep import ConfigError, load_sweep_config
+    from . import ConfigError, load_sweep_config
 
     plot_path = _plot_path(args.plot)
     workers = None
@@ -600,9 +600,9 @@ def cmd_sweep(args) -> int:
     _setup_jax()
     import jax
 
-    from ._sweep import sweep
+    from . import sweep
 
-    from ._distributed import SweepIncomplete, export_netcdf
+    from . import SweepIncomplete, export_netcdf
 
     existed = os.path.exists(cfg.path) and not args.force and not cfg.path.endswith(".zarr")
     t0 = time.perf_counter()
@@ -649,8 +649,8 @@ def cmd_demo(args) -> int:
     from concurrent.futures import ThreadPoolExecutor
 
     from . import GrowthSearch, OuterRiccati, make_scene, status_name
-    from ._api import solve_points
-    from ._report import PAPER_TABLE  # Section 5.2 (Vbar = 0.9 for Gv = 0.9: the printed 1.0 is a misprint)
+    from . import solve_points
+    from .report import PAPER_TABLE  # Section 5.2 (Vbar = 0.9 for Gv = 0.9: the printed 1.0 is a misprint)
 
     modes = _modes(args.modes)
     say = (lambda *a, **k: None) if args.json else print
@@ -697,11 +697,11 @@ def cmd_report(args) -> int:
             raise InputError(f"--out: directory {d!r} does not exist or is not writable")
         out = args.out
     _setup_jax()
-    from . import _report
+    from . import report as _report_mod
 
     t0 = time.perf_counter()
-    data = _report.compute(progress=_progress(args))
-    text = _report.render(data)
+    data = _report_mod.compute(progress=_progress(args))
+    text = _report_mod.render(data)
     if out is not None:
         with open(out, "w") as f:
             f.write(text)
@@ -720,8 +720,8 @@ def cmd_warmup(args) -> int:
     t0 = time.perf_counter()
     _setup_jax()
     from . import GrowthSearch, OuterRiccati, make_scene
-    from ._api import solve_point
-    from ._programs import cache_dir, stats
+    from . import solve_point
+    from .programs import cache_dir, stats
 
     if cache_dir() is None:
         raise InputError("EGJAX_CACHE is empty: there is no cache to warm")
@@ -743,9 +743,9 @@ def cmd_warmup(args) -> int:
     if args.json:
         print(json.dumps(out))
     else:
-        from ._api import _pad_modes
+        from .programs import mode_bucket
 
-        bucket = len(_pad_modes(np.asarray(modes))[0])
+        bucket = mode_bucket(len(modes))
         print(f"warmed {len(kinds)} scene structures ({', '.join(kinds)}) for any {bucket} modes or fewer "
               f"(here {modes[0]}-{modes[-1]}) in {out['seconds']:.1f} s; cache {out['cache']}")
     return 0
@@ -755,8 +755,6 @@ def cmd_warmup(args) -> int:
 def cmd_figures(args) -> int:
     _setup_jax()
     from . import plot
-
-    from . import _figures
 
     convs = [c.strip() for c in args.conventions.split(",") if c.strip()]
     bad = [c for c in convs if c not in ("paper", "consistent")]
@@ -773,11 +771,11 @@ def cmd_figures(args) -> int:
     if args.only in ("all", "base"):
         files += plot.base_state_figures(args.out, quick=args.quick)
     if args.only in ("all", "perturbation"):
-        files += _figures.perturbation_figures(args.out, quick=args.quick, conventions=convs,
-                                               progress=not args.no_progress, consistent_set=False)
+        files += plot.perturbation_figures(args.out, quick=args.quick, conventions=convs,
+                                           progress=not args.no_progress, consistent_set=False)
     if args.only in ("all", "consistent"):
-        files.append(_figures.consistent_figure(os.path.join(args.out, "fig_consistent_set.png"), quick=args.quick,
-                                                progress=not args.no_progress))
+        files.append(plot.consistent_figure(os.path.join(args.out, "fig_consistent_set.png"), quick=args.quick,
+                                            progress=not args.no_progress))
     if args.json:
         print(json.dumps({"files": files, "seconds": time.perf_counter() - t0}))
     else:

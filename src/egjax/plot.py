@@ -284,3 +284,18 @@ def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> 
                  f"{', '.join(others)})" if len(combos) < np.prod([ds.sizes[d] for d in others]) else ""), fontsize=9)
     fig.tight_layout()
     return save_figure(fig, path, dpi=110)
+
+
+def perturbation_figures(out: str, **kw) -> list[str]:
+    """The paper's Fig. Perturbation-1 to -3 panels in `out` (`egjax figures`; see `_figures`)."""
+    from ._figures import perturbation_figures as f
+
+    return f(out, **kw)
+
+
+def consistent_figure(path: str, **kw) -> str:
+    """The consistent model's counterpart figure (`egjax figures`; see `_figures`)."""
+    from ._figures import consistent_figure as f
+
+    return f(path, **kw)
+
