@@ -61,16 +61,19 @@ def test_cli_refuses_bad_config_with_exit_2(tmp_path):
 def test_structure_groups_and_parameter_placement():
     """Points are grouped by what their scene needs at compile time; numbers land in the right leaves."""
     p = dict(Gv=0.3, P=0.01, V=0.0, beta=0.2, alpha=0.1, Jm=float("inf"), Ro=2.0, convention="consistent")
-    assert _structure(p) == ("consistent", True, False, None)
-    assert _structure(dict(p, V=0.1, Jm=5.0)) == ("consistent", False, True, None)
+    assert _structure(p) == ("consistent", True, False, None, None)
+    assert _structure(dict(p, V=0.1, Jm=5.0)) == ("consistent", False, True, None, None)
     mr = (("c2", 0.2), ("name", "mooney-rivlin"))  # a [material] table's spec is part of the structure
-    assert _structure(dict(p, material=mr)) == ("consistent", True, False, mr)
-    assert type(_template(("consistent", False, False, mr)).material).__name__ == "MooneyRivlin"
-    t = _template(("paper", False, True, None))
+    assert _structure(dict(p, material=mr)) == ("consistent", True, False, mr, None)
+    k6 = (("gamma6", 0.3), ("name", "k6"))  # and so is a [dielectric] table's
+    assert _structure(dict(p, V=0.1, dielectric=k6)) == ("consistent", True, True, None, k6)
+    assert type(_template(("consistent", False, True, None, k6)).electric).__name__ == "ElectricK6"
+    assert type(_template(("consistent", False, False, mr, None)).material).__name__ == "MooneyRivlin"
+    t = _template(("paper", False, True, None, None))
     sc = _with(t, jax.numpy.asarray([0.3, 0.01, 0.2, 0.4, 0.1, 5.0, 2.0]))
     assert (float(sc.Gv), float(sc.P), float(sc.V), float(sc.electric.beta), float(sc.electric.alpha),
             float(sc.material.Jm), float(sc.Ro)) == (0.3, 0.01, 0.2, 0.4, 0.1, 5.0, 2.0)
-    nh = _template(("consistent", True, False, None))
+    nh = _template(("consistent", True, False, None, None))
     assert isinstance(nh.material, egjax.NeoHookean) and nh.electric is None
 
 
