@@ -30,12 +30,10 @@ MUTATIONS = {
     "tau_rr = 0 inside G": ("_impedance.py", "stroh_from_components(_components(scene, loc), tau_rr)",
                             "stroh_from_components(_components(scene, loc), 0.0 * tau_rr)",
                             ["test_reference.py"]),
-    "kappa with m + 1": ("_impedance.py", "    def residual(self, scene, state, m, *, scan=False, active=None):\n"
-                         "        kappa = jnp.sqrt(m * (m + 1.0))\n        Zi = inner_impedance(scene, kappa)\n"
-                         "        rtol = jnp.where(scan, self.scan_rtol, self.rtol)\n        sol, bound = self._solve(scene, state, kappa, jnp.log",
-                         "    def residual(self, scene, state, m, *, scan=False, active=None):\n"
+    "kappa with m + 1": ("_methods/outer_riccati.py", "        kappa = jnp.sqrt(m * (m + 1.0))\n        Zi = inner_impedance(scene, kappa)\n"
+                         "        sol, bound = self._riccati(",
                          "        kappa = jnp.sqrt((m + 1.0) * (m + 2.0))\n        Zi = inner_impedance(scene, kappa)\n"
-                         "        rtol = jnp.where(scan, self.scan_rtol, self.rtol)\n        sol, bound = self._solve(scene, state, kappa, jnp.log",
+                         "        sol, bound = self._riccati(",
                          ["test_reference.py"]),
     "sweep m labels in config order": ("_sweep.py", 'coords["m"] = np.asarray(modes)', 'coords["m"] = np.asarray(cfg.grid["m"])',
                                        ["test_sweep.py"]),
@@ -53,7 +51,7 @@ MUTATIONS = {
     "consistent voltage from Eq. 29": ("_scene.py", "        from ._constitutive import consistent_field_constant\n\n"
                                        "        return consistent_field_constant(scene, lam_i, gamma, eta)",
                                        "        return Paper().field_constant(scene, lam_i, gamma, eta)", ["test_reference.py"]),
-    "Gent J_m halved in the log": ("_energies.py", "return -0.5 * self.Jm * jnp.log1p(-(I1 - 3.0) / self.Jm)",
+    "Gent J_m halved in the log": ("_energies/gent.py", "return -0.5 * self.Jm * jnp.log1p(-(I1 - 3.0) / self.Jm)",
                                    "return -0.5 * self.Jm * jnp.log1p(-(I1 - 3.0) / (2 * self.Jm))",
                                    ["test_reference.py"]),
     "J_g = gamma eta": ("_base_state.py", "    Jg = gamma * eta**2\n    r, lam = _kinematics(R, lam_i, Jg)",
@@ -65,9 +63,9 @@ MUTATIONS = {
     "Chandrupatla IQI sign": ("_rootfind.py", "t_iqi = fa / (fb - fa) * fc / (fb - fc) + (c - a)",
                               "t_iqi = fa / (fb - fa) * fc / (fb - fc) - (c - a)", ["test_search.py"]),
     "push-forward a0 a1 for A1212": ("_constitutive.py", "A1212=H[3, 3] * a0 * a0", "A1212=H[3, 3] * a0 * a1", ["test_moduli.py"]),
-    "K4 and K5 swapped": ("_energies.py", "0.5 * (self.alpha * K4 + self.beta * K5)",
+    "K4 and K5 swapped": ("_energies/dielectrics.py", "0.5 * (self.alpha * K4 + self.beta * K5)",
                           "0.5 * (self.alpha * K5 + self.beta * K4)", ["test_moduli.py"]),
-    "no blow-up detection": ("_impedance.py", "return method.blowup * (1.0 + jnp.abs(scene.P)) * (1.0 + kappa**2) * jnp",
+    "no blow-up detection": ("_methods/_abstract.py", "return method.blowup * (1.0 + jnp.abs(scene.P)) * (1.0 + kappa**2) * jnp",
                              "return 1e300 * (1.0 + jnp.abs(scene.P)) * (1.0 + kappa**2) * jnp", ["test_critical.py"]),
     "Riccati quadratic term sign": ("_impedance.py", "dZ = G21 + G22 @ Z - Z @ G11 - Z @ G12 @ Z",
                                     "dZ = G21 + G22 @ Z - Z @ G11 + Z @ G12 @ Z", ["test_reference.py"]),

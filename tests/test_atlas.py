@@ -165,7 +165,7 @@ def test_lambda_form_equals_outer_riccati_residual_where_regular():
     np.testing.assert_allclose(b.value, a.value, rtol=1e-8)
     homog = egjax.base_state(_scene(dict(Ro=2.0, P=0.0, Gv=0.2)), 1.3, 1.3)  # isotropic: lambda = 1.3 throughout
     r = egjax.LambdaRiccati().residual(sc, homog, m)
-    assert not bool(jnp.any(r.ok)) and {egjax.status_name(c) for c in np.asarray(r.code)} == {SING}
+    assert not bool(jnp.any(r.ok)) and {egjax.status_name(c) for c in np.asarray(r.result)} == {SING}
 
 
 def pull_in_voltage(kw):

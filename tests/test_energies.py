@@ -239,7 +239,7 @@ def test_mooney_rivlin_large_m_trend_towards_the_surface_instability():
 def test_only_the_constitutive_layer_differentiates_the_energy():
     """No module but `_constitutive.py` applies jax.grad / jax.hessian / jacfwd / jacrev to the energy."""
     offenders = []
-    for path in SRC.glob("*.py"):
+    for path in SRC.rglob("*.py"):
         if path.name == "_constitutive.py":
             continue
         tree = ast.parse(path.read_text())
@@ -270,6 +270,34 @@ def test_the_cli_imports_only_public_names():
                 and node.attr.startswith("_"):
             bad.append(f"egjax.{node.attr}")
     assert bad == []
+
+
+def test_status_codes_are_the_results_items():
+    """`CODES.name` is the value of `RESULTS.name` for every outcome, `status_name` inverts it, and no
+    module reads the enumeration's private `_value`."""
+    for code, name in egjax._results.STATUS_NAMES.items():
+        assert getattr(egjax.CODES, name) == code and egjax.status_name(code) == name
+        assert int(getattr(egjax.RESULTS, name)._value) == code  # the test may look inside
+    assert not [p.name for p in SRC.rglob("*.py") if "._value" in p.read_text()]
+
+
+def test_the_program_key_covers_every_source_file(monkeypatch):
+    """The disk cache's key hashes every .py file of the package, subpackages included (an edit of
+    `_methods/outer_riccati.py` must never load a stale program)."""
+    from egjax import _programs
+
+    read = []
+    orig = pathlib.Path.read_bytes
+    monkeypatch.setattr(pathlib.Path, "read_bytes", lambda self: read.append(self.resolve()) or orig(self))
+    saved = _programs._STATE.pop("source", None)
+    try:
+        _programs._source_hash()
+    finally:
+        _programs._STATE.pop("source", None)
+        if saved is not None:
+            _programs._STATE["source"] = saved
+    files = {p.resolve() for p in SRC.rglob("*.py")}
+    assert set(read) == files and any(p.parent.name == "_methods" for p in files)
 
 
 def test_one_registry_of_names():
@@ -376,7 +404,7 @@ def test_programs_with_user_code_are_never_saved_to_or_loaded_from_disk():
     user energy keeps its tree structure, so its program must be traced again in every process
     (XLA's own cache, keyed by the traced HLO, still avoids recompiling an unchanged one)."""
     from egjax import _programs
-    from egjax._impedance import OuterRiccati
+    from egjax import OuterRiccati
     from egjax._search import GrowthSearch
 
     ours = egjax.make_scene(Ro=2.0, Jm=20.0, V=0.1)

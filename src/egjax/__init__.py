@@ -20,6 +20,7 @@ _EXPORTS = {
     "first_events": "_events",
     "EVENTS": "_events",
     "METHOD_FAILURES": "_results",
+    "CODES": "_results",
     "solve_point": "_api",
     "solve_points": "_api",
     "CGRSolution": "_api",
@@ -40,13 +41,14 @@ _EXPORTS = {
     "path_gamma": "_critical",
     "omega": "_constitutive",
     "omega_elastic": "_constitutive",
-    "AbstractImpedanceMethod": "_impedance",
-    "DeterminantShooting": "_impedance",
-    "LambdaRiccati": "_impedance",
-    "METHOD_NAMES": "_impedance",
-    "InnerRiccati": "_impedance",
-    "OuterOrthonormal": "_impedance",
-    "OuterRiccati": "_impedance",
+    "AbstractImpedanceMethod": "_methods",
+    "DeterminantShooting": "_methods",
+    "LambdaRiccati": "_methods",
+    "METHOD_NAMES": "_methods",
+    "InnerRiccati": "_methods",
+    "OuterOrthonormal": "_methods",
+    "OuterRiccati": "_methods",
+    "Integrator": "_methods",
     "inner_impedance": "_impedance",
     "stroh_matrix": "_impedance",
     "ModeShape": "_modes",
@@ -122,14 +124,15 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._critical import Critical as Critical, Extreme as Extreme, GrowthSearch as GrowthSearch, critical_modes as critical_modes, extreme as extreme, path_eta as path_eta, path_gamma as path_gamma  # noqa: F401
     from ._constitutive import omega as omega, omega_elastic as omega_elastic, principal_components as principal_components  # noqa: F401
     from ._energies import AbstractDielectric as AbstractDielectric, AbstractMaterial as AbstractMaterial, Electric as Electric, ElectricK6 as ElectricK6, Gent as Gent, GentGent as GentGent, MooneyRivlin as MooneyRivlin, NeoHookean as NeoHookean, Ogden as Ogden, SaturatingDielectric as SaturatingDielectric, energy_from_function as energy_from_function  # noqa: F401
-    from ._impedance import AbstractImpedanceMethod as AbstractImpedanceMethod, DeterminantShooting as DeterminantShooting, LambdaRiccati as LambdaRiccati, METHOD_NAMES as METHOD_NAMES, InnerRiccati as InnerRiccati, OuterOrthonormal as OuterOrthonormal, OuterRiccati as OuterRiccati, inner_impedance as inner_impedance, stroh_matrix as stroh_matrix  # noqa: F401
+    from ._impedance import inner_impedance as inner_impedance, stroh_matrix as stroh_matrix  # noqa: F401
+    from ._methods import AbstractImpedanceMethod as AbstractImpedanceMethod, DeterminantShooting as DeterminantShooting, Integrator as Integrator, LambdaRiccati as LambdaRiccati, METHOD_NAMES as METHOD_NAMES, InnerRiccati as InnerRiccati, OuterOrthonormal as OuterOrthonormal, OuterRiccati as OuterRiccati  # noqa: F401
     from ._modes import ModeShape as ModeShape, mode_shape as mode_shape  # noqa: F401
     from ._constitutive import elastic_moduli as elastic_moduli, electroelastic_moduli as electroelastic_moduli, moduli_principal as moduli_principal  # noqa: F401
     from ._sensitivity import ExtremeSensitivity as ExtremeSensitivity, SensitivityMap as SensitivityMap, extreme_sensitivity as extreme_sensitivity, sensitivity_map as sensitivity_map, critical_eta as critical_eta, critical_ratio as critical_ratio, sensitivity as sensitivity  # noqa: F401
     from ._distributed import SweepIncomplete as SweepIncomplete, export_netcdf as export_netcdf, local_cluster as local_cluster, worker_env as worker_env  # noqa: F401
     from ._sweep import ConfigError as ConfigError, SweepConfig as SweepConfig, load_sweep_config as load_sweep_config, sweep as sweep  # noqa: F401
     from ._rootfind import Chandrupatla as Chandrupatla  # noqa: F401
-    from ._results import METHOD_FAILURES as METHOD_FAILURES, RESULTS as RESULTS, status_name as status_name  # noqa: F401
+    from ._results import CODES as CODES, METHOD_FAILURES as METHOD_FAILURES, RESULTS as RESULTS, status_name as status_name  # noqa: F401
     from ._scene import CONVENTIONS as CONVENTIONS, DIELECTRICS as DIELECTRICS, MATERIALS as MATERIALS, AbstractConvention as AbstractConvention, Consistent as Consistent, Paper as Paper, Scene as Scene, make_scene as make_scene  # noqa: F401
 
 try:

@@ -28,7 +28,7 @@ from jaxtyping import Array, Float, Int
 
 from ._constitutive import stress_parts
 from ._quadrature import integrate
-from ._results import RESULTS
+from ._results import CODES
 from ._scene import Scene
 
 __all__ = [
@@ -133,7 +133,7 @@ def _finish(scene: Scene, lam_i, gamma, eta, converged) -> BaseState:
         scene.material.locking_fraction(I1(lam_i / eta)), scene.material.locking_fraction(I1(lam_o / eta))
     )
     ok = converged & jnp.isfinite(lam_i) & (lam_i > 0) & (lock < 1.0) & jnp.isfinite(c)
-    code = jnp.where(ok, RESULTS.ok._value, RESULTS.no_equilibrium._value)
+    code = jnp.where(ok, CODES.ok, CODES.no_equilibrium)
     return BaseState(lam_i=lam_i, lam_o=lam_o, gamma=gamma, eta=eta, c=c, locking=lock, result=code)
 
 
@@ -261,7 +261,7 @@ def base_state_for_stretch(scene: Scene, lam_i, gamma=1.0, eta=1.0) -> tuple[Flo
     sc = eqx.tree_at(lambda s: s.V, scene, jnp.where(jnp.isfinite(V), V, 0.0))
     st = _finish(sc, lam_i, gamma, eta, jnp.isfinite(V))
     # a prescribed stretch at or past the locking stretch is Gent locking, not a missing voltage
-    st = eqx.tree_at(lambda s: s.result, st, jnp.where(st.locking >= 1.0, RESULTS.gent_locking._value, st.result))
+    st = eqx.tree_at(lambda s: s.result, st, jnp.where(st.locking >= 1.0, CODES.gent_locking, st.result))
     ok = st.result == 0
     return jnp.where(ok, V, jnp.nan), eqx.tree_at(lambda s: (s.lam_i, s.lam_o, s.c), st,
                                                    (jnp.where(ok, st.lam_i, jnp.nan), jnp.where(ok, st.lam_o, jnp.nan),

@@ -1,7 +1,7 @@
 """The constitutive layer: Omega(A, D_g) and every derivative of it (Eq. 8, 13, 40-43, 57).
 
 This is the only module that differentiates the energy. The energy is the sum of a material's
-W(A) and a dielectric's Omega_e(A, D_g) (`_energies.py`); here it gives
+W(A) and a dielectric's Omega_e(A, D_g) (`_energies/`); here it gives
 
 - the stresses and field of the spherically symmetric state, tau + q I = A dOmega/dA (Eq. 8) and
   E = A^-T dOmega/dD_g (Eq. 13), by `jax.grad` (`stress_parts`);

@@ -36,7 +36,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
 from ._base_state import BaseState, _finish, _residual, admissible_interval, base_state_at
-from ._results import RESULTS
+from ._results import CODES
 from ._scene import Scene
 
 __all__ = ["Path", "Tracker", "advance", "start", "residual", "locate_fold", "admissible_interval"]
@@ -140,7 +140,7 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
     ds_new = jnp.minimum(ds_new, ds_max)
     ended = running & ~ok & (ds_new < ds_min)
     near_lock = (tr.locking > 0.99) | (hi <= lo)
-    code = jnp.where(ended, jnp.where(near_lock, RESULTS.gent_locking._value, RESULTS.no_equilibrium._value),
+    code = jnp.where(ended, jnp.where(near_lock, CODES.gent_locking, CODES.no_equilibrium),
                      tr.result).astype(jnp.int32)
     new = Tracker(
         s=jnp.where(ok, s_try, tr.s), lam=jnp.where(ok, st.lam_i, tr.lam), dlam=jnp.where(ok, -F_s / F_l, tr.dlam),
@@ -201,7 +201,7 @@ def follow(scene: Scene, path: Path, s_goal, *, max_steps: int = 2000, **kw) -> 
         return tr, reached | (tr.s >= s_goal)
 
     tr, _ = jax.lax.while_loop(cond, body, (tr0, jnp.asarray(False)))
-    tr = eqx.tree_at(lambda t: t.result, tr, jnp.where((tr.result == 0) & (tr.s < s_goal), RESULTS.no_equilibrium._value,
+    tr = eqx.tree_at(lambda t: t.result, tr, jnp.where((tr.result == 0) & (tr.s < s_goal), CODES.no_equilibrium,
                                                      tr.result).astype(jnp.int32))
     return tr, state_at(scene, path, tr)
 

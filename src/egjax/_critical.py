@@ -13,8 +13,8 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
-from ._impedance import AbstractImpedanceMethod, OuterRiccati
-from ._results import METHOD_FAILURE_CODES, RESULTS
+from ._methods import AbstractImpedanceMethod, OuterRiccati
+from ._results import CODES, METHOD_FAILURE_CODES
 from ._scene import Scene
 from ._search import GrowthSearch, path_eta, path_gamma, search_modes
 
@@ -97,7 +97,7 @@ def extreme(scene: Scene, crit: Critical, modes, axis: int = -1, active=None) ->
     `active` (bool, broadcastable to the ratios) excludes padding modes."""
     modes = jnp.broadcast_to(jnp.asarray(modes), crit.ratio.shape)
     act = jnp.ones(crit.ratio.shape, bool) if active is None else jnp.broadcast_to(active, crit.ratio.shape)
-    ok = (crit.result == RESULTS.ok._value) & act
+    ok = (crit.result == CODES.ok) & act
     sign = jnp.where(scene.Gv < 1.0, 1.0, -1.0)
     key = jnp.where(ok, sign * crit.ratio, -jnp.inf)
     i = jnp.argmax(key, axis=axis)
@@ -110,10 +110,10 @@ def extreme(scene: Scene, crit: Critical, modes, axis: int = -1, active=None) ->
     # A mode that failed (blow-up, refinement failure) might hold the extreme: then there is none.
     failed = jnp.isin(crit.result, jnp.asarray(METHOD_FAILURE_CODES)) & act
     fail_code = jnp.max(jnp.where(failed, crit.result, 0), axis=axis)
-    code = jnp.where(any_ok, RESULTS.ok._value, first_code)
+    code = jnp.where(any_ok, CODES.ok, first_code)
     code = jnp.where(jnp.any(failed, axis=axis), fail_code, code)
-    code = jnp.where(scene.Gv == 1.0, RESULTS.no_differential_growth._value, code)
-    good = code == RESULTS.ok._value
+    code = jnp.where(scene.Gv == 1.0, CODES.no_differential_growth, code)
+    good = code == CODES.ok
     m = jnp.take_along_axis(modes, jnp.expand_dims(i, axis), axis).squeeze(axis)
     return Extreme(
         ratio=jnp.where(good, sign * best, jnp.nan),

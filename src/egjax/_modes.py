@@ -18,6 +18,7 @@ from jaxtyping import Array, Float
 from ._base_state import base_state
 from ._critical import path_gamma
 from ._impedance import inner_impedance, stroh_matrix
+from ._methods import Integrator
 from ._scene import Scene
 from ._stroh import stroh_blocks
 
@@ -58,12 +59,9 @@ def mode_shape(scene: Scene, eta, m, *, n: int = 41, rtol: float = 1e-10) -> Mod
     k = Zi.shape[-1]
     T = jnp.log(scene.Ro)
     ts = jnp.linspace(T, 0.0, n)
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(_field), diffrax.Tsit5(), T, 0.0, None,
-        (jnp.zeros((k, k)), jnp.eye(k), jnp.zeros(())), args=(scene, state, kappa),
-        saveat=diffrax.SaveAt(ts=ts), stepsize_controller=diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2),
-        max_steps=8192, throw=False,
-    )
+    integ = Integrator(solver=diffrax.Tsit5(), rtol=rtol, max_steps=8192)
+    sol = integ.solve(_field, T, 0.0, (jnp.zeros((k, k)), jnp.eye(k), jnp.zeros(())), (scene, state, kappa), rtol,
+                      saveat=diffrax.SaveAt(ts=ts))
     Z, Psi, _ = sol.ys
     Mi = Z[-1] - Zi
     _, s, vh = jnp.linalg.svd(Mi)

@@ -80,7 +80,9 @@ def _configure() -> None:
 def _source_hash() -> str:
     if "source" not in _STATE:
         h = hashlib.sha256()
-        for p in sorted(pathlib.Path(__file__).parent.glob("*.py")):
+        root = pathlib.Path(__file__).parent
+        for p in sorted(root.rglob("*.py")):  # the subpackages (_methods/, _energies/) too
+            h.update(p.relative_to(root).as_posix().encode())
             h.update(p.read_bytes())
         _STATE["source"] = h.hexdigest()[:16]
     return _STATE["source"]

@@ -15,7 +15,7 @@ from ._api import solve_points
 from ._base_state import base_state
 from ._critical import GrowthSearch
 from ._constitutive import elastic_moduli
-from ._impedance import OuterRiccati
+from ._methods import OuterRiccati
 from ._limits import limit_points
 from ._results import status_name
 from ._scene import make_scene

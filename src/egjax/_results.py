@@ -1,8 +1,10 @@
 """Outcomes reported per point, so that a vmapped sweep reports status instead of raising."""
 
+import types
+
 import equinox as eqx
 
-__all__ = ["RESULTS"]
+__all__ = ["CODES", "RESULTS", "STATUS_NAMES", "status_name"]
 
 
 class RESULTS(eqx.Enumeration):
@@ -24,6 +26,9 @@ class RESULTS(eqx.Enumeration):
     ode_failed = "the through-thickness ODE solve failed (step budget exhausted or a non-finite value)"
 
 
+# The integer code of each outcome, in RESULTS' order (0 = ok): results are stored as these
+# int32 codes in every vmapped array, sweep file and JSON output. `CODES.name` is the code of
+# `RESULTS.name`; `status_name(code)` the way back.
 STATUS_NAMES = {
     0: "ok",
     1: "no_equilibrium",
@@ -36,6 +41,7 @@ STATUS_NAMES = {
     8: "precision_loss",
     9: "ode_failed",
 }
+CODES = types.SimpleNamespace(**{name: code for code, name in STATUS_NAMES.items()})
 
 
 def status_name(code) -> str:

@@ -38,8 +38,8 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from ._continuation import Path, Tracker, advance, start
-from ._impedance import AbstractImpedanceMethod
-from ._results import RESULTS
+from ._methods import AbstractImpedanceMethod
+from ._results import CODES
 from ._rootfind import Chandrupatla, ChandrupatlaState, secant
 from ._scene import Scene
 
@@ -117,7 +117,7 @@ class _Carry(eqx.Module):
     ok_prev: Bool[Array, " M"]
     resolved: Bool[Array, " M"]
     found: Bool[Array, " M"]
-    code: Int[Array, " M"]
+    result: Int[Array, " M"]
     eta_end: Float[Array, " M"]  # how far along the path each mode was searched
     eta_lo: Float[Array, " M"]
     eta_hi: Float[Array, " M"]
@@ -238,8 +238,8 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         found_k, bad_k = scan_rule(c.v_prev, c.ok_prev, c.resolved, res.value, valid, c.k == 0)
         new_found = at_grid & found_k
         bad = at_grid & bad_k
-        bad_code = jnp.where(res.code != 0, res.code, RESULTS.riccati_blowup._value)
-        code = jnp.where(end_all, tr.result, jnp.where(bad, bad_code, c.code))
+        bad_code = jnp.where(res.result != 0, res.result, CODES.riccati_blowup)
+        code = jnp.where(end_all, tr.result, jnp.where(bad, bad_code, c.result))
         eta_here = path.at(sc, tr.s)[2]
         eta_end = jnp.where(end_all, eta_here, jnp.where(bad, goal, c.eta_end))
         prev_eta = etas[jnp.maximum(c.k - 1, 0)]
@@ -257,7 +257,7 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         path_done = in_path & (ended | (k >= n) | jnp.all(resolved))
         # modes still open when the grid ends: no bifurcation up to its end
         tail = path_done & ~resolved
-        code = jnp.where(tail, RESULTS.no_bifurcation._value, code)
+        code = jnp.where(tail, CODES.no_bifurcation, code)
         eta_end = jnp.where(tail, etas[n - 1], eta_end)
         resolved = resolved | tail
 
@@ -266,12 +266,12 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         f = jnp.where(usable, res.value[j], jnp.nan)
         stepped = root.update(c.root, xt, f, (st.lam_i, st.lam_o))
         fail_j = jnp.where(in_ref & ~usable & (c.fail_j == 0),
-                           jnp.where(res.code[j] != 0, res.code[j], RESULTS.root_failed._value), c.fail_j)
+                           jnp.where(res.result[j] != 0, res.result[j], CODES.root_failed), c.fail_j)
         steps_j = c.steps_j + in_ref
         finished = in_ref & (stepped.done | (steps_j >= search.max_refine))
         scale = jnp.maximum(jnp.abs(c.g_lo[j]), jnp.abs(c.g_hi[j]))
         converged = stepped.done & accept_root(stepped.f_best, scale, search.pole_factor) & (fail_j == 0)
-        j_code = jnp.where(converged, RESULTS.ok._value, jnp.where(fail_j != 0, fail_j, RESULTS.root_failed._value))
+        j_code = jnp.where(converged, CODES.ok, jnp.where(fail_j != 0, fail_j, CODES.root_failed))
         at_j = finished & (jnp.arange(M) == j)
         code = jnp.where(at_j, j_code, code)
         eta_cr = jnp.where(at_j, stepped.x_best, c.eta_cr)
@@ -290,7 +290,7 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         n_active = jnp.sum(mask).astype(jnp.int32)
         return _Carry(
             it=c.it + 1, phase=phase, k=k, tr=tr, lam_k=lam_k,
-            v_prev=v_prev, ok_prev=ok_prev, resolved=resolved, found=found, code=code, eta_end=eta_end,
+            v_prev=v_prev, ok_prev=ok_prev, resolved=resolved, found=found, result=code, eta_end=eta_end,
             eta_lo=eta_lo, eta_hi=eta_hi, g_lo=g_lo, g_hi=g_hi, lam_lo=lam_lo, lam_hi=lam_hi,
             eta_cr=eta_cr, lam_i_cr=lam_i_cr, lam_o_cr=lam_o_cr,
             j=j_new, steps_j=jnp.where(start_refine, 0, steps_j), fail_j=jnp.where(start_refine, 0, fail_j),
@@ -305,7 +305,7 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         it=jnp.zeros((), jnp.int32), phase=jnp.where(no_growth, _DONE, _PATH).astype(jnp.int32),
         k=jnp.zeros((), jnp.int32), tr=tr0, lam_k=jnp.ones(()),
         v_prev=f64(jnp.nan), ok_prev=jnp.zeros((M,), bool), resolved=~active, found=jnp.zeros((M,), bool),
-        code=jnp.zeros((M,), jnp.int32), eta_end=f64(jnp.nan), eta_lo=f64(1.0), eta_hi=f64(2.0), g_lo=f64(-1.0),
+        result=jnp.zeros((M,), jnp.int32), eta_end=f64(jnp.nan), eta_lo=f64(1.0), eta_hi=f64(2.0), g_lo=f64(-1.0),
         g_hi=f64(1.0), lam_lo=f64(1.0), lam_hi=f64(1.0), eta_cr=f64(jnp.nan), lam_i_cr=f64(jnp.nan),
         lam_o_cr=f64(jnp.nan),
         j=jnp.asarray(-1, jnp.int32), steps_j=jnp.zeros((), jnp.int32), fail_j=jnp.zeros((), jnp.int32),
@@ -317,8 +317,8 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
     del zero
     limit = search.max_path + M * search.max_refine + 2
     out = jax.lax.while_loop(lambda c: (c.phase != _DONE) & (c.it < limit), body, init)
-    code = jnp.where(no_growth, RESULTS.no_differential_growth._value, out.code)
-    good = code == RESULTS.ok._value
+    code = jnp.where(no_growth, CODES.no_differential_growth, out.result)
+    good = code == CODES.ok
     nan = lambda v: jnp.where(good, v, jnp.nan)  # noqa: E731
     return dict(eta=nan(out.eta_cr), lam_i=nan(out.lam_i_cr), lam_o=nan(out.lam_o_cr), result=code.astype(jnp.int32),
                 eta_end=jnp.where(good | no_growth, jnp.nan, out.eta_end),

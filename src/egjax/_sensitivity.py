@@ -32,9 +32,9 @@ from ._base_state import _finish as finish_state
 from ._base_state import _residual as _pressure_residual
 from ._base_state import base_state_at
 from ._critical import critical_modes, extreme
-from ._impedance import AbstractImpedanceMethod, OuterRiccati
+from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._programs import run
-from ._results import RESULTS
+from ._results import CODES
 from ._scene import Gent, Scene, make_scene
 from ._search import GrowthSearch, path_gamma
 
@@ -164,7 +164,7 @@ def _sensitivity_job(scene: Scene, m, method, search) -> dict:
         return r, (r, code)
 
     g, (r, code) = jax.jacfwd(f, has_aux=True)(scene)
-    return dict(ratio=r, status=code, **{f"d_{k}": v for k, v in _named(g).items()})
+    return dict(ratio=r, result=code, **{f"d_{k}": v for k, v in _named(g).items()})
 
 
 def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5, convention="consistent",
@@ -176,7 +176,7 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
     `AbstractMaterial`, replacing `Jm`) and `electric` (an `AbstractDielectric`, replacing `alpha`,
     `beta`; False for no field) select another energy, as in `make_scene`.
 
-    **Returns:** dict with `ratio`, `status` (int code) and `grad` (a dict over parameter names:
+    **Returns:** dict with `ratio`, `result` (a `CODES` value; `status_name` gives its name) and `grad` (a dict over parameter names:
     `PARAMETERS` for the Gent model with the paper's coupling, the `Jm` entry absent for a
     neo-Hookean material, `Jm=None`; `c2`, `ogden_mu1`, `gamma6`, `d_sat`, ... for other energies).
     Derivatives are at fixed values of the other parameters, in the given convention; NaN where the
@@ -191,7 +191,7 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
     order = [k for k in PARAMETERS if f"d_{k}" in out] + sorted(k[2:] for k in out if k.startswith("d_")
                                                                 and k[2:] not in PARAMETERS and k != "d_Gv")
     grad = {k: out[f"d_{k}"] for k in order}
-    return {"ratio": out["ratio"], "status": out["status"], "grad": grad}
+    return {"ratio": out["ratio"], "result": out["result"], "grad": grad}
 
 
 class ExtremeSensitivity(eqx.Module):
@@ -214,7 +214,7 @@ class ExtremeSensitivity(eqx.Module):
 def _extreme_job(scene, modes, active, method, search, tie_rtol) -> dict:
     crit = critical_modes(scene, modes, method=method, search=search, active=active)
     ext = extreme(scene, crit, modes, active=active)
-    ok = ext.result == RESULTS.ok._value
+    ok = ext.result == CODES.ok
     i = jnp.argmax(jnp.where(ok, (modes == ext.m) & active, jnp.arange(modes.shape[0]) == 0))
     eta, lam, m = crit.eta[i], crit.lam_i[i], modes[i].astype(jnp.float64)
     g_eta, g_sc = _root_jacobian(scene, m, eta, lam, method)

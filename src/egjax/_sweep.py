@@ -36,7 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._api import solve_points as api_solve_points
-from ._impedance import AbstractImpedanceMethod
+from ._methods import AbstractImpedanceMethod
 from ._search import GrowthSearch
 from ._results import STATUS_NAMES
 from ._scene import CONVENTIONS as _SCENE_CONVENTIONS
@@ -78,9 +78,9 @@ EXECUTOR_KEYS = {
 
 
 def _methods() -> dict[str, type]:
-    from . import _impedance
+    from . import _methods
 
-    return {name: getattr(_impedance, cls) for name, cls in _impedance.METHOD_NAMES.items()}
+    return {name: getattr(_methods, cls) for name, cls in _methods.METHOD_NAMES.items()}
 
 
 class ConfigError(ValueError):
@@ -166,7 +166,7 @@ def _solver(d: Mapping) -> dict:
         if k not in SOLVER_KEYS:
             raise ConfigError(f"unknown key solver.{k}; allowed: {sorted(SOLVER_KEYS)}")
         if k == "method":
-            from ._impedance import METHOD_NAMES
+            from ._methods import METHOD_NAMES
 
             if not isinstance(v, str) or v not in METHOD_NAMES:
                 raise ConfigError(f"solver.method must be one of {sorted(METHOD_NAMES)}; got {v!r}")

@@ -556,7 +556,7 @@ def cmd_sensitivity(args) -> int:
 
     t0 = time.perf_counter()
     out = sensitivity(m[0], progress=_progress(args), **kw)
-    status = status_name(out["status"])
+    status = status_name(out["result"])
     grad = {k: _f(v) for k, v in out["grad"].items()}
     res = {"ratio": _f(out["ratio"]), "status": status, "m": m[0], "grad": grad, "convention": args.convention,
            "seconds": time.perf_counter() - t0}

@@ -1,0 +1,51 @@
+"""`OuterOrthonormal`: the outer-face impedance in homogeneous coordinates."""
+
+from __future__ import annotations
+
+import diffrax
+import jax.numpy as jnp
+
+from .._impedance import inner_impedance, stroh_matrix
+from .._results import CODES
+from ._abstract import AbstractImpedanceMethod, Residual, codes, outer_frame
+
+__all__ = ["OuterOrthonormal"]
+
+
+def _frame_field(t, y, args):
+    scene, state, kappa, active = args
+    Phi, tau = y
+    G, loc = stroh_matrix(scene, state, jnp.exp(t), tau, kappa)
+    GPhi = G @ Phi
+    C = jnp.swapaxes(Phi, -1, -2) @ GPhi
+    dPhi = GPhi - Phi @ C
+    dPhi = jnp.where(active[..., None, None], dPhi, 0.0)
+    return loc.dlog_r * dPhi, loc.dlog_r * 2.0 * loc.hoop
+
+
+class OuterOrthonormal(AbstractImpedanceMethod):
+    """The outer-face impedance in homogeneous coordinates (continuous orthonormalisation).
+
+    Instead of Z itself, an orthonormal frame Phi = [Phi_U; Phi_S] (2n x n) of the solutions
+    with S(r_o) = 0 is carried, dPhi/dt = (J_g/lambda^3)(G Phi - Phi (Phi^T G Phi)); it spans the
+    same subspace as the fundamental solution Y = Phi M with det M = exp(int tr(Phi^T G Phi)) > 0,
+    and Z = Phi_S Phi_U^-1 solves the Riccati equation (Eq. 54) wherever Phi_U is invertible.
+    The residual det(Phi_S - Z_i Phi_U) at the inner face equals det(Z(r_i) - Z_i) det(Phi_U)
+    and has no poles: a pole of Z inside the shell is a zero of det Phi_U, where the frame stays
+    bounded. So the residual is continuous along the growth path, its sign changes are exactly
+    the bifurcations, and no blow-up can hide a root (`tests/test_search.py`, a root next to a pole).
+    """
+
+    def residual(self, scene, state, m, *, scan=False, active=None):
+        kappa = jnp.sqrt(m * (m + 1.0))
+        Zi = inner_impedance(scene, kappa)
+        n = Zi.shape[-1]
+        active = jnp.ones(kappa.shape, bool) if active is None else active
+        Phi0 = outer_frame(n, kappa.shape)
+        sol = self.integrator.solve(_frame_field, jnp.log(scene.Ro), 0.0, (Phi0, jnp.zeros(())),
+                                    (scene, state, kappa, active), self.integrator.tolerance(scan), active)
+        Phi = sol.ys[0][-1]
+        U, S = Phi[..., :n, :], Phi[..., n:, :]
+        value = jnp.linalg.det(S - Zi @ U)
+        ok = (sol.result == diffrax.RESULTS.successful) & jnp.isfinite(value)
+        return Residual(value, ok, sol.stats["num_steps"], codes(ok, CODES.ode_failed))
