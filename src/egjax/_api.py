@@ -25,7 +25,7 @@ import numpy as np
 from jaxtyping import Array, Float, Int
 
 from ._critical import Critical, Extreme, critical_modes, extreme
-from ._impedance import AbstractImpedanceMethod, OuterRiccati
+from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._programs import mode_bucket, run
 from ._scene import Scene
 from ._search import GrowthSearch
@@ -88,7 +88,10 @@ def _pad_modes(m: np.ndarray):
 
 
 def canonical_scene(scene: Scene) -> Scene:
-    """Leaves as float64 arrays (no weak types, no Python floats)."""
+    """The scene as programs take it: leaves as float64 arrays (no weak types, no Python floats),
+    and the convention in its shared form (`AbstractConvention.shared`: the paper and consistent
+    conventions of one structure share a program)."""
+    scene = eqx.tree_at(lambda s: s.convention, scene, scene.convention.shared(scene))
     return jax.tree.map(lambda x: jnp.asarray(x, jnp.float64) if eqx.is_inexact_array_like(x)
                         and not isinstance(x, bool) else x, scene)
 

@@ -71,6 +71,18 @@ class AbstractConvention(eqx.Module):
     def check(self, scene: Scene) -> None:
         """Refuse a scene this convention is not defined for (a clear ValueError)."""
 
+    def shared(self, scene: Scene) -> AbstractConvention:
+        """The convention as compiled programs carry it (`_api.canonical_scene`): by default itself."""
+        return self
+
+
+def _either_where_defined(conv, scene):
+    """`Either` where both conventions are defined (no field, or the paper's coupling), so that the
+    two share one compiled program; `conv` itself otherwise."""
+    if scene.electric is None or type(scene.electric).paper:
+        return Either(paper=jnp.asarray(1.0 if conv.name == "paper" else 0.0))
+    return conv
+
 
 class Consistent(AbstractConvention):
     """V = integral of E_r dr with the constitutive field (any energy); moduli at the Eulerian D."""
@@ -84,6 +96,9 @@ class Consistent(AbstractConvention):
 
     def moduli_displacement(self, D, lam):
         return D
+
+    def shared(self, scene):
+        return _either_where_defined(self, scene)
 
 
 class Paper(AbstractConvention):
@@ -104,6 +119,30 @@ class Paper(AbstractConvention):
         if scene.electric is not None and not type(scene.electric).paper:
             raise ValueError(f"convention 'paper' is defined for the paper's coupling (alpha K4 + beta K5)/2 "
                              f"(Electric) only; got {type(scene.electric).__name__}: use convention='consistent'")
+
+    def shared(self, scene):
+        return _either_where_defined(self, scene)
+
+
+class Either(AbstractConvention):
+    """`Paper` where the array `paper` is 1, `Consistent` where it is 0: the form in which
+    compiled programs carry the two conventions of a scene both are defined for, so that one
+    program serves both (the demo's two columns, `egjax cgr --convention paper` after
+    `--convention consistent`). Both field constants and both displacements are computed and
+    one is kept (`jnp.where`), which costs a few scalar operations per step; the kept values are
+    those of the convention itself. The flag is a float (0 or 1) so that a scene holding it can
+    be differentiated (`jax.jacfwd` takes float leaves only); its derivative is never used. Not a
+    user-facing name (not in `CONVENTIONS`)."""
+
+    paper: Float[Array, ""]
+    name: ClassVar[str] = "either"
+
+    def field_constant(self, scene, lam_i, gamma, eta):
+        return jnp.where(self.paper > 0.5, Paper().field_constant(scene, lam_i, gamma, eta),
+                         Consistent().field_constant(scene, lam_i, gamma, eta))
+
+    def moduli_displacement(self, D, lam):
+        return jnp.where(self.paper > 0.5, Paper().moduli_displacement(D, lam), Consistent().moduli_displacement(D, lam))
 
 
 CONVENTIONS: dict[str, type[AbstractConvention]] = {"consistent": Consistent, "paper": Paper}
