@@ -158,7 +158,12 @@ def test_vmap_over_modes_and_voltages_equals_loop_and_does_not_recompile():
                     ms, jnp.array([0.7, 0.9]))  # new parameter values
     critical_ratios(sc, jnp.arange(2, 6), jnp.array([0.8]))  # another mode count in the same bucket (4)
     critical_ratios(eqx.tree_at(lambda s: s.Gv, sc, 1.3), ms, jnp.array([0.2]))  # a Python float for Gv
+    # the other convention of the same structure (the paper's coupling): one program serves both,
+    # and each keeps its own numbers (the consistent model at Vbar = 0.1 against a fresh paper run)
+    cons = critical_ratios(eqx.tree_at(lambda s: s.convention, sc, egjax.Consistent()), ms, jnp.array([0.1]))
     assert _programs.TRACES == n
+    assert not np.allclose(np.asarray(cons.critical.eta), np.asarray(critical_ratios(sc, ms, jnp.array([0.1])).critical.eta),
+                           equal_nan=True)
 
 
 def test_bad_modes_are_refused():
