@@ -12,6 +12,7 @@ I2 = sum_{i<j} l_i^2 l_j^2), W_i = dW/dl_i, W_ij = d2W/dl_i dl_j, the pushed-for
 
 import ast
 import pathlib
+import re
 
 import equinox as eqx
 import jax
@@ -298,6 +299,23 @@ def test_the_program_key_covers_every_source_file(monkeypatch):
             _programs._STATE["source"] = saved
     files = {p.resolve() for p in SRC.rglob("*.py")}
     assert set(read) == files and any(p.parent.name == "_methods" for p in files)
+
+
+def test_one_table_of_parameter_ranges():
+    """`egjax.RANGES` is the table `Scene`, the energies, the CLI and sweep configs check against:
+    the same entries, and the same words in every refusal."""
+    from egjax import _sweep, cli
+
+    R = egjax.RANGES
+    for k in ("Ro", "P", "V", "Gv", "alpha", "beta", "Jm", "c2", "gamma6"):
+        assert cli._NUM[k] is R[k]
+    assert cli._NUM["d-sat"] is R["d_sat"]
+    assert all(_sweep.NUMBERS[k] is R[k] for k in _sweep.NUMBERS)
+    for make, name in ((lambda: egjax.make_scene(Ro=0.9), "Ro"), (lambda: egjax.MooneyRivlin(1.5), "c2"),
+                       (lambda: egjax.ElectricK6(0.1, 0.1, -1.0), "gamma6"),
+                       (lambda: egjax.SaturatingDielectric(0.1, 0.0), "d_sat")):
+        with pytest.raises(ValueError, match=re.escape(f"{name} must be {R[name][0]}")):
+            make()
 
 
 def test_one_registry_of_names():

@@ -21,6 +21,7 @@ _EXPORTS = {
     "EVENTS": "_events",
     "METHOD_FAILURES": "_results",
     "CODES": "_results",
+    "RANGES": "_checks",
     "solve_point": "_api",
     "solve_points": "_api",
     "CGRSolution": "_api",
@@ -133,6 +134,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._sweep import ConfigError as ConfigError, SweepConfig as SweepConfig, load_sweep_config as load_sweep_config, sweep as sweep  # noqa: F401
     from ._rootfind import Chandrupatla as Chandrupatla  # noqa: F401
     from ._results import CODES as CODES, METHOD_FAILURES as METHOD_FAILURES, RESULTS as RESULTS, status_name as status_name  # noqa: F401
+    from ._checks import RANGES as RANGES  # noqa: F401
     from ._scene import CONVENTIONS as CONVENTIONS, DIELECTRICS as DIELECTRICS, MATERIALS as MATERIALS, AbstractConvention as AbstractConvention, Consistent as Consistent, Paper as Paper, Scene as Scene, make_scene as make_scene  # noqa: F401
 
 try:

@@ -7,7 +7,23 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-__all__ = ["concrete", "check", "f64"]
+__all__ = ["RANGES", "concrete", "check", "check_range", "f64"]
+
+# The one table of parameters and their allowed ranges: name -> (allowed, predicate). `Scene`, the
+# energies, the command line (`--Ro`, ...) and sweep configs (`scene.Ro`, ...) all check against
+# it, so a range is stated once. Predicates take floats and NumPy arrays alike.
+RANGES = {
+    "Ro": ("a number > 1 (R_o/R_i)", lambda x: x > 1),
+    "P": ("a finite number", np.isfinite),
+    "V": ("a number >= 0", lambda x: x >= 0),
+    "Gv": ("a number > 0", lambda x: x > 0),
+    "alpha": ("a number >= 0", lambda x: x >= 0),
+    "beta": ("a number >= 0", lambda x: x >= 0),
+    "Jm": ("a number > 0, or inf for neo-Hookean", lambda x: x > 0),
+    "c2": ("a number in [0, 1) (the I2 share of the shear modulus)", lambda x: (x >= 0) & (x < 1)),
+    "gamma6": ("a number >= 0", lambda x: x >= 0),
+    "d_sat": ("a number > 0 (the saturation displacement)", lambda x: x > 0),
+}
 
 
 def concrete(x) -> float | None:
@@ -36,6 +52,12 @@ def check(name: str, x, ok, allowed: str) -> None:
     if not bool(np.all(np.isfinite(a))) or not bool(np.all(ok(a))):
         shown = float(a) if a.ndim == 0 else a.tolist()
         raise ValueError(f"{name} must be {allowed}; got {shown!r}")
+
+
+def check_range(name: str, x) -> None:
+    """`check` against the `RANGES` entry of `name`."""
+    allowed, ok = RANGES[name]
+    check(name, x, ok, allowed)
 
 
 def f64(x) -> Float[Array, "..."]:

@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import check, concrete, f64
+from ._checks import check, check_range, concrete, f64
 from ._energies import (
     AbstractDielectric,
     AbstractMaterial,
@@ -181,10 +181,8 @@ class Scene(eqx.Module):
     convention: AbstractConvention = Consistent()
 
     def __check_init__(self):
-        _check("Ro", self.Ro, lambda a: a > 1, "a number > 1 (R_o/R_i)")
-        _check("P", self.P, lambda a: np.isfinite(a), "a finite number")
-        _check("V", self.V, lambda a: a >= 0, "a number >= 0")
-        _check("Gv", self.Gv, lambda a: a > 0, "a number > 0")
+        for name in ("Ro", "P", "V", "Gv"):
+            check_range(name, getattr(self, name))
         if not isinstance(self.material, AbstractMaterial):
             raise TypeError(f"material must be an egjax.AbstractMaterial; got {type(self.material).__name__}")
         if self.electric is not None and not isinstance(self.electric, AbstractDielectric):

@@ -38,6 +38,7 @@ import numpy as np
 from ._api import solve_points as api_solve_points
 from ._methods import AbstractImpedanceMethod
 from ._search import GrowthSearch
+from ._checks import RANGES
 from ._results import STATUS_NAMES
 from ._scene import CONVENTIONS as _SCENE_CONVENTIONS
 from ._scene import make_scene
@@ -49,16 +50,9 @@ else:  # pragma: no cover
 
 __all__ = ["ConfigError", "SweepConfig", "load_sweep_config", "sweep"]
 
-# name -> (allowed, predicate); the CLI's flags use the same names and ranges.
-NUMBERS: dict[str, tuple[str, Callable[[float], bool]]] = {
-    "Gv": ("a number > 0", lambda x: x > 0),
-    "P": ("a finite number", math.isfinite),
-    "V": ("a number >= 0", lambda x: x >= 0),
-    "beta": ("a number >= 0", lambda x: x >= 0),
-    "alpha": ("a number >= 0", lambda x: x >= 0),
-    "Jm": ("a number > 0, or inf for neo-Hookean", lambda x: x > 0),
-    "Ro": ("a number > 1 (R_o/R_i)", lambda x: x > 1),
-}
+# name -> (allowed, predicate): the scene keys' entries of the one table `_checks.RANGES`.
+NUMBERS: dict[str, tuple[str, Callable[[float], bool]]] = {k: RANGES[k] for k in ("Gv", "P", "V", "beta", "alpha", "Jm",
+                                                                                 "Ro")}
 SCENE_KEYS = (*NUMBERS, "convention")
 CONVENTIONS = tuple(_SCENE_CONVENTIONS)  # the one registry of names (`egjax.CONVENTIONS`)
 SOLVER_KEYS = {
@@ -279,9 +273,9 @@ def _dielectric_table(d: Mapping, scene: Mapping, grid: Mapping) -> dict:
     for k, v in d.items():
         if k not in DIELECTRIC_PARAMS[name]:
             raise ConfigError(f"unknown key dielectric.{k} for {name!r}; allowed: {list(DIELECTRIC_PARAMS[name])}")
-        ok = (lambda x: x >= 0) if k == "gamma6" else (lambda x: x > 0)
+        allowed, ok = RANGES[k]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not ok(v):
-            raise ConfigError(f"dielectric.{k} must be a number {'>= 0' if k == 'gamma6' else '> 0'}; got {v!r}")
+            raise ConfigError(f"dielectric.{k} must be {allowed}; got {v!r}")
         out[k] = float(v)
     if name != "paper":
         convs = grid.get("convention", [scene.get("convention", "consistent")])
@@ -337,8 +331,8 @@ def _material_table(d: Mapping) -> dict:
         if k not in MATERIAL_PARAMS[name]:
             raise ConfigError(f"unknown key material.{k} for {name!r}; allowed: {list(MATERIAL_PARAMS[name])}")
         if k == "c2":
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0 <= v < 1):
-                raise ConfigError(f"material.c2 must be a number in [0, 1); got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not RANGES["c2"][1](v):
+                raise ConfigError(f"material.c2 must be {RANGES['c2'][0]}; got {v!r}")
             out[k] = float(v)
         else:  # ogden mu, alpha: lists of numbers, one per term
             if not isinstance(v, list) or not v or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in v):

@@ -15,24 +15,25 @@ import time
 
 import numpy as np
 
-_NUM = {
-    "Ro": ("a number > 1 (R_o/R_i)", lambda x: x > 1),
-    "P": ("a finite number", lambda x: math.isfinite(x)),
-    "V": ("a number >= 0", lambda x: x >= 0),
-    "alpha": ("a number >= 0", lambda x: x >= 0),
-    "beta": ("a number >= 0", lambda x: x >= 0),
-    "Jm": ("a number > 0, or inf for neo-Hookean", lambda x: x > 0),
-    "gamma": ("a number > 0", lambda x: x > 0),
-    "eta": ("a number > 0", lambda x: x > 0),
-    "Gv": ("a number > 0", lambda x: x > 0),
-    "lambda-i": ("a number > 0", lambda x: x > 0),
-    "rtol": ("a number in (0, 1e-3]", lambda x: 0 < x <= 1e-3),
-    "eta-max": ("a number > 1, or inf (to the asymptote of eta/gamma)", lambda x: x > 1),
-    "c2": ("a number in [0, 1) (the I2 share of the shear modulus)", lambda x: 0 <= x < 1),
-    "gamma6": ("a number >= 0", lambda x: x >= 0),
-    "d-sat": ("a number > 0 (the saturation displacement)", lambda x: x > 0),
-    "dpi": ("an integer from 20 to 600", lambda x: 20 <= x <= 600 and float(x).is_integer()),
-}
+def _ranges():
+    """--flag -> (allowed, predicate): the scene parameters from the one table `_checks.RANGES`
+    (shared with `Scene` and sweep configs), plus the flags only the command line has."""
+    from . import RANGES
+
+    out = {k: RANGES[k] for k in ("Ro", "P", "V", "alpha", "beta", "Jm", "Gv", "c2", "gamma6")}
+    out["d-sat"] = RANGES["d_sat"]
+    out.update({
+        "gamma": ("a number > 0", lambda x: x > 0),
+        "eta": ("a number > 0", lambda x: x > 0),
+        "lambda-i": ("a number > 0", lambda x: x > 0),
+        "rtol": ("a number in (0, 1e-3]", lambda x: 0 < x <= 1e-3),
+        "eta-max": ("a number > 1, or inf (to the asymptote of eta/gamma)", lambda x: x > 1),
+        "dpi": ("an integer from 20 to 600", lambda x: 20 <= x <= 600 and float(x).is_integer()),
+    })
+    return out
+
+
+_NUM = _ranges()
 
 
 class InputError(Exception):

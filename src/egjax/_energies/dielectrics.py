@@ -7,7 +7,7 @@ from typing import ClassVar
 import equinox as eqx
 from jaxtyping import Array, Float
 
-from .._checks import check, f64
+from .._checks import check, check_range, f64
 from ._abstract import AbstractDielectric, invariants
 
 __all__ = ["Electric", "ElectricK6", "SaturatingDielectric"]
@@ -21,8 +21,8 @@ class Electric(AbstractDielectric):
     paper: ClassVar[bool] = True
 
     def __check_init__(self):
-        check("alpha", self.alpha, lambda a: a >= 0, "a number >= 0")
-        check("beta", self.beta, lambda a: a >= 0, "a number >= 0")
+        check_range("alpha", self.alpha)
+        check_range("beta", self.beta)
         _positive_sum(self.alpha, self.beta)
 
     def energy(self, A, Dg):
@@ -39,7 +39,7 @@ class ElectricK6(AbstractDielectric):
 
     def __check_init__(self):
         for name in ("alpha", "beta", "gamma6"):
-            check(name, getattr(self, name), lambda a: a >= 0, "a number >= 0")
+            check_range(name, getattr(self, name))
         _positive_sum(self.alpha, self.beta + self.gamma6)
 
     def energy(self, A, Dg):
@@ -58,7 +58,7 @@ class SaturatingDielectric(AbstractDielectric):
 
     def __check_init__(self):
         check("beta", self.beta, lambda a: a > 0, "a number > 0")
-        check("d_sat", self.d_sat, lambda a: a > 0, "a number > 0 (the saturation displacement)")
+        check_range("d_sat", self.d_sat)
 
     def energy(self, A, Dg):
         _, _, _, K5, _ = invariants(A, Dg)

@@ -6,7 +6,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from .._checks import check, f64
+from .._checks import check, check_range, f64
 from ._abstract import AbstractMaterial
 
 __all__ = ["Gent", "GentGent"]
@@ -36,7 +36,7 @@ class GentGent(AbstractMaterial):
 
     def __check_init__(self):
         check("Jm", self.Jm, lambda a: a > 0, "a positive number (J_m > 0)")
-        check("c2", self.c2, lambda a: (a >= 0) & (a < 1), "a number in [0, 1) (the I2 share of the shear modulus)")
+        check_range("c2", self.c2)
 
     def w(self, I1, I2):
         return -(1.0 - self.c2) * 0.5 * self.Jm * jnp.log1p(-(I1 - 3.0) / self.Jm) + 1.5 * self.c2 * jnp.log(I2 / 3.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import equinox as eqx
 from jaxtyping import Array, Float
 
-from .._checks import check, f64
+from .._checks import check, check_range, f64
 from ._abstract import AbstractMaterial
 
 __all__ = ["MooneyRivlin"]
@@ -17,7 +17,7 @@ class MooneyRivlin(AbstractMaterial):
     c2: Float[Array, ""] = eqx.field(converter=f64)
 
     def __check_init__(self):
-        check("c2", self.c2, lambda a: (a >= 0) & (a < 1), "a number in [0, 1) (the I2 share of the shear modulus)")
+        check_range("c2", self.c2)
 
     def w(self, I1, I2):
         return 0.5 * ((1.0 - self.c2) * (I1 - 3.0) + self.c2 * (I2 - 3.0))
