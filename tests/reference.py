@@ -13,7 +13,9 @@ nothing from egjax) and takes another route wherever one exists:
 - **impedance**: the Riccati equation in the radius r itself (egjax: ln R), DOP853, from the
   traction-free outer face Z(r_o) = 0, with tau_rr(r) from the base-state integration's dense
   output; residual det(Z(r_i) - Z_i), Z_i from Eq. 58;
-- **roots**: brentq.
+- **roots**: brentq;
+- a second bifurcation condition, direct shooting of the Stroh system (`shooting_residual`, the
+  determinant method) with the same closed-form moduli.
 
 Units as in the paper (Eq. 31): lengths in R_i, stresses in mu, D in sqrt(eps mu), V = Vbar (Ro - 1).
 Conventions: "consistent" (V is the potential difference of E = (alpha b^-1 + beta) D; moduli at
@@ -252,6 +254,35 @@ class Model:
     def critical_ratio(self, m, eta_lo, eta_hi, guess_lo, rtol=1e-12):
         eta = self.critical_eta(m, eta_lo, eta_hi, guess_lo, rtol)
         return eta / self.gamma_of(eta)
+
+    def shooting_residual(self, li, g, e, m, rtol=1e-12):
+        """The determinant method with the same closed-form Stroh matrix: the n solutions with
+        U(r_o) = I, S(r_o) = 0 shot to r_i by DOP853 in r, residual det(S - Z_i U) with the columns
+        normalised (precise where cond(Y(r_i)) * rtol is small: thin or moderately thick shells)."""
+        c = self.field_constant(li, g, e)
+        tau_of = self.stress_ode(li, g, e, c, dense=True).sol
+        n = 3 if self.electric else 2
+        ro = self.r_outer(li, g, e)
+        Y0 = np.concatenate([np.eye(n), np.zeros((n, n))])
+
+        def f(r, y):
+            return (self.stroh(r, li, g, e, c, tau_of(r)[0], m) @ y.reshape(2 * n, n) / r).ravel()
+
+        sol = si.solve_ivp(f, (ro, li), Y0.ravel(), method="DOP853", rtol=rtol, atol=1e-14)
+        Y = sol.y[:, -1].reshape(2 * n, n)
+        Y = Y / np.linalg.norm(Y, axis=0)
+        return np.linalg.det(Y[n:] - self.inner_impedance(m) @ Y[:n])
+
+    def critical_eta_shooting(self, m, eta_lo, eta_hi, guess_lo, rtol=1e-12):
+        """The root of `shooting_residual` along the growth path in [eta_lo, eta_hi] (brentq)."""
+        cache = {"li": guess_lo, "eta": eta_lo}
+
+        def g(eta):
+            li = self.base_state(self.gamma_of(eta), eta, cache["li"] * eta / cache["eta"], width=0.005)
+            cache.update(li=li, eta=eta)
+            return self.shooting_residual(li, self.gamma_of(eta), eta, m, rtol)
+
+        return so.brentq(g, eta_lo, eta_hi, xtol=1e-14, rtol=1e-13)
 
     # ------------------------------------------------------------------ Stroh system itself (mode shapes)
     def integrate_stroh(self, li, g, e, m, Y0, r_eval):

@@ -401,6 +401,25 @@ def test_a_dielectric_sweep_equals_direct_calls(tmp_path):
         np.testing.assert_allclose(a.ratio.sel(V=V).values, np.asarray(direct.critical.ratio[0]), rtol=1e-12)
 
 
+def test_sensitivity_of_a_mooney_rivlin_shell_reports_its_c2_derivative():
+    """`egjax.sensitivity(m, material=MooneyRivlin(c2))` (what `egjax sensitivity --material
+    mooney-rivlin` calls): d(ratio)/d c2 equals a central difference of the critical ratio
+    (h = 1e-4, truncation ~ h^2 |r'''|), and no electric names appear without a field."""
+    kw = dict(Ro=2.0, P=0.0, V=0.0, Gv=0.2, electric=False)
+    out = egjax.sensitivity(8, material=egjax.MooneyRivlin(0.2), **kw)
+    assert egjax.status_name(out["result"]) == "ok" and "beta" not in out["grad"] and "Jm" not in out["grad"]
+    h = 1e-4
+
+    def r(c2):
+        sc = egjax.Scene(Ro=2.0, P=0.0, V=0.0, Gv=0.2, material=egjax.MooneyRivlin(c2))
+        return float(egjax.critical_ratios(sc, [8]).critical.ratio[0, 0])
+
+    fd = (r(0.2 + h) - r(0.2 - h)) / (2 * h)
+    g = float(out["grad"]["c2"])
+    assert abs(g - fd) <= 1e-6 * max(1.0, abs(fd)) and abs(g) > 1e-3, (g, fd)
+    assert abs(float(out["ratio"]) - r(0.2)) <= 1e-12
+
+
 @pytest.mark.slow  # the default suite checks the same derivative in notebooks/your_own_energy (Yeoh's c2)
 def test_the_gradient_in_a_material_parameter_is_the_finite_difference():
     """d(critical ratio)/d c2 of a Mooney-Rivlin shell by forward-mode autodiff through the

@@ -115,6 +115,20 @@ def test_critical_ratio_matches_the_reference(case):
     assert abs(float(sol.critical.ratio[0, 0]) - ref) <= 1e-8 * ref, (float(sol.critical.ratio[0, 0]), ref)
 
 
+def test_mooney_rivlin_critical_growth_by_direct_shooting_with_closed_form_moduli():
+    """A Mooney-Rivlin shell (c2 = 0.2, Ro = 1.5, Gv = 0.2, m = 8): egjax's critical ratio (autodiff
+    moduli of W(I1, I2), the outer Riccati method) against the root of the reference's
+    determinant method (direct shooting, closed-form moduli, SciPy), 1e-8."""
+    md = Model(Ro=1.5, P=0.0, V=0.0, Gv=0.2, Jm=None, c2=0.2, electric=False)
+    sol = egjax.critical_ratios(scene_of(md), [8])
+    assert egjax.status_name(sol.critical.result[0, 0]) == "ok"
+    eta, li = float(sol.critical.eta[0, 0]), float(sol.critical.lam_i[0, 0])
+    w = 2e-3
+    eta_ref = md.critical_eta_shooting(8, eta * (1 - w), eta * (1 + w), li * (1 - w))
+    ref = eta_ref / md.gamma_of(eta_ref)
+    assert abs(float(sol.critical.ratio[0, 0]) - ref) <= 1e-8 * ref, (float(sol.critical.ratio[0, 0]), ref)
+
+
 def test_thick_shell_extreme_and_first_root():
     """Gv = 0.2, Ro = 2: the extreme CGR 0.40981 at m = 8, to 1e-8 against the reference, and the
     reference residual of m = 8 keeps its sign on a grid from eta = 1 to just below the root
