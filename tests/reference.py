@@ -240,14 +240,16 @@ class Model:
         Z = sol.y[:, -1].reshape(n, n)
         return np.linalg.det(Z - self.inner_impedance(m))
 
-    def critical_eta(self, m, eta_lo, eta_hi, guess_lo, rtol=1e-12):
-        """The root of the residual along the growth path in [eta_lo, eta_hi] (brentq)."""
+    def critical_eta(self, m, eta_lo, eta_hi, guess_lo, rtol=1e-12, residual=None):
+        """The root of the residual (default `residual`, the Riccati one) along the growth path in
+        [eta_lo, eta_hi] (brentq)."""
+        residual = self.residual if residual is None else residual
         cache = {"li": guess_lo, "eta": eta_lo}
 
         def g(eta):
             li = self.base_state(self.gamma_of(eta), eta, cache["li"] * eta / cache["eta"], width=0.005)
             cache.update(li=li, eta=eta)
-            return self.residual(li, self.gamma_of(eta), eta, m, rtol)
+            return residual(li, self.gamma_of(eta), eta, m, rtol)
 
         return so.brentq(g, eta_lo, eta_hi, xtol=1e-14, rtol=1e-13)
 
@@ -275,14 +277,7 @@ class Model:
 
     def critical_eta_shooting(self, m, eta_lo, eta_hi, guess_lo, rtol=1e-12):
         """The root of `shooting_residual` along the growth path in [eta_lo, eta_hi] (brentq)."""
-        cache = {"li": guess_lo, "eta": eta_lo}
-
-        def g(eta):
-            li = self.base_state(self.gamma_of(eta), eta, cache["li"] * eta / cache["eta"], width=0.005)
-            cache.update(li=li, eta=eta)
-            return self.shooting_residual(li, self.gamma_of(eta), eta, m, rtol)
-
-        return so.brentq(g, eta_lo, eta_hi, xtol=1e-14, rtol=1e-13)
+        return self.critical_eta(m, eta_lo, eta_hi, guess_lo, rtol, residual=self.shooting_residual)
 
     # ------------------------------------------------------------------ Stroh system itself (mode shapes)
     def integrate_stroh(self, li, g, e, m, Y0, r_eval):

@@ -263,16 +263,9 @@ def _dielectric_table(d: Mapping, scene: Mapping, grid: Mapping) -> dict:
     if not d:
         return {}
     d = dict(d)
-    name = d.pop("name", None)
-    if name not in DIELECTRIC_PARAMS:
-        raise ConfigError(f"dielectric.name must be one of {sorted(DIELECTRIC_PARAMS)}; got {name!r}")
+    name = _named_table("dielectric", d, DIELECTRIC_PARAMS)
     out: dict[str, Any] = dict(name=name)
-    for k in DIELECTRIC_PARAMS[name]:
-        if k not in d:
-            raise ConfigError(f"dielectric.{k} is required for {name!r}")
     for k, v in d.items():
-        if k not in DIELECTRIC_PARAMS[name]:
-            raise ConfigError(f"unknown key dielectric.{k} for {name!r}; allowed: {list(DIELECTRIC_PARAMS[name])}")
         allowed, ok = RANGES[k]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not ok(v):
             raise ConfigError(f"dielectric.{k} must be {allowed}; got {v!r}")
@@ -299,6 +292,21 @@ MATERIAL_PARAMS = {"neo-hookean": (), "gent": (), "mooney-rivlin": ("c2",), "gen
                    "ogden": ("mu", "alpha")}  # J_m of gent / gent-gent comes from [scene] or [grid]
 
 
+def _named_table(section: str, d: dict, params: Mapping[str, tuple[str, ...]]) -> str:
+    """Pop `name` from a `[material]`/`[dielectric]` table and check it and the keys it needs: the
+    remaining keys of `d` are then exactly the named entry's parameters."""
+    name = d.pop("name", None)
+    if name not in params:
+        raise ConfigError(f"{section}.name must be one of {sorted(params)}; got {name!r}")
+    for k in params[name]:
+        if k not in d:
+            raise ConfigError(f"{section}.{k} is required for {name!r}")
+    for k in d:
+        if k not in params[name]:
+            raise ConfigError(f"unknown key {section}.{k} for {name!r}; allowed: {list(params[name])}")
+    return name
+
+
 def _material_table(d: Mapping) -> dict:
     """`[material]`: `name` (one of `egjax.MATERIALS`) and its fixed parameters, or `energy =
     "package.module:function"` (W = function(I1, I2, **params)) with `params = {...}`."""
@@ -320,16 +328,9 @@ def _material_table(d: Mapping) -> dict:
             raise ConfigError(f"material.params must be a table of numbers; got {params!r}")
         _import_energy(spec)  # refused now if it cannot be imported
         return dict(energy=spec, params={k: float(v) for k, v in params.items()})
-    name = d.pop("name")
-    if name not in MATERIAL_PARAMS:
-        raise ConfigError(f"material.name must be one of {sorted(MATERIAL_PARAMS)}; got {name!r}")
+    name = _named_table("material", d, MATERIAL_PARAMS)
     out: dict[str, Any] = dict(name=name)
-    for k in MATERIAL_PARAMS[name]:
-        if k not in d:
-            raise ConfigError(f"material.{k} is required for {name!r}")
     for k, v in d.items():
-        if k not in MATERIAL_PARAMS[name]:
-            raise ConfigError(f"unknown key material.{k} for {name!r}; allowed: {list(MATERIAL_PARAMS[name])}")
         if k == "c2":
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not RANGES["c2"][1](v):
                 raise ConfigError(f"material.c2 must be {RANGES['c2'][0]}; got {v!r}")
