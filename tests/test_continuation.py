@@ -56,6 +56,7 @@ def test_pull_in_is_located_and_the_branch_followed_to_it():
     assert egjax.status_name(above.result) == "no_equilibrium" and np.isnan(float(above.lam_i))
 
 
+@pytest.mark.slow  # 70 s; the default suite keeps the membrane limit and the pull-in against the reference
 def test_thin_dielectric_pull_in_tends_to_the_thin_film_limit():
     """A thin ideal dielectric (neo-Hookean, alpha = 0, Pbar = 0): with the energy beta |D|^2 / 2 the
     permittivity is 1/beta, so the thin-film pull-in V/H sqrt(eps/mu) = 0.68736 at the stretch

@@ -18,7 +18,9 @@ CONS, NH, PAPER = dict(convention="consistent"), dict(convention="consistent", J
 POINTS = [
     # (fixed structure, differentiable parameters, m, parameters checked by finite differences)
     (CONS, dict(Gv=0.2, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=-0.001, Ro=2.0), 8, ["Ro", "P", "Jm"]),
-    (CONS, dict(Gv=0.25, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.02, Ro=2.0), 6, ["P", "Jm"]),
+    # (slow: P and Jm of the same consistent structure are checked by the first point)
+    pytest.param(CONS, dict(Gv=0.25, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.02, Ro=2.0), 6, ["P", "Jm"],
+                 marks=pytest.mark.slow),
     (NH, dict(Gv=0.2, alpha=0.0, beta=0.1, V=0.0, P=0.05, Ro=2.0), 5, ["Ro", "P"]),
     (CONS, dict(Gv=0.2, Jm=20.0, alpha=0.3, beta=0.5, V=0.02, P=0.0, Ro=2.0), 6, ["alpha", "beta", "V"]),
     (PAPER, dict(Gv=0.5, Jm=20.0, alpha=0.0, beta=0.1, V=0.8, P=-0.001, Ro=1.1), 4, ["beta", "Jm", "V"]),
