@@ -45,6 +45,11 @@ _MEMO: dict[str, Any] = {}
 _LOCK = threading.Lock()
 _STATE = {"configured": False}
 BUCKETS = (4, 24, 64, 128, 256, 512, 1024)
+# XLA options for egjax's programs on the CPU. XLA's newer CPU fusion emitters spend about a quarter
+# more compilation on these loop-heavy programs than the classic elemental emitter, for the same run
+# time (benchmarks/README.md: one `egjax cgr` program traces and compiles in 6.2 s instead of 8.3 s, solves in 0.58 s
+# instead of 0.61 s; results equal to rounding). Part of XLA's cache key; edit or clear to change.
+CPU_COMPILER_OPTIONS: dict[str, Any] = {"xla_cpu_use_fusion_emitters": False}
 
 
 def mode_bucket(n: int) -> int:
@@ -179,7 +184,12 @@ class _Program:
         if progress:
             progress(f"compiling {self.name}" if self.info["source"] == "traced" else f"loading {self.name}")
         target = jax.jit(exported.call) if exported is not None else jax.jit(self._flat)
-        self.compiled = target.lower(*self.specs).compile()
+        lowered = target.lower(*self.specs)
+        options = CPU_COMPILER_OPTIONS if jax.default_backend() == "cpu" else {}
+        try:
+            self.compiled = lowered.compile(compiler_options=dict(options) or None)
+        except jax.errors.JaxRuntimeError:  # an XLA without these options: its defaults
+            self.compiled = lowered.compile()
         t2 = time.perf_counter()
         self.info.update(trace_s=t1 - t0, compile_s=t2 - t1)
 
