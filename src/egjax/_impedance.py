@@ -14,6 +14,7 @@ Stroh matrix at a radius (`stroh_matrix`), the follower-pressure impedance of th
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -54,11 +55,12 @@ def stiffness(scene, state):
     """The largest Stroh coefficient (|C0|, |C1|, |C2| of `_stroh`) at the two faces: the scale
     of the moduli through the shell (the elastic stretch is monotone in R, so the stiffest point
     is a face; near Gent locking the moduli grow like 1/(1 - (I1 - 3)/J_m)^2)."""
-    Cs = []
-    for R in (jnp.ones(()), scene.Ro):
+    def at(R):
         loc = local_state(scene, R, state.lam_i, state.gamma, state.eta, state.c)
-        Cs.append(jnp.max(jnp.abs(stroh_from_components(_components(scene, loc), jnp.zeros(())))))
-    return jnp.maximum(Cs[0], Cs[1])
+        return jnp.max(jnp.abs(stroh_from_components(_components(scene, loc), jnp.zeros(()))))
+
+    # both faces in one vmapped evaluation: one copy of the moduli in the compiled program, not two
+    return jnp.max(jax.vmap(at)(jnp.stack([jnp.ones(()), jnp.asarray(scene.Ro, jnp.float64)])))
 
 
 def riccati_field(t, y, args):

@@ -38,7 +38,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from ._continuation import Path, Tracker, advance, start
-from ._methods import AbstractImpedanceMethod
+from ._methods import AbstractImpedanceMethod, Residual
 from ._results import CODES
 from ._rootfind import Chandrupatla, ChandrupatlaState, secant
 from ._scene import Scene
@@ -208,9 +208,7 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         return method.residual(sc, st, m, scan=scan, active=mask)
 
     tr0 = start(sc, path)
-    st0 = jax.eval_shape(lambda: advance(sc, path, tr0, 1.0)[1])
-    res_struct = jax.eval_shape(lambda s: residual_of(s, jnp.ones((M,), bool), True), st0)
-    skip_res = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), res_struct)
+    skip_res = Residual.skipped(M)  # no second trace of the solver just for the record's shapes
 
     def body(c: _Carry) -> _Carry:
         in_path, in_ref = c.phase == _PATH, c.phase == _REFINE

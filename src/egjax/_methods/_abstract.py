@@ -19,13 +19,23 @@ from ._integrator import Integrator
 __all__ = ["AbstractImpedanceMethod", "Residual"]
 
 
-class Residual(eqx.Module):
-    """Bifurcation residual per mode and its bookkeeping."""
+def _as(dtype):
+    return lambda x: jnp.asarray(x, dtype)
 
-    value: Float[Array, " modes"]
-    ok: Bool[Array, " modes"]
-    num_steps: Int[Array, ""]
-    result: Int[Array, " modes"]  # a `CODES` value: 0 where ok, else why the value is unusable
+
+class Residual(eqx.Module):
+    """Bifurcation residual per mode and its bookkeeping (fixed dtypes, so that the record of
+    any method has a structure known without tracing it: `skipped`)."""
+
+    value: Float[Array, " modes"] = eqx.field(converter=_as(jnp.float64))
+    ok: Bool[Array, " modes"] = eqx.field(converter=_as(bool))
+    num_steps: Int[Array, ""] = eqx.field(converter=_as(jnp.int32))
+    result: Int[Array, " modes"] = eqx.field(converter=_as(jnp.int32))  # a `CODES` value: 0 where ok, else why
+
+    @classmethod
+    def skipped(cls, n: int) -> "Residual":
+        """The record of a solve not taken for n modes (zeros; the search's idle branch)."""
+        return cls(jnp.zeros((n,)), jnp.zeros((n,), bool), jnp.zeros((), jnp.int32), jnp.zeros((n,), jnp.int32))
 
 
 class AbstractImpedanceMethod(eqx.Module):
