@@ -37,7 +37,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["cache_dir", "mode_bucket", "run", "stats", "TRACES"]
+__all__ = ["cache_dir", "mode_bucket", "prepare", "run", "stats", "TRACES"]
 
 # name -> number of times the Python function of that program was traced (tests read this)
 TRACES: dict[str, int] = {}
@@ -149,6 +149,7 @@ class _Program:
     def __init__(self, name, fn, treedef, specs, key, disk: bool = True):
         self.name, self.fn, self.treedef, self.specs, self.key = name, fn, treedef, specs, key
         self.disk = disk
+        self.lock = threading.Lock()  # one build per program; different programs build side by side
         self.compiled = None
         self.info: dict[str, Any] = {}
 
@@ -194,13 +195,8 @@ class _Program:
         self.info.update(trace_s=t1 - t0, compile_s=t2 - t1)
 
 
-def run(name: str, fn: Callable, *args, progress: Callable[[str], None] | None = None,
-        in_memory: bool = False) -> dict:
-    """Run `fn(*args)` (a pure function returning a dict of arrays) as a cached compiled program.
-
-    Every leaf of `args` becomes an array argument; the tree structure (which holds the static
-    fields of scenes, methods and searches) and the leaf shapes select the program.
-    `in_memory=True` (sharded arguments) uses `jax.jit` only: no export, placement as given."""
+def _program(name: str, fn: Callable, args, in_memory: bool, progress):
+    """The built program for (name, structure and shapes of args) and the flat array arguments."""
     _configure()
     leaves, treedef = jax.tree.flatten(args)
     leaves = [x if in_memory and isinstance(x, jax.Array) else _canonical(x) for x in leaves]
@@ -216,12 +212,32 @@ def run(name: str, fn: Callable, *args, progress: Callable[[str], None] | None =
             except Exception:  # noqa: BLE001 - when in doubt, keep the program off the disk
                 disk = False
             prog = _MEMO[key] = _Program(name, fn, treedef, specs, key, disk=disk)
+    with prog.lock:  # held while building: a second caller waits for this build, others go on
         if in_memory:
             if prog.compiled is None:
                 prog.compiled = jax.jit(prog._flat)
                 prog.info["source"] = "jit"
         elif prog.compiled is None:
             prog.build(progress)
+    return prog, leaves
+
+
+def prepare(name: str, fn: Callable, *args, progress: Callable[[str], None] | None = None) -> None:
+    """Build (trace, compile or load) the program `run(name, fn, *args)` would use, without running it.
+
+    Only the structure and shapes of `args` matter, so a job can compile a program it needs later
+    while another program compiles or runs on a second thread (XLA releases the GIL)."""
+    _program(name, fn, args, False, progress)
+
+
+def run(name: str, fn: Callable, *args, progress: Callable[[str], None] | None = None,
+        in_memory: bool = False) -> dict:
+    """Run `fn(*args)` (a pure function returning a dict of arrays) as a cached compiled program.
+
+    Every leaf of `args` becomes an array argument; the tree structure (which holds the static
+    fields of scenes, methods and searches) and the leaf shapes select the program.
+    `in_memory=True` (sharded arguments) uses `jax.jit` only: no export, placement as given."""
+    prog, leaves = _program(name, fn, args, in_memory, progress)
     t0 = time.perf_counter()
     out = prog.compiled(*leaves)
     out = jax.block_until_ready(out)

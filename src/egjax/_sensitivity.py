@@ -19,6 +19,7 @@ jumps where m_cr changes (`Extreme.gap` small).
 from __future__ import annotations
 
 import dataclasses
+from concurrent.futures import ThreadPoolExecutor
 
 import equinox as eqx
 import jax
@@ -27,13 +28,13 @@ from jaxtyping import Array, Bool, Float, Int
 
 import numpy as np
 
-from ._api import _pad_modes, canonical_scene, check_modes
+from ._api import _pad_modes, _point, canonical_scene, check_modes
 from ._base_state import _finish as finish_state
 from ._base_state import _residual as _pressure_residual
 from ._base_state import base_state_at
 from ._critical import critical_modes, extreme
 from ._methods import AbstractImpedanceMethod, OuterRiccati
-from ._programs import run
+from ._programs import _configure, prepare, run
 from ._results import CODES
 from ._scene import Gent, Scene, make_scene
 from ._search import GrowthSearch, path_gamma
@@ -156,15 +157,22 @@ def _scene_from(params, base: dict):
     return make_scene(Jm=Jm, electric=True, **p)
 
 
-def _sensitivity_job(scene: Scene, m, method, search) -> dict:
-    """Critical ratio of mode m and its derivative with respect to every scene parameter."""
+def _ratio_derivatives(scene: Scene, m, eta, lam, method) -> dict:
+    """d(eta/gamma)/d(parameter) at the critical state (eta, lambda_i) of mode m, by parameter name.
 
-    def f(sc):
-        r, code = critical_ratio(sc, m, method=method, search=search)
-        return r, (r, code)
+    The ratio rho = eta/gamma(eta, scene) moves with the root and with the path itself:
+    d rho/d theta = rho_eta d eta/d theta + rho_theta, where d eta/d theta = -g_theta/g_eta (the
+    implicit function theorem at g = 0, `_root_jacobian`)."""
+    g_eta, g_sc = _root_jacobian(scene, m, eta, lam, method)
+    e0 = jnp.where(jnp.isfinite(eta), eta, 1.5)
+    r_eta, r_sc = jax.jacfwd(lambda e, sc: e / path_gamma(sc, e), argnums=(0, 1))(e0, scene)
+    d = jax.tree.map(lambda gs, rs: -r_eta * gs / g_eta + rs,
+                     eqx.filter(g_sc, eqx.is_inexact_array), eqx.filter(r_sc, eqx.is_inexact_array))
+    return {f"d_{k}": v for k, v in _named(d).items()}
 
-    g, (r, code) = jax.jacfwd(f, has_aux=True)(scene)
-    return dict(ratio=r, result=code, **{f"d_{k}": v for k, v in _named(g).items()})
+
+def _jacobian_job(scene: Scene, m, eta, lam, method) -> dict:
+    return _ratio_derivatives(scene, m, eta, lam, method)
 
 
 def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5, convention="consistent",
@@ -172,7 +180,8 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
                 progress=None, **settings):
     """Critical ratio of mode m and its derivatives with respect to every parameter of the scene.
 
-    One compiled program (cached like every egjax program, `_programs.py`). `material` (an
+    Two compiled programs, cached like every egjax program (`_programs.py`): the critical-ratio
+    program of `critical_ratios` and the Jacobian at the root, compiled side by side. `material` (an
     `AbstractMaterial`, replacing `Jm`) and `electric` (an `AbstractDielectric`, replacing `alpha`,
     `beta`; False for no field) select another energy, as in `make_scene`.
 
@@ -187,11 +196,25 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
         search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
     scene = canonical_scene(make_scene(Jm=Jm, alpha=alpha, beta=beta, V=V, P=P, Ro=Ro, Gv=Gv, convention=convention,
                                        material=material, electric=True if electric is None else electric))
-    out = run("sensitivity", _sensitivity_job, scene, jnp.asarray(float(m)), method, search, progress=progress)
+    if float(m) != int(m):
+        raise ValueError(f"m must be an integer >= 2; got {m!r}")
+    mp, act = _pad_modes(check_modes([int(m)]))
+    mf = jnp.asarray(float(m))
+    # Two programs: the critical-ratio program (shared with `egjax cgr` and every other job of this
+    # scene structure and mode bucket) and the Jacobian at the root. A cold start compiles the
+    # second on another thread while the first compiles and runs (two cores: about half the wait).
+    _configure()
+    with ThreadPoolExecutor(1) as pool:
+        jac = pool.submit(prepare, "ratio_jacobian", _jacobian_job, scene, mf, jnp.ones(()), jnp.ones(()), method)
+        crit = run("critical", _point, scene, mp, act, method, search, progress=progress)
+        jac.result()
+    eta, lam, code = crit["eta"][0], crit["lam_i"][0], crit["result"][0]
+    ok = code == CODES.ok
+    out = run("ratio_jacobian", _jacobian_job, scene, mf, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0), method)
     order = [k for k in PARAMETERS if f"d_{k}" in out] + sorted(k[2:] for k in out if k.startswith("d_")
                                                                 and k[2:] not in PARAMETERS and k != "d_Gv")
-    grad = {k: out[f"d_{k}"] for k in order}
-    return {"ratio": out["ratio"], "result": out["result"], "grad": grad}
+    grad = {k: jnp.where(ok, out[f"d_{k}"], jnp.nan) for k in order}
+    return {"ratio": crit["ratio"][0], "result": code, "grad": grad}
 
 
 class ExtremeSensitivity(eqx.Module):
@@ -217,19 +240,10 @@ def _extreme_job(scene, modes, active, method, search, tie_rtol) -> dict:
     ok = ext.result == CODES.ok
     i = jnp.argmax(jnp.where(ok, (modes == ext.m) & active, jnp.arange(modes.shape[0]) == 0))
     eta, lam, m = crit.eta[i], crit.lam_i[i], modes[i].astype(jnp.float64)
-    g_eta, g_sc = _root_jacobian(scene, m, eta, lam, method)
-    e0 = jnp.where(ok, eta, 1.5)
-
-    def ratio(e, sc):
-        return e / path_gamma(sc, e)
-
-    r_eta, r_sc = jax.jacfwd(ratio, argnums=(0, 1))(e0, scene)
-    # d rho/d theta = rho_eta d eta/d theta + rho_theta, with d eta/d theta = -g_theta/g_eta (IFT).
-    d = jax.tree.map(lambda gs, rs: jnp.where(ok, -r_eta * gs / g_eta + rs, jnp.nan),
-                     eqx.filter(g_sc, eqx.is_inexact_array), eqx.filter(r_sc, eqx.is_inexact_array))
+    d = _ratio_derivatives(scene, m, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0), method)
     out = dict(ratio=ext.ratio, m=ext.m, result=ext.result, gap=ext.gap,
                near_tie=ok & (ext.gap < tie_rtol * jnp.abs(ext.ratio)))
-    out.update({f"d_{k}": v for k, v in _named(d).items()})
+    out.update({k: jnp.where(ok, v, jnp.nan) for k, v in d.items()})
     return out
 
 

@@ -5,10 +5,12 @@
   (`traced`, `exported` from disk, or `memory`);
 - `run(name, fn, *args, progress=None)`: call `fn(*args)` through the cache (one program per
   name, argument structure and shapes);
+- `prepare(name, fn, *args, progress=None)`: build that program (trace, compile or load) without
+  running it, e.g. on a second thread while another program compiles;
 - `mode_bucket(n)`: the padded size of a mode axis of n modes;
 - `say(msg)`: a progress line on stderr (stdout stays clean for `--json`).
 """
 
-from ._programs import cache_dir, mode_bucket, run, say, stats
+from ._programs import cache_dir, mode_bucket, prepare, run, say, stats
 
-__all__ = ["cache_dir", "mode_bucket", "run", "say", "stats"]
+__all__ = ["cache_dir", "mode_bucket", "prepare", "run", "say", "stats"]
