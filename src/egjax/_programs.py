@@ -16,6 +16,10 @@ it off the critical path:
 3. **XLA's persistent compilation cache** (`<cache>/xla/`) holds the compiled executables, so
    a later process loads instead of compiling.
 
+On a CPU every program is compiled with `CPU_COMPILER_OPTIONS` (XLA's classic emitter: a quarter
+less compilation than XLA's default for the same run time). `prepare` builds a program without
+running it, so a job can compile two programs side by side (`egjax.sensitivity`).
+
 The cache directory is `$EGJAX_CACHE`, default `~/.cache/egjax`; `EGJAX_CACHE=""` switches
 layers 2 and 3 off. Keys include the egjax, JAX and jaxlib versions, a hash of egjax's source
 files and the backend, so an upgrade or an edit never loads a stale program. `egjax warmup`
