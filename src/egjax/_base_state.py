@@ -23,7 +23,6 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import optimistix as optx
 from jaxtyping import Array, Float, Int
 
 from ._constitutive import stress_parts
@@ -172,6 +171,8 @@ def base_state_at(scene: Scene, gamma, eta, lam_guess, *, rtol: float = 1e-13) -
     pad = 1e-9 * jnp.where(jnp.isfinite(hi), hi - lo, 1.0)
     lo, hi = lo + pad, jnp.where(jnp.isfinite(hi), hi - pad, jnp.inf)
     guess = jnp.clip(lam_guess, lo, hi)
+    import optimistix as optx  # at trace time: building scenes and loading programs never imports it
+
     solver = optx.Newton(rtol=rtol, atol=1e-14)
     sol = optx.root_find(_residual, solver, guess, args=(scene, gamma, eta), options=dict(lower=lo, upper=hi),
                          max_steps=64, throw=False)

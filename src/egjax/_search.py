@@ -40,7 +40,6 @@ from jaxtyping import Array, Bool, Float, Int
 from ._continuation import Path, Tracker, advance, start
 from ._methods import AbstractImpedanceMethod, Residual
 from ._results import CODES
-from ._rootfind import Chandrupatla, ChandrupatlaState, secant
 from ._scene import Scene
 
 __all__ = ["GrowthSearch", "accept_root", "path_gamma", "path_eta", "scan_brackets", "scan_rule", "search_modes"]
@@ -132,7 +131,7 @@ class _Carry(eqx.Module):
     j: Int[Array, ""]
     steps_j: Int[Array, ""]
     fail_j: Int[Array, ""]
-    root: ChandrupatlaState
+    root: "ChandrupatlaState"  # noqa: F821  (`_rootfind`, imported at trace time)
     # statistics
     solves: Int[Array, ""]
     mode_solves: Int[Array, ""]
@@ -194,6 +193,8 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
     `active` (bool, like `m`) marks the modes to search (padding lanes are left alone).
     Returns a dict of per-mode arrays (eta, lambda_i, lambda_o, result, eta_end) and statistics.
     """
+    from ._rootfind import Chandrupatla, secant  # Optimistix, imported when a program is traced
+
     M = m.shape[0]
     no_growth = scene.Gv == 1.0
     sc = eqx.tree_at(lambda s: s.Gv, scene, jnp.where(no_growth, 0.5, scene.Gv))  # status set below

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import diffrax
 import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
@@ -14,7 +13,7 @@ from .._base_state import BaseState
 from .._impedance import riccati_field, stiffness
 from .._results import CODES
 from .._scene import Scene
-from ._integrator import Integrator
+from ._integrator import Integrator, succeeded
 
 __all__ = ["AbstractImpedanceMethod", "Residual"]
 
@@ -46,18 +45,18 @@ class AbstractImpedanceMethod(eqx.Module):
 
     - `integrator`: the `Integrator` (default: the class's `default_solver` with rtol 1e-10,
       scan_rtol 1e-6, 4096 steps). For convenience its fields can be given directly:
-      `OuterRiccati(rtol=1e-8)` is `OuterRiccati(Integrator(Dopri8(), rtol=1e-8))`.
+      `OuterRiccati(rtol=1e-8)` is `OuterRiccati(Integrator("Dopri8", rtol=1e-8))`.
     - `blowup`: |Z| / (1 + kappa^2) above which the impedance has a pole inside the shell.
     - the formulation's own fields (`LambdaRiccati.singular_tol`, `DeterminantShooting.max_loss`).
     """
 
     integrator: Integrator
     blowup: float = eqx.field(static=True, default=1e2)
-    default_solver: ClassVar[type] = diffrax.Tsit5
+    default_solver: ClassVar[str] = "Tsit5"  # a Diffrax solver's name (resolved at trace time)
 
     def __init__(self, integrator: Integrator | None = None, *, solver=None, rtol=None, scan_rtol=None,
                  max_steps=None, **fields):
-        integ = Integrator(solver=self.default_solver()) if integrator is None else integrator
+        integ = Integrator(solver=self.default_solver) if integrator is None else integrator
         over = {k: v for k, v in dict(solver=solver, rtol=rtol, scan_rtol=scan_rtol, max_steps=max_steps).items()
                 if v is not None}
         if over:
@@ -117,7 +116,7 @@ def pole_bound(method, scene, state, kappa):
 
 
 def finish(sol, bound, D, Zfar):
-    solved = sol.result == diffrax.RESULTS.successful
+    solved = succeeded(sol)
     bounded = jnp.max(jnp.abs(Zfar), axis=(-2, -1)) <= bound
     det = jnp.linalg.det(D)
     ok = solved & bounded & jnp.isfinite(det)

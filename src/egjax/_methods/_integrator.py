@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import diffrax
+from typing import Any
+
 import equinox as eqx
 import jax.numpy as jnp
 
-__all__ = ["Integrator"]
+__all__ = ["Integrator", "succeeded"]
 
 
 class Integrator(eqx.Module):
@@ -14,8 +15,10 @@ class Integrator(eqx.Module):
 
     **Arguments:**
 
-    - `solver`: a Diffrax solver with an error estimate (default `Tsit5()`; `OuterRiccati`
-      defaults to `Dopri8()`).
+    - `solver`: a Diffrax solver with an error estimate, or the name of one (default `"Tsit5"`;
+      `OuterRiccati` defaults to `"Dopri8"`). A name is resolved when the program is traced, so
+      that building methods (and loading a compiled program in a later process) never imports
+      Diffrax.
     - `rtol`: relative tolerance of the `PIDController` for the refinement of a root (its
       absolute tolerance is rtol/100: the impedance is O(1) in units of the moduli).
     - `scan_rtol`: tolerance while bracketing along the path (only signs are needed there).
@@ -24,7 +27,7 @@ class Integrator(eqx.Module):
     - `max_steps`: Diffrax step budget; exhausting it is reported as not ok, never raised.
     """
 
-    solver: diffrax.AbstractAdaptiveSolver = diffrax.Tsit5()
+    solver: Any = eqx.field(static=True, default="Tsit5")
     rtol: float = 1e-10
     scan_rtol: float = 1e-6
     max_steps: int = eqx.field(static=True, default=4096)
@@ -41,10 +44,12 @@ class Integrator(eqx.Module):
         active modes only (`masked_rms`): frozen or inactive modes have zero error, and counting
         them in an RMS would loosen the tolerance of a one-mode solve by the square root of the
         mode count."""
+        import diffrax
+
         norm = {} if active is None else dict(norm=eqx.Partial(masked_rms, jnp.asarray(active)))
         return diffrax.diffeqsolve(
             diffrax.ODETerm(field),
-            self.solver,
+            self.diffrax_solver(),
             t0,
             t1,
             None,
@@ -56,6 +61,26 @@ class Integrator(eqx.Module):
             max_steps=self.max_steps,
             throw=False,
         )
+
+
+    def diffrax_solver(self):
+        """The Diffrax solver instance (`solver`, or the solver class it names)."""
+        if not isinstance(self.solver, str):
+            return self.solver
+        import diffrax
+
+        cls = getattr(diffrax, self.solver, None)
+        if not (isinstance(cls, type) and issubclass(cls, diffrax.AbstractAdaptiveSolver)):
+            raise ValueError(f"solver must be a Diffrax adaptive solver or the name of one (e.g. 'Tsit5', "
+                             f"'Dopri8'); got {self.solver!r}")
+        return cls()
+
+
+def succeeded(sol):
+    """Whether a Diffrax solve of `Integrator.solve` succeeded (per solve: a boolean array)."""
+    import diffrax
+
+    return sol.result == diffrax.RESULTS.successful
 
 
 def masked_rms(active, err):

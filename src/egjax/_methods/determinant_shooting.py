@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import diffrax
 import equinox as eqx
 import jax.numpy as jnp
 
 from .._impedance import inner_impedance, stroh_matrix
 from .._results import CODES
 from ._abstract import AbstractImpedanceMethod, Residual, outer_frame
+from ._integrator import succeeded
 
 __all__ = ["DeterminantShooting"]
 
@@ -51,7 +51,7 @@ class DeterminantShooting(AbstractImpedanceMethod):
         U, S = Y[..., :n, :], Y[..., n:, :]
         scale = jnp.prod(jnp.linalg.norm(Y, axis=-2), axis=-1)  # det of the normalised combination
         value = jnp.linalg.det(S - Zi @ U) / scale
-        solved = (sol.result == diffrax.RESULTS.successful) & jnp.isfinite(value) & jnp.isfinite(cond)
+        solved = succeeded(sol) & jnp.isfinite(value) & jnp.isfinite(cond)
         # Refinement: relative error cond * rtol of the determinant at most max_loss; scan: only the
         # sign is used, so an error below 0.1 of the value suffices.
         precise = cond * rtol <= jnp.where(scan, 0.1, self.max_loss)

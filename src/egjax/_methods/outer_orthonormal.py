@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import diffrax
 import jax.numpy as jnp
 
 from .._impedance import inner_impedance, stroh_matrix
 from .._results import CODES
 from ._abstract import AbstractImpedanceMethod, Residual, codes, outer_frame
+from ._integrator import succeeded
 
 __all__ = ["OuterOrthonormal"]
 
@@ -47,5 +47,5 @@ class OuterOrthonormal(AbstractImpedanceMethod):
         Phi = sol.ys[0][-1]
         U, S = Phi[..., :n, :], Phi[..., n:, :]
         value = jnp.linalg.det(S - Zi @ U)
-        ok = (sol.result == diffrax.RESULTS.successful) & jnp.isfinite(value)
+        ok = succeeded(sol) & jnp.isfinite(value)
         return Residual(value, ok, sol.stats["num_steps"], codes(ok, CODES.ode_failed))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import diffrax
 import jax.numpy as jnp
 
 from .._impedance import inner_impedance
@@ -25,7 +24,7 @@ class OuterRiccati(AbstractImpedanceMethod):
     against 3e-11 in 0.20 s at rtol 1e-10).
     """
 
-    default_solver = diffrax.Dopri8
+    default_solver = "Dopri8"
 
     def residual(self, scene, state, m, *, scan=False, active=None):
         kappa = jnp.sqrt(m * (m + 1.0))
