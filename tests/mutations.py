@@ -74,7 +74,7 @@ MUTATIONS = {
     "implicit derivative sign": ("_sensitivity.py", "deta = jnp.where(code == 0, -dg / g_eta, jnp.nan)",
                                  "deta = jnp.where(code == 0, dg / g_eta, jnp.nan)", ["test_sensitivity.py"]),
     "ratio derivative sign (egjax.sensitivity)": ("_sensitivity.py", "lambda gs, rs: -r_eta * gs / g_eta + rs",
-                                                  "lambda gs, rs: r_eta * gs / g_eta + rs", ["test_sensitivity.py"]),
+                                                  "lambda gs, rs: r_eta * gs / g_eta + rs", ["test_sensitivity.py"]),  # two routes
     "branch-jump test off": ("_continuation.py", "ok = ok & (correction <= accept * scale + 1e-10 * jnp.abs(tr.lam)) & (hi > lo)",
                              "ok = ok & (hi > lo)", ["test_base_state.py"]),
     "continuation steps over the load ramp's end": ("_continuation.py", "jnp.where(tr.s < 1.0, 1.0 - tr.s, jnp.inf))",

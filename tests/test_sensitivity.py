@@ -12,7 +12,7 @@ import optimistix as optx
 import pytest
 
 import egjax
-from egjax._sensitivity import _scene_from
+from egjax._sensitivity import PARAMETERS, _scene_from
 
 CONS, NH, PAPER = dict(convention="consistent"), dict(convention="consistent", Jm=None), dict(convention="paper")
 POINTS = [
@@ -60,6 +60,19 @@ def test_gradients_match_central_differences(fixed, params, m, checked):
         fd = (float(f(xp, m)[0]) - float(f(xm, m)[0])) / (2 * h)
         assert abs(float(J[k]) - fd) <= 1e-6 * max(abs(fd), 1e-3), (k, float(J[k]), fd)
         assert abs(float(G[k]) - float(J[k])) <= 1e-12 * max(1.0, abs(float(J[k])))
+
+
+def test_sensitivity_equals_the_differentiated_critical_ratio():
+    """Two routes to one derivative: `egjax.sensitivity` (the critical-ratio program, then a second
+    program with the implicit-function Jacobian at its root, d rho = rho_eta d eta + rho_theta) and
+    `jax.jacfwd` of the custom-JVP `critical_ratio` (the same rule inside one traced function)."""
+    fixed, params, m, _ = POINTS[4]
+    _, jac, _ = _fns_for(fixed)
+    J = jac({k: jnp.asarray(v, jnp.float64) for k, v in params.items()}, m)
+    out = egjax.sensitivity(m, **fixed, **params)
+    assert egjax.status_name(out["result"]) == "ok" and set(out["grad"]) == set(PARAMETERS)
+    for k, v in out["grad"].items():
+        assert abs(float(v) - float(J[k])) <= 1e-9 * max(1e-3, abs(float(J[k]))), (k, float(v), float(J[k]))
 
 
 def test_vmap_of_gradient_equals_loop():
