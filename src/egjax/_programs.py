@@ -51,8 +51,9 @@ _STATE = {"configured": False}
 BUCKETS = (4, 24, 64, 128, 256, 512, 1024)
 # XLA options for egjax's programs on the CPU. XLA's newer CPU fusion emitters spend about a quarter
 # more compilation on these loop-heavy programs than the classic elemental emitter, for the same run
-# time (benchmarks/README.md: one `egjax cgr` program traces and compiles in 6.2 s instead of 8.3 s, solves in 0.58 s
-# instead of 0.61 s; results equal to rounding). Part of XLA's cache key; edit or clear to change.
+# time (benchmarks/README.md: one `egjax cgr` program traces and compiles in 6.2 s instead of
+# 8.3 s and solves in 0.58 s instead of 0.61 s; results equal to rounding). Part of XLA's cache key;
+# edit or clear to change.
 CPU_COMPILER_OPTIONS: dict[str, Any] = {"xla_cpu_use_fusion_emitters": False}
 
 

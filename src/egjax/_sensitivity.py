@@ -171,10 +171,6 @@ def _ratio_derivatives(scene: Scene, m, eta, lam, method) -> dict:
     return {f"d_{k}": v for k, v in _named(d).items()}
 
 
-def _jacobian_job(scene: Scene, m, eta, lam, method) -> dict:
-    return _ratio_derivatives(scene, m, eta, lam, method)
-
-
 def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5, convention="consistent",
                 material=None, electric=None, method=OuterRiccati(), search: GrowthSearch | None = None,
                 progress=None, **settings):
@@ -205,12 +201,12 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
     # second on another thread while the first compiles and runs (two cores: about half the wait).
     _configure()
     with ThreadPoolExecutor(1) as pool:
-        jac = pool.submit(prepare, "ratio_jacobian", _jacobian_job, scene, mf, jnp.ones(()), jnp.ones(()), method)
+        jac = pool.submit(prepare, "ratio_jacobian", _ratio_derivatives, scene, mf, jnp.ones(()), jnp.ones(()), method)
         crit = run("critical", _point, scene, mp, act, method, search, progress=progress)
         jac.result()
     eta, lam, code = crit["eta"][0], crit["lam_i"][0], crit["result"][0]
     ok = code == CODES.ok
-    out = run("ratio_jacobian", _jacobian_job, scene, mf, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0), method)
+    out = run("ratio_jacobian", _ratio_derivatives, scene, mf, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0), method)
     order = [k for k in PARAMETERS if f"d_{k}" in out] + sorted(k[2:] for k in out if k.startswith("d_")
                                                                 and k[2:] not in PARAMETERS and k != "d_Gv")
     grad = {k: jnp.where(ok, out[f"d_{k}"], jnp.nan) for k in order}

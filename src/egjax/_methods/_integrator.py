@@ -62,7 +62,6 @@ class Integrator(eqx.Module):
             throw=False,
         )
 
-
     def diffrax_solver(self):
         """The Diffrax solver instance (`solver`, or the solver class it names)."""
         if not isinstance(self.solver, str):
