@@ -180,3 +180,78 @@ def test_cli_limits_json():
     assert kinds == ["fold", "fold"]  # the pressure maximum, then the minimum of the Gent snap-through
     assert d["points"][0]["P"] > d["points"][1]["P"] and all(q["status"] == "ok" for q in d["points"])
     assert set(d["points"][0]) >= {"kind", "V", "P", "lambda_i", "lambda_o", "gamma", "eta", "status"}
+
+
+@pytest.mark.parametrize("kw, gamma, eta, guess", [
+    (dict(Ro=1.5, P=0.05, V=0.05, Jm=20.0, beta=0.1, convention="consistent"), 1.2, 1.1, 1.0),
+    (dict(Ro=1.1, P=-0.001, V=0.8, Jm=20.0, beta=0.1, convention="paper"), 5.0, 3.0, 2.7),
+    (dict(Ro=2.0, P=0.0, V=0.0, Jm=2.0), 5.0, 3.0, 3.5),
+    # inflated to 0.997 and 0.999999 of Gent locking: |F_lambda| = 310 and 1.2e6, the residual
+    # never falls below atol = 1e-14 and both iterations run to their 64-step limit
+    (dict(Ro=1.2, P=2.0, V=0.0, Jm=2.0), 1.0, 1.0, 1.5),
+    (dict(Ro=1.2, P=5.0, V=0.0, Jm=2.0), 1.0, 1.0, 1.55),
+])
+def test_newton_is_optimistix_newton(kw, gamma, eta, guess):
+    """The written-out Newton of the corrector (`_base_state.newton`, which lets its last
+    iteration double as the convergence check and the tangent) against `optimistix.Newton` with
+    the same tolerances and bounds on the same residual: the same root to round-off."""
+    import jax.numpy as jnp
+    import optimistix as optx
+
+    from egjax._base_state import _residual, bounded_guess, newton
+
+    sc = egjax.make_scene(**kw)
+    g, e = jnp.asarray(gamma), jnp.asarray(eta)
+    lo, hi, x0 = bounded_guess(sc, g, e, jnp.asarray(guess))
+    sol = optx.root_find(_residual, optx.Newton(rtol=1e-13, atol=1e-14), x0, args=(sc, g, e),
+                         options=dict(lower=lo, upper=hi), max_steps=64, throw=False)
+
+    def fn(lam):
+        f, df = jax.jvp(lambda l: _residual(l, (sc, g, e)), (lam,), (jnp.ones_like(lam),))
+        return f, df, None
+
+    x, f, df, _ = newton(fn, x0, lo, hi)
+    assert np.isfinite(float(x))
+    assert abs(float(x) - float(sol.value)) <= 1e-13 * abs(float(sol.value))
+    # f and df are those of the last iterate before the final step: the next step is f / df
+    assert abs(float(f / df)) <= 1e-10 * abs(float(x))
+
+
+@pytest.mark.parametrize("on_path, kinks", [(True, (1.0,)), (False, (1.0, 2.0))])
+def test_path_derivatives_are_one_sided_at_the_kinks(on_path, kinks):
+    """At the kinks of the path (the end of the load ramp, s = 1; the end of the linear growth,
+    s = 2) forward-mode derivatives of `Path.at` are those of the piece above: a continuation
+    step that ends exactly on a kink continues with the next piece's tangent. Checked against
+    one-sided differences from above and from below."""
+    import jax.numpy as jnp
+
+    from egjax._continuation import Path
+
+    sc = egjax.make_scene(Ro=1.5, P=0.05, V=0.05, Gv=0.5)
+    path = Path(gamma_t=jnp.asarray(1.6), eta_t=jnp.asarray(1.3), on_path=on_path)
+    f = lambda s: jnp.stack(path.at(sc, s))  # noqa: E731
+    h = 1e-7
+    for s in kinks:
+        d = np.asarray(jax.jacfwd(f)(jnp.asarray(s)))
+        above = (np.asarray(f(jnp.asarray(s + h))) - np.asarray(f(jnp.asarray(s)))) / h
+        below = (np.asarray(f(jnp.asarray(s))) - np.asarray(f(jnp.asarray(s - h)))) / h
+        assert np.allclose(d, above, atol=1e-6), (s, d, above)
+        assert not np.allclose(d, below, atol=1e-3)  # the kink is real: the pieces differ
+
+
+def test_base_state_at_is_differentiable_by_the_implicit_function_theorem():
+    """d lambda_i / d(P, eta) of `base_state_at` (forward and reverse mode) against central
+    differences of the solved state: the derivative of the root, not of the iterations."""
+    import jax.numpy as jnp
+
+    def lam(P, eta):
+        sc = egjax.make_scene(Ro=1.5, P=P, V=0.05, Jm=20.0, beta=0.1)
+        return egjax.base_state_at(sc, 1.2, eta, jnp.asarray(1.05)).lam_i
+
+    P0, e0 = jnp.asarray(0.05), jnp.asarray(1.1)
+    fwd = np.asarray(jax.jacfwd(lam, argnums=(0, 1))(P0, e0))
+    rev = np.asarray(jax.grad(lam, argnums=(0, 1))(P0, e0))
+    h = 1e-5
+    fd = np.array([(lam(P0 + h, e0) - lam(P0 - h, e0)) / (2 * h), (lam(P0, e0 + h) - lam(P0, e0 - h)) / (2 * h)])
+    assert np.allclose(fwd, fd, rtol=1e-7) and np.allclose(rev, fwd, rtol=1e-12)
+    assert abs(fd[0]) > 0.1 and abs(fd[1]) > 0.1  # both derivatives are substantial

@@ -34,6 +34,7 @@ __all__ = [
     "BaseState",
     "base_state",
     "base_state_at",
+    "newton",
     "pressure_voltage",
     "profile",
     "local_state",
@@ -159,31 +160,77 @@ def admissible_interval(scene: Scene, gamma, eta):
     return lo * eta, hi * eta
 
 
+def newton(fn, x0, lo, hi, extra0=None, *, rtol: float = 1e-13, atol: float = 1e-14, max_steps: int = 64):
+    """Scalar Newton iteration for fn(x) -> (f, df/dx, extra), iterates clipped to [lo, hi].
+
+    The steps and the termination are those of `optimistix.Newton(rtol, atol)` with Cauchy
+    termination (stop when the step is below atol + rtol |x| and |f| below atol, or after
+    `max_steps`), written out so that the loop's own last evaluation serves as the convergence
+    check and the continuation's tangent: the compiled program then holds one copy of the
+    pressure residual and its derivative instead of three (`_continuation.advance`).
+
+    `extra0`: a value with the structure of `extra` (its initial value in the loop).
+    Returns (x, f, df, extra) with f, df, extra evaluated at the last iterate before the final
+    step (within the final step of x); a non-finite f stops the loop (x is then NaN).
+    """
+
+    def body(c):
+        x, _, _, _, k, _ = c
+        f, df, extra = fn(x)
+        new = jnp.clip(x - f / df, lo, hi)
+        diff = x - new
+        done = ((jnp.abs(diff) < atol + rtol * jnp.abs(new)) & (jnp.abs(f) < atol)) | ~jnp.isfinite(new)
+        return new, f, df, extra, k + 1, done
+
+    def cond(c):
+        return ~c[5] & (c[4] < max_steps)
+
+    x0 = jnp.asarray(x0, jnp.float64)
+    init = (x0, jnp.full_like(x0, jnp.nan), jnp.full_like(x0, jnp.nan), extra0, jnp.zeros((), jnp.int32),
+            jnp.asarray(False))
+    x, f, df, extra, _, _ = jax.lax.while_loop(cond, body, init)
+    return x, f, df, extra
+
+
+def newton_converged(scene: Scene, lam_i, f, df):
+    """The corrector converged: the residual is at round-off, or the next Newton step would move
+    lambda_i by less than 1e-12 of itself (near Gent locking the residual is steep, |F_lambda| ~
+    1e5 and more, and a converged lambda_i leaves a residual well above 1e-9)."""
+    step = jnp.abs(f / df)
+    return jnp.isfinite(f) & ((jnp.abs(f) < 1e-9 * (1.0 + jnp.abs(scene.P))) | (step <= 1e-12 * jnp.abs(lam_i)))
+
+
+def bounded_guess(scene: Scene, gamma, eta, lam_guess):
+    """The admissible interval of lambda_i, padded off its ends, and the guess clipped into it."""
+    lo, hi = admissible_interval(scene, gamma, eta)
+    pad = 1e-9 * jnp.where(jnp.isfinite(hi), hi - lo, 1.0)
+    lo, hi = lo + pad, jnp.where(jnp.isfinite(hi), hi - pad, jnp.inf)
+    return lo, hi, jnp.clip(lam_guess, lo, hi)
+
+
 def base_state_at(scene: Scene, gamma, eta, lam_guess, *, rtol: float = 1e-13) -> BaseState:
-    """One Newton solve (Optimistix) for lambda_i at (gamma, eta), from the guess `lam_guess`.
+    """One Newton solve (`newton`) for lambda_i at (gamma, eta), from the guess `lam_guess`.
 
     The iterates are kept inside the admissible interval of lambda_i (`admissible_interval`:
     past the Gent locking stretch at a face there is no state, and the residual is NaN), which
     lets Newton converge to states within a fraction of a per cent of locking. Used along a
-    continuation path; `base_state` performs the continuation itself.
+    continuation path; `base_state` performs the continuation itself. Differentiable (forward
+    and reverse mode) by the implicit function theorem: no derivative passes through the iterations.
     """
-    lo, hi = admissible_interval(scene, gamma, eta)
-    pad = 1e-9 * jnp.where(jnp.isfinite(hi), hi - lo, 1.0)
-    lo, hi = lo + pad, jnp.where(jnp.isfinite(hi), hi - pad, jnp.inf)
-    guess = jnp.clip(lam_guess, lo, hi)
-    import optimistix as optx  # at trace time: building scenes and loading programs never imports it
+    sg = jax.lax.stop_gradient
+    args = sg((scene, gamma, eta))
+    lo, hi, guess = bounded_guess(*args, sg(lam_guess))
 
-    solver = optx.Newton(rtol=rtol, atol=1e-14)
-    sol = optx.root_find(_residual, solver, guess, args=(scene, gamma, eta), options=dict(lower=lo, upper=hi),
-                         max_steps=64, throw=False)
-    lam_i = sol.value
-    res, slope = jax.jvp(lambda l: _residual(l, (scene, gamma, eta)), (lam_i,), (jnp.ones_like(lam_i),))
-    # Converged: the residual is at round-off, or the next Newton step would move lambda_i by less
-    # than 1e-12 of itself (near Gent locking the residual is steep, |F_lambda| ~ 1e5 and more,
-    # and a converged lambda_i leaves a residual well above 1e-9).
-    step = jnp.abs(res / slope)
-    converged = jnp.isfinite(res) & ((jnp.abs(res) < 1e-9 * (1.0 + jnp.abs(scene.P))) | (step <= 1e-12 * jnp.abs(lam_i)))
-    return _finish(scene, lam_i, gamma, eta, converged)
+    def fn(lam):
+        f, df = jax.jvp(lambda l: _residual(l, args), (lam,), (jnp.ones_like(lam),))
+        return f, df, None
+
+    lam0, f, df, _ = newton(fn, guess, lo, hi, rtol=rtol)
+    # Differentiable by the implicit function theorem, as a root find should be: the value is
+    # lambda_i itself, the derivative that of one Newton step with F_lambda frozen, -F_theta / F_lambda.
+    F = _residual(lam0, (scene, gamma, eta))
+    lam_i = lam0 - (F - sg(F)) / df
+    return _finish(scene, lam_i, gamma, eta, newton_converged(scene, lam0, f, df))
 
 
 def base_state(scene: Scene, gamma=1.0, eta=1.0, *, max_steps: int = 2000) -> BaseState:

@@ -12,8 +12,9 @@ lambda_i = 1 solves F exactly.
 `advance` takes one adaptive step of natural-parameter continuation:
 
 - *predictor*: the tangent lambda' = -F_s / F_lambda (the implicit derivative, by forward-mode
-  autodiff at the last accepted state);
-- *corrector*: Newton (`base_state_at`) from the predicted lambda_i;
+  autodiff at the last accepted state, one-sided from above at the kinks of the path);
+- *corrector*: Newton (`_correct`) from the predicted lambda_i, whose last iteration also gives
+  the tangent of the next step;
 - *acceptance*, scale free: the corrector converged, its correction is at most `accept` (0.3) times
   the predicted increment (plus round-off), and F_lambda kept its sign: a sign change of the
   stiffness means a fold was crossed, a large correction that the step landed on another branch
@@ -35,7 +36,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
-from ._base_state import BaseState, _finish, _residual, admissible_interval, base_state_at
+from ._base_state import BaseState, _finish, _residual, admissible_interval, bounded_guess, newton, newton_converged
 from ._results import CODES
 from ._scene import Scene
 
@@ -53,14 +54,19 @@ class Path(eqx.Module):
     on_path: bool = eqx.field(static=True, default=False)
 
     def at(self, scene: Scene, s):
-        load = jnp.clip(s, 0.0, 1.0)
-        g = jnp.maximum(s - 1.0, 0.0)
+        # Written with `where` so that forward-mode derivatives at the kinks (s = 0, 1, and 2 off
+        # the path) are those of the next piece (one-sided from above): a step that ends on a
+        # kink continues with the next piece's tangent (`advance`). The values are those of
+        # clip(s, 0, 1), max(s - 1, 0) and min(., 1).
+        load = jnp.where(s >= 1.0, 1.0, jnp.where(s >= 0.0, s, 0.0))
+        g = jnp.where(s >= 1.0, s - 1.0, 0.0)
         if self.on_path:
-            eta = jnp.maximum(s, 1.0)
+            eta = jnp.where(s >= 1.0, s, 1.0)
             gamma = (eta - 1.0) / scene.Gv + 1.0
         else:
-            gamma = 1.0 + jnp.minimum(g, 1.0) * (self.gamma_t - 1.0)
-            eta = 1.0 + jnp.minimum(g, 1.0) * (self.eta_t - 1.0)
+            f = jnp.where(g >= 1.0, 1.0, g)
+            gamma = 1.0 + f * (self.gamma_t - 1.0)
+            eta = 1.0 + f * (self.eta_t - 1.0)
         return load, gamma, eta
 
 
@@ -79,11 +85,28 @@ def residual(scene: Scene, path: Path, lam, s):
 
 
 def _derivatives(scene, path, lam, s):
-    """(F_lambda, F_s) by forward-mode autodiff, F_s one-sided from above: the path is piecewise
-    (ramp, then growth), and a step that ends on a kink must continue with the next piece's
-    tangent."""
+    """(F_lambda, F_s) by forward-mode autodiff at the start of a path (s = 0), F_s one-sided
+    from above. `Path.at` is one-sided by construction, but at s = 0 the voltage sqrt(load) has
+    an infinite slope (F, quadratic in V, is linear in load), so the derivative is taken just
+    above."""
     s_plus = s + 1e-12 * jnp.maximum(jnp.abs(s), 1.0)
     return jax.jacfwd(lambda l, q: residual(scene, path, l, q), argnums=(0, 1))(lam, s_plus)
+
+
+def _correct(scene: Scene, path: Path, s, guess, gamma, eta):
+    """The corrector of `advance`: Newton (`_base_state.newton`) for lambda_i at the path point s,
+    each iteration taking (F, F_lambda, F_s) in one forward-mode pass, so that the last iteration
+    also gives the convergence check and the tangent -F_s / F_lambda of the next predictor.
+    Returns (lambda_i, converged, F_lambda, F_s)."""
+    lo, hi, x0 = bounded_guess(scene, gamma, eta, guess)
+
+    def fn(lam):
+        (f_l, f_s), f = jax.jacfwd(lambda l, q: (residual(scene, path, l, q),) * 2, argnums=(0, 1),
+                                   has_aux=True)(lam, s)
+        return f, f_l, f_s
+
+    lam, f, f_l, f_s = newton(fn, x0, lo, hi, jnp.zeros(()))
+    return lam, newton_converged(scene, lam, f, f_l), f_l, f_s
 
 
 class Tracker(eqx.Module):
@@ -127,8 +150,8 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
     pred = tr.lam + tr.dlam * h
     width = jnp.where(jnp.isfinite(hi), hi - lo, 1.0)
     pred = jnp.clip(pred, lo + 1e-6 * width, jnp.where(jnp.isfinite(hi), hi - 1e-6 * width, jnp.inf))
-    st = base_state_at(_loaded(scene, load), gamma, eta, pred)
-    F_l, F_s = _derivatives(scene, path, st.lam_i, s_try)
+    lam, converged, F_l, F_s = _correct(scene, path, s_try, pred, gamma, eta)
+    st = _finish(_loaded(scene, load), lam, gamma, eta, converged)
     increment = jnp.abs(pred - tr.lam)
     correction = jnp.abs(st.lam_i - pred)
     ok = (st.result == 0) & jnp.isfinite(F_l) & (jnp.sign(F_l) == tr.sign)
