@@ -54,7 +54,7 @@ class Path(eqx.Module):
     on_path: bool = eqx.field(static=True, default=False)
 
     def at(self, scene: Scene, s):
-        # Written with `where` so that forward-mode derivatives at the kinks (s = 0, 1, and 2 off
+        # Written with `where` so that forward-mode derivatives at the kinks (s = 1, and 2 off
         # the path) are those of the next piece (one-sided from above): a step that ends on a
         # kink continues with the next piece's tangent (`advance`). The values are those of
         # clip(s, 0, 1), max(s - 1, 0) and min(., 1).
@@ -84,13 +84,10 @@ def residual(scene: Scene, path: Path, lam, s):
     return _residual(lam, (_loaded(scene, load), gamma, eta))
 
 
-def _derivatives(scene, path, lam, s):
-    """(F_lambda, F_s) by forward-mode autodiff at the start of a path (s = 0), F_s one-sided
-    from above. `Path.at` is one-sided by construction, but at s = 0 the voltage sqrt(load) has
-    an infinite slope (F, quadratic in V, is linear in load), so the derivative is taken just
-    above."""
-    s_plus = s + 1e-12 * jnp.maximum(jnp.abs(s), 1.0)
-    return jax.jacfwd(lambda l, q: residual(scene, path, l, q), argnums=(0, 1))(lam, s_plus)
+# Newton iterations of one corrector: from the tangent predictor Newton reaches round-off in 3-6
+# iterations; one that has not converged in this many is a step too long (or past a fold), which
+# `advance` halves anyway (a one-off `base_state_at` allows 64).
+MAX_CORRECTOR_STEPS = 24
 
 
 def _correct(scene: Scene, path: Path, s, guess, gamma, eta):
@@ -105,7 +102,7 @@ def _correct(scene: Scene, path: Path, s, guess, gamma, eta):
                                    has_aux=True)(lam, s)
         return f, f_l, f_s
 
-    lam, f, f_l, f_s = newton(fn, x0, lo, hi, jnp.zeros(()))
+    lam, f, f_l, f_s = newton(fn, x0, lo, hi, jnp.zeros(()), max_steps=MAX_CORRECTOR_STEPS)
     return lam, newton_converged(scene, lam, f, f_l), f_l, f_s
 
 
@@ -115,7 +112,7 @@ class Tracker(eqx.Module):
     s: Float[Array, ""]
     lam: Float[Array, ""]
     dlam: Float[Array, ""]  # d lambda_i / d s at the accepted point
-    sign: Float[Array, ""]  # sign of F_lambda on this branch
+    sign: Float[Array, ""]  # sign of F_lambda on this branch (0 before the first step, `start`)
     ds: Float[Array, ""]
     locking: Float[Array, ""]
     result: Int[Array, ""]  # ok while the branch goes on; no_equilibrium / gent_locking where it ended
@@ -123,9 +120,13 @@ class Tracker(eqx.Module):
 
 
 def start(scene: Scene, path: Path, ds0=0.125) -> Tracker:
-    """The unloaded, ungrown shell (lambda_i = 1, s = 0)."""
-    F_l, F_s = _derivatives(scene, path, jnp.ones(()), jnp.zeros(()))
-    return Tracker(s=jnp.zeros(()), lam=jnp.ones(()), dlam=-F_s / F_l, sign=jnp.sign(F_l), ds=jnp.asarray(ds0, float),
+    """The unloaded, ungrown shell (lambda_i = 1, s = 0), its tangent not yet known (`sign` 0).
+
+    The first `advance` from here is a step of 1e-12 whose corrector gives F_lambda and F_s
+    just above s = 0 (where the voltage sqrt(load) has an infinite slope, while F, quadratic in
+    V, is linear in load): the tangent and the branch's sign of F_lambda come from the same
+    compiled corrector as every other step, not from a second copy of the residual."""
+    return Tracker(s=jnp.zeros(()), lam=jnp.ones(()), dlam=jnp.zeros(()), sign=jnp.zeros(()), ds=jnp.asarray(ds0, float),
                    locking=jnp.zeros(()), result=jnp.zeros((), jnp.int32), steps=jnp.zeros((), jnp.int32))
 
 
@@ -140,10 +141,12 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
     (meaningful when the step was accepted), `reached` whether the tracker now stands at `s_goal`.
     A tracker whose `result` is not ok does not move."""
     running = tr.result == 0
+    first = tr.sign == 0  # the step off the unloaded state (`start`): it only measures the tangent
     # a step never crosses s = 1, the end of the load ramp: a step from before a fold of the ramp
     # (pull-in) to a grown state where an equilibrium exists again would otherwise step over the
     # gap where there is none
-    h = jnp.minimum(jnp.minimum(tr.ds, s_goal - tr.s), jnp.where(tr.s < 1.0, 1.0 - tr.s, jnp.inf))
+    h = jnp.minimum(jnp.minimum(jnp.where(first, 1e-12, tr.ds), s_goal - tr.s),
+                    jnp.where(tr.s < 1.0, 1.0 - tr.s, jnp.inf))
     s_try = tr.s + h
     load, gamma, eta = path.at(scene, s_try)
     lo, hi = admissible_interval(scene, gamma, eta)
@@ -154,12 +157,12 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
     st = _finish(_loaded(scene, load), lam, gamma, eta, converged)
     increment = jnp.abs(pred - tr.lam)
     correction = jnp.abs(st.lam_i - pred)
-    ok = (st.result == 0) & jnp.isfinite(F_l) & (jnp.sign(F_l) == tr.sign)
+    ok = (st.result == 0) & jnp.isfinite(F_l) & (jnp.sign(F_l) == jnp.where(first, jnp.sign(F_l), tr.sign))
     scale = increment + jnp.abs(tr.lam) * h / jnp.maximum(jnp.abs(s_try), 1.0)
-    ok = ok & (correction <= accept * scale + 1e-10 * jnp.abs(tr.lam)) & (hi > lo)
+    ok = ok & (first | (correction <= accept * scale + 1e-10 * jnp.abs(tr.lam))) & (hi > lo) & (F_l != 0)
     ok = ok & running & (h > 0)
     easy = correction <= 0.1 * accept * scale + 1e-10 * jnp.abs(tr.lam)
-    ds_new = jnp.where(ok, jnp.where(easy, 2.0 * tr.ds, tr.ds), 0.5 * h)
+    ds_new = jnp.where(ok, jnp.where(easy & ~first, 2.0 * tr.ds, tr.ds), 0.5 * h)
     ds_new = jnp.minimum(ds_new, ds_max)
     ended = running & ~ok & (ds_new < ds_min)
     near_lock = (tr.locking > 0.99) | (hi <= lo)
@@ -167,7 +170,7 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
                      tr.result).astype(jnp.int32)
     new = Tracker(
         s=jnp.where(ok, s_try, tr.s), lam=jnp.where(ok, st.lam_i, tr.lam), dlam=jnp.where(ok, -F_s / F_l, tr.dlam),
-        sign=tr.sign, ds=jnp.where(running, ds_new, tr.ds), locking=jnp.where(ok, st.locking, tr.locking),
+        sign=jnp.where(first & ok, jnp.sign(F_l), tr.sign), ds=jnp.where(running, ds_new, tr.ds), locking=jnp.where(ok, st.locking, tr.locking),
         result=code, steps=tr.steps + running,
     )
     reached = ok & (s_try >= s_goal)
