@@ -210,7 +210,7 @@ def test_newton_is_optimistix_newton(kw, gamma, eta, guess):
         f, df = jax.jvp(lambda l: _residual(l, (sc, g, e)), (lam,), (jnp.ones_like(lam),))
         return f, df, None
 
-    x, f, df, _ = newton(fn, x0, lo, hi)
+    x, f, df, _, _ = newton(fn, x0, lo, hi)
     assert np.isfinite(float(x))
     assert abs(float(x) - float(sol.value)) <= 1e-13 * abs(float(sol.value))
     # f and df are those of the last iterate before the final step: the next step is f / df
@@ -255,3 +255,31 @@ def test_base_state_at_is_differentiable_by_the_implicit_function_theorem():
     fd = np.array([(lam(P0 + h, e0) - lam(P0 - h, e0)) / (2 * h), (lam(P0, e0 + h) - lam(P0, e0 - h)) / (2 * h)])
     assert np.allclose(fwd, fd, rtol=1e-7) and np.allclose(rev, fwd, rtol=1e-12)
     assert abs(fd[0]) > 0.1 and abs(fd[1]) > 0.1  # both derivatives are substantial
+
+
+def test_corrector_state_carries_its_own_field_constant():
+    """`advance` takes the field constant c of the corrected state from the corrector's own
+    pass (carried across the last Newton step by dc/dlambda): it equals c recomputed at the
+    state's lambda_i (consistent convention: c from the potential integral, Eq. 13) to round-off,
+    along a path through the load ramp and into the growth."""
+    import jax.numpy as jnp
+
+    from egjax._base_state import _field_constant
+    from egjax._continuation import Path, _loaded, advance, start
+
+    sc = egjax.make_scene(Ro=1.5, P=0.05, V=0.1, Gv=0.5, Jm=20.0, beta=0.1, convention="consistent")
+    path = Path(gamma_t=jnp.ones(()), eta_t=jnp.ones(()), on_path=True)
+    tr = start(sc, path)
+    seen = 0
+    for _ in range(80):
+        s_before = float(tr.s)
+        tr, st, _ = advance(sc, path, tr, jnp.asarray(1.6), ds_max=0.2)
+        if float(tr.s) == s_before:  # a rejected step: `st` is the trial state elsewhere
+            continue
+        load, gamma, eta = path.at(sc, tr.s)
+        c = float(_field_constant(_loaded(sc, load), st.lam_i, st.gamma, st.eta))
+        assert abs(float(st.c) - c) <= 1e-13 * abs(c), (float(tr.s), float(st.c), c)
+        seen += 1
+        if float(tr.s) >= 1.6:
+            break
+    assert seen > 5 and float(tr.s) >= 1.6

@@ -117,17 +117,23 @@ class BaseState(eqx.Module):
     result: Int[Array, ""]
 
 
-def _residual(lam_i, args):
+def _residual_and_c(lam_i, args):
+    """(F, c): the pressure residual of Eq. 27 and the field constant it was computed with."""
     scene, gamma, eta = args
     c = _field_constant(scene, lam_i, gamma, eta)
-    return _pressure_from_state(scene, lam_i, gamma, eta, c) - scene.P
+    return _pressure_from_state(scene, lam_i, gamma, eta, c) - scene.P, c
 
 
-def _finish(scene: Scene, lam_i, gamma, eta, converged) -> BaseState:
+def _residual(lam_i, args):
+    return _residual_and_c(lam_i, args)[0]
+
+
+def _finish(scene: Scene, lam_i, gamma, eta, converged, c=None) -> BaseState:
+    """The state at lambda_i (`c`: its field constant, if the caller has it)."""
     Jg = gamma * eta**2
     r_o = jnp.cbrt(lam_i**3 + Jg * (scene.Ro**3 - 1.0))
     lam_o = r_o / scene.Ro
-    c = _field_constant(scene, lam_i, gamma, eta)
+    c = _field_constant(scene, lam_i, gamma, eta) if c is None else c
     I1 = lambda a: a**-4 + 2 * a**2  # noqa: E731
     lock = jnp.maximum(
         scene.material.locking_fraction(I1(lam_i / eta)), scene.material.locking_fraction(I1(lam_o / eta))
@@ -170,26 +176,26 @@ def newton(fn, x0, lo, hi, extra0=None, *, rtol: float = 1e-13, atol: float = 1e
     pressure residual and its derivative instead of three (`_continuation.advance`).
 
     `extra0`: a value with the structure of `extra` (its initial value in the loop).
-    Returns (x, f, df, extra) with f, df, extra evaluated at the last iterate before the final
-    step (within the final step of x); a non-finite f stops the loop (x is then NaN).
+    Returns (x, f, df, extra, x_eval): f, df, extra are evaluated at x_eval, the last iterate
+    before the final step to x; a non-finite f stops the loop (x is then NaN).
     """
 
     def body(c):
-        x, _, _, _, k, _ = c
+        x, _, _, _, _, k, _ = c
         f, df, extra = fn(x)
         new = jnp.clip(x - f / df, lo, hi)
         diff = x - new
         done = ((jnp.abs(diff) < atol + rtol * jnp.abs(new)) & (jnp.abs(f) < atol)) | ~jnp.isfinite(new)
-        return new, f, df, extra, k + 1, done
+        return new, x, f, df, extra, k + 1, done
 
     def cond(c):
-        return ~c[5] & (c[4] < max_steps)
+        return ~c[6] & (c[5] < max_steps)
 
     x0 = jnp.asarray(x0, jnp.float64)
-    init = (x0, jnp.full_like(x0, jnp.nan), jnp.full_like(x0, jnp.nan), extra0, jnp.zeros((), jnp.int32),
-            jnp.asarray(False))
-    x, f, df, extra, _, _ = jax.lax.while_loop(cond, body, init)
-    return x, f, df, extra
+    nan = jnp.full_like(x0, jnp.nan)
+    init = (x0, x0, nan, nan, extra0, jnp.zeros((), jnp.int32), jnp.asarray(False))
+    x, x_eval, f, df, extra, _, _ = jax.lax.while_loop(cond, body, init)
+    return x, f, df, extra, x_eval
 
 
 def newton_converged(scene: Scene, lam_i, f, df):
@@ -225,7 +231,7 @@ def base_state_at(scene: Scene, gamma, eta, lam_guess, *, rtol: float = 1e-13) -
         f, df = jax.jvp(lambda l: _residual(l, args), (lam,), (jnp.ones_like(lam),))
         return f, df, None
 
-    lam0, f, df, _ = newton(fn, guess, lo, hi, rtol=rtol)
+    lam0, f, df, _, _ = newton(fn, guess, lo, hi, rtol=rtol)
     # Differentiable by the implicit function theorem, as a root find should be: the value is
     # lambda_i itself, the derivative that of one Newton step with F_lambda frozen, -F_theta / F_lambda.
     F = _residual(lam0, (scene, gamma, eta))

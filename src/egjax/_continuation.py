@@ -36,7 +36,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
-from ._base_state import BaseState, _finish, _residual, admissible_interval, bounded_guess, newton, newton_converged
+from ._base_state import BaseState, _finish, _residual_and_c, admissible_interval, bounded_guess, newton, newton_converged
 from ._results import CODES
 from ._scene import Scene
 
@@ -80,8 +80,13 @@ def _loaded(scene: Scene, load) -> Scene:
 
 def residual(scene: Scene, path: Path, lam, s):
     """F(lambda_i, s): the pressure residual of Eq. 27 at the path point s."""
+    return residual_and_c(scene, path, lam, s)[0]
+
+
+def residual_and_c(scene: Scene, path: Path, lam, s):
+    """(F, c) at the path point s: the residual and the field constant of the state."""
     load, gamma, eta = path.at(scene, s)
-    return _residual(lam, (_loaded(scene, load), gamma, eta))
+    return _residual_and_c(lam, (_loaded(scene, load), gamma, eta))
 
 
 # Newton iterations of one corrector: from the tangent predictor Newton reaches round-off in 3-6
@@ -94,16 +99,20 @@ def _correct(scene: Scene, path: Path, s, guess, gamma, eta):
     """The corrector of `advance`: Newton (`_base_state.newton`) for lambda_i at the path point s,
     each iteration taking (F, F_lambda, F_s) in one forward-mode pass, so that the last iteration
     also gives the convergence check and the tangent -F_s / F_lambda of the next predictor.
-    Returns (lambda_i, converged, F_lambda, F_s)."""
+    The field constant c of the state comes from the same pass (the pressure residual needs it),
+    carried to the final lambda_i by its derivative: c + c_lambda (lambda_i - lambda_eval), equal
+    to c(lambda_i) up to the square of the final Newton step (below 1e-13 of lambda_i).
+    Returns (lambda_i, converged, F_lambda, F_s, c)."""
     lo, hi, x0 = bounded_guess(scene, gamma, eta, guess)
 
     def fn(lam):
-        (f_l, f_s), f = jax.jacfwd(lambda l, q: (residual(scene, path, l, q),) * 2, argnums=(0, 1),
-                                   has_aux=True)(lam, s)
-        return f, f_l, f_s
+        ((f_l, f_s), (c_l, _)), (f, c) = jax.jacfwd(lambda l, q: (residual_and_c(scene, path, l, q),) * 2,
+                                                    argnums=(0, 1), has_aux=True)(lam, s)
+        return f, f_l, (f_s, c, c_l)
 
-    lam, f, f_l, f_s = newton(fn, x0, lo, hi, jnp.zeros(()), max_steps=MAX_CORRECTOR_STEPS)
-    return lam, newton_converged(scene, lam, f, f_l), f_l, f_s
+    zero = jnp.zeros(())
+    lam, f, f_l, (f_s, c, c_l), lam_eval = newton(fn, x0, lo, hi, (zero, zero, zero), max_steps=MAX_CORRECTOR_STEPS)
+    return lam, newton_converged(scene, lam, f, f_l), f_l, f_s, c + c_l * (lam - lam_eval)
 
 
 class Tracker(eqx.Module):
@@ -153,8 +162,8 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
     pred = tr.lam + tr.dlam * h
     width = jnp.where(jnp.isfinite(hi), hi - lo, 1.0)
     pred = jnp.clip(pred, lo + 1e-6 * width, jnp.where(jnp.isfinite(hi), hi - 1e-6 * width, jnp.inf))
-    lam, converged, F_l, F_s = _correct(scene, path, s_try, pred, gamma, eta)
-    st = _finish(_loaded(scene, load), lam, gamma, eta, converged)
+    lam, converged, F_l, F_s, c = _correct(scene, path, s_try, pred, gamma, eta)
+    st = _finish(_loaded(scene, load), lam, gamma, eta, converged, c=c)
     increment = jnp.abs(pred - tr.lam)
     correction = jnp.abs(st.lam_i - pred)
     ok = (st.result == 0) & jnp.isfinite(F_l) & (jnp.sign(F_l) == jnp.where(first, jnp.sign(F_l), tr.sign))
