@@ -29,8 +29,6 @@ from jaxtyping import Array, Bool, Float, Int
 import numpy as np
 
 from ._api import _pad_modes, _point, canonical_scene, check_modes
-from ._base_state import _finish as finish_state
-from ._base_state import _residual as _pressure_residual
 from ._base_state import base_state_at
 from ._critical import critical_modes, extreme
 from ._methods import AbstractImpedanceMethod, OuterRiccati
@@ -63,20 +61,15 @@ def _root_jacobian(scene: Scene, m, eta, lam, method):
     a primal computation: nothing here differentiates the solver's iterations).
 
     g depends on the scene also through lambda_i(eta, scene), the root of the pressure residual F
-    (Eq. 27). Its derivative is the implicit one, -F_theta / F_lambda: the base state is solved
-    without derivatives and then corrected by one Newton step lambda_i - F/F_lambda with F_lambda
-    held constant, whose value is lambda_i (F = 0 at the root) and whose derivative is exactly
-    the implicit derivative. (Differentiating through Optimistix' root find would do the same,
-    but puts host callbacks into the program, which then cannot be cached.)"""
+    (Eq. 27). Its derivative is the implicit one, -F_theta / F_lambda, which `base_state_at`
+    carries: its Newton iterations see no derivatives, and the root is then written as one Newton
+    step with F_lambda frozen, whose value is lambda_i and whose derivative is the implicit one.
+    (Differentiating through Optimistix' root find would do the same, but puts host callbacks
+    into the program, which then cannot be cached.)"""
     lam0 = jax.lax.stop_gradient(jnp.where(jnp.isfinite(lam), lam, 1.0))
 
     def g(e, sc):
-        gam = path_gamma(sc, e)
-        st0 = base_state_at(jax.lax.stop_gradient(sc), jax.lax.stop_gradient(gam), jax.lax.stop_gradient(e), lam0)
-        li = jax.lax.stop_gradient(st0.lam_i)
-        F = lambda l: _pressure_residual(l, (sc, gam, e))  # noqa: E731
-        li = li - F(li) / jax.lax.stop_gradient(jax.grad(F)(li))
-        st = finish_state(sc, li, gam, e, st0.result == 0)
+        st = base_state_at(sc, path_gamma(sc, e), e, lam0)
         return method.residual(sc, st, jnp.asarray(m, jnp.float64)[None]).value[0]
 
     e0 = jax.lax.stop_gradient(jnp.where(jnp.isfinite(eta), eta, 1.0))
