@@ -667,7 +667,8 @@ def cmd_demo(args) -> int:
                   for Gv, V, _, _ in PAPER_TABLE]
         return solve_points(scenes, modes, method=method, search=search, progress=progress)
 
-    # The two conventions are two programs; compiling them side by side uses both cores.
+    # One program serves both conventions (`canonical_scene`): the column that starts second waits
+    # for its build, then the rows of both columns run on the threads, one point per core.
     with ThreadPoolExecutor(2) as pool:
         paper, consistent = pool.map(column, ("paper", "consistent"))
     table = []
