@@ -7,11 +7,13 @@ that ended with a non-ok status where one was required.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
 import sys
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -396,7 +398,10 @@ def _cgr_json(sol, modes, sol_Gv):
     from . import status_name
 
     res = []
-    c, e = sol.critical, sol.extreme
+    # NumPy copies first: indexing a JAX array element by element is one dispatched operation per
+    # element (thousands for a map), a NumPy index is a memory read
+    c, e = (SimpleNamespace(**{f.name: np.asarray(getattr(x, f.name)) for f in dataclasses.fields(x)
+                               if hasattr(getattr(x, f.name), "shape")}) for x in (sol.critical, sol.extreme))
     for i, V in enumerate(np.asarray(sol.voltages)):
         ms = []
         for j, m in enumerate(modes):
