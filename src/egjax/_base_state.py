@@ -233,9 +233,10 @@ def base_state_at(scene: Scene, gamma, eta, lam_guess, *, rtol: float = 1e-13) -
 
     lam0, f, df, _, _ = newton(fn, guess, lo, hi, rtol=rtol)
     # Differentiable by the implicit function theorem, as a root find should be: the value is
-    # lambda_i itself, the derivative that of one Newton step with F_lambda frozen, -F_theta / F_lambda.
+    # lambda_i itself (the numerator is zero), the derivative that of one Newton step with F_lambda
+    # frozen, -F_theta / F_lambda.
     F = _residual(lam0, (scene, gamma, eta))
-    lam_i = lam0 - (F - sg(F)) / df
+    lam_i = lam0 - (F - sg(F)) / jnp.where(df != 0, df, 1.0)
     return _finish(scene, lam_i, gamma, eta, newton_converged(scene, lam0, f, df))
 
 

@@ -36,7 +36,8 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
-from ._base_state import BaseState, _finish, _residual_and_c, admissible_interval, bounded_guess, newton, newton_converged
+from ._base_state import (BaseState, _finish, _residual_and_c, admissible_interval, bounded_guess, newton,
+                          newton_converged)
 from ._results import CODES
 from ._scene import Scene
 
@@ -111,7 +112,8 @@ def _correct(scene: Scene, path: Path, s, guess, gamma, eta):
         return f, f_l, (f_s, c, c_l)
 
     zero = jnp.zeros(())
-    lam, f, f_l, (f_s, c, c_l), lam_eval = newton(fn, x0, lo, hi, (zero, zero, zero), max_steps=MAX_CORRECTOR_STEPS)
+    lam, f, f_l, (f_s, c, c_l), lam_eval = newton(fn, x0, lo, hi, (zero, zero, zero),
+                                                  max_steps=MAX_CORRECTOR_STEPS)
     return lam, newton_converged(scene, lam, f, f_l), f_l, f_s, c + c_l * (lam - lam_eval)
 
 
@@ -135,8 +137,9 @@ def start(scene: Scene, path: Path, ds0=0.125) -> Tracker:
     just above s = 0 (where the voltage sqrt(load) has an infinite slope, while F, quadratic in
     V, is linear in load): the tangent and the branch's sign of F_lambda come from the same
     compiled corrector as every other step, not from a second copy of the residual."""
-    return Tracker(s=jnp.zeros(()), lam=jnp.ones(()), dlam=jnp.zeros(()), sign=jnp.zeros(()), ds=jnp.asarray(ds0, float),
-                   locking=jnp.zeros(()), result=jnp.zeros((), jnp.int32), steps=jnp.zeros((), jnp.int32))
+    return Tracker(s=jnp.zeros(()), lam=jnp.ones(()), dlam=jnp.zeros(()), sign=jnp.zeros(()),
+                   ds=jnp.asarray(ds0, float), locking=jnp.zeros(()), result=jnp.zeros((), jnp.int32),
+                   steps=jnp.zeros((), jnp.int32))
 
 
 def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_min=1e-9, accept=0.3):
@@ -179,8 +182,8 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
                      tr.result).astype(jnp.int32)
     new = Tracker(
         s=jnp.where(ok, s_try, tr.s), lam=jnp.where(ok, st.lam_i, tr.lam), dlam=jnp.where(ok, -F_s / F_l, tr.dlam),
-        sign=jnp.where(first & ok, jnp.sign(F_l), tr.sign), ds=jnp.where(running, ds_new, tr.ds), locking=jnp.where(ok, st.locking, tr.locking),
-        result=code, steps=tr.steps + running,
+        sign=jnp.where(first & ok, jnp.sign(F_l), tr.sign), ds=jnp.where(running, ds_new, tr.ds),
+        locking=jnp.where(ok, st.locking, tr.locking), result=code, steps=tr.steps + running,
     )
     reached = ok & (s_try >= s_goal)
     return new, st, reached
