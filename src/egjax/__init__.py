@@ -49,6 +49,7 @@ _EXPORTS = {
     "InnerRiccati": "_methods",
     "OuterOrthonormal": "_methods",
     "OuterRiccati": "_methods",
+    "TabulatedRiccati": "_methods",
     "Integrator": "_methods",
     "inner_impedance": "_impedance",
     "stroh_matrix": "_impedance",
@@ -181,6 +182,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         LambdaRiccati as LambdaRiccati,
         OuterOrthonormal as OuterOrthonormal,
         OuterRiccati as OuterRiccati,
+        TabulatedRiccati as TabulatedRiccati,
     )
     from ._modes import ModeShape as ModeShape, mode_shape as mode_shape
     from ._results import (

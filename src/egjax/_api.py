@@ -1,19 +1,25 @@
-"""The batched public entry point: critical ratios over voltages x modes.
+"""The batched public entry point: critical ratios over voltages (or any points) x modes.
 
-`critical_ratios(scene, modes, voltages)` solves every (voltage, mode) pair with one compiled
-program per scene structure (`_programs.py`): all modes of one voltage share the base state and
-one Riccati ODE (`_search.py`); the mode axis is padded to a bucket size so that other mode
-ranges reuse the program, and every parameter is an array leaf, so new values never recompile.
+`critical_ratios(scene, modes, voltages)` and `solve_points(scenes, modes)` solve every
+(point, mode) pair with one compiled program per scene structure and batch size
+(`_programs.py`): many points are one batch of the growth-path search (`_search.search_points`:
+every kernel works on all points and modes at once); the mode axis is padded to a bucket size and
+the point axis to a few batch sizes, so that other mode ranges and point counts reuse the
+program, and every parameter is an array leaf, so new values never recompile. On a CPU the points
+are split over the cores (`$EGJAX_THREADS`, default all cores), one batch per thread, since a
+program runs on one core.
 
-Voltages: on a CPU each voltage is one call of the single-point program (a vmapped adaptive
-solve runs until its slowest lane finishes, so lanes in lockstep cost more than they save:
-measured 2x on the Section 5.2 map), the calls spread over the cores by a thread pool
-(`$EGJAX_THREADS`, default all cores); on an accelerator, or with `batch=k`, the point is
-`jax.vmap`ped over the voltages, k at a time.
+**The default method** (`method=None`) is `TabulatedRiccati` (the Stroh coefficients on a
+Chebyshev table, `nodes=17`, or 33 for a shell with R_o/R_i > 1.3), with a fallback decided per
+point: a point where the table does not resolve the shell (`coarse_table` in any mode) is
+recomputed with a table of twice the resolution (up to 65 nodes), and then with the reference
+`OuterRiccati` (the moduli evaluated in every Runge-Kutta stage); `stats["fallback"]` counts
+the points each step took. A method given explicitly is used as it is.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -24,13 +30,14 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
-from ._critical import Critical, Extreme, critical_modes, extreme
-from ._methods import AbstractImpedanceMethod, OuterRiccati
+from ._critical import Critical, Extreme, extreme
+from ._methods import AbstractImpedanceMethod, OuterRiccati, TabulatedRiccati
 from ._programs import mode_bucket, run
+from ._results import CODES
 from ._scene import Scene
-from ._search import GrowthSearch
+from ._search import GrowthSearch, path_gamma, search_points
 
-__all__ = ["CGRSolution", "critical_ratios", "solve_point", "solve_points", "check_modes"]
+__all__ = ["CGRSolution", "critical_ratios", "solve_point", "solve_points", "check_modes", "default_method"]
 
 
 class CGRSolution(eqx.Module):
@@ -49,24 +56,32 @@ class CGRSolution(eqx.Module):
 _CRIT = ("eta", "gamma", "ratio", "lam_i", "lam_o", "result", "eta_end")
 _EXT = ("ratio", "m", "result", "gap")
 _STATS = ("riccati_solves", "mode_solves", "diffrax_steps", "scan_points", "refine_steps", "iterations", "path_steps")
+# point batch sizes of the compiled programs (a batch is padded up to the next one)
+POINT_BUCKETS = (1, 2, 4, 8, 12, 16, 24, 32, 48, 64)
+# the most points in one batch on a CPU: larger batches outgrow the caches (benchmarks/README.md)
+MAX_BATCH = 64
 
 
-def _point(scene: Scene, modes, active, method, search) -> dict:
-    """One scene, all (padded) modes: the body of every critical-ratio program."""
-    crit = critical_modes(scene, modes, method=method, search=search, active=active)
-    ext = extreme(scene, crit, modes, active=active)
-    out = {k: getattr(crit, k) for k in _CRIT}
-    out.update({f"extreme_{k}": getattr(ext, k) for k in _EXT})
-    out.update({f"stats_{k}": v for k, v in crit.stats.items()})
-    return out
+def _batch(scenes: Scene, modes, active, method, search) -> dict:
+    """P points (a Scene with a leading point axis), modes (M,), active (P, M): the body of every
+    critical-ratio program. Per-mode fields (P, M), the extreme (P,), batch statistics."""
+    out = search_points(scenes, modes.astype(jnp.float64), active, method, search)
+    gamma = path_gamma(eqx.tree_at(lambda s: s.Gv, scenes, scenes.Gv[:, None]), out["eta"])
+    crit = dict(eta=out["eta"], gamma=gamma, ratio=out["eta"] / gamma, lam_i=out["lam_i"], lam_o=out["lam_o"],
+                result=out["result"], eta_end=out["eta_end"])
 
+    def ext(sc, c, act):
+        return extreme(sc, Critical(**c, stats={}), modes, active=act)
 
-def _points(scenes: Scene, modes, active, method, search) -> dict:
-    return jax.vmap(lambda s: _point(s, modes, active, method, search))(scenes)
+    e = jax.vmap(ext)(scenes, crit, active)
+    res = dict(crit)
+    res.update({f"extreme_{k}": getattr(e, k) for k in _EXT})
+    res.update({f"stats_{k}": v for k, v in out["stats"].items()})
+    return res
 
 
 def _workers() -> int:
-    """Points solved at once on a CPU: `$EGJAX_THREADS`, default the number of cores."""
+    """Batches solved at once on a CPU: `$EGJAX_THREADS`, default the number of cores."""
     n = os.environ.get("EGJAX_THREADS", "")
     return max(1, int(n)) if n.strip().isdigit() else (os.cpu_count() or 1)
 
@@ -87,79 +102,157 @@ def _pad_modes(m: np.ndarray):
     return jnp.asarray(padded), jnp.asarray(np.arange(b) < m.size)
 
 
-def canonical_scene(scene: Scene) -> Scene:
-    """The scene as programs take it: leaves as float64 arrays (no weak types, no Python floats),
-    and the convention in its shared form (`AbstractConvention.shared`: the paper and consistent
-    conventions of one structure share a program)."""
-    scene = eqx.tree_at(lambda s: s.convention, scene, scene.convention.shared(scene))
+def _point_bucket(n: int) -> int:
+    for b in POINT_BUCKETS:
+        if n <= b:
+            return b
+    return int(2 ** math.ceil(math.log2(n)))
+
+
+def canonical_scene(scene: Scene, share: bool = False) -> Scene:
+    """The scene as programs take it: leaves as float64 arrays (no weak types, no Python floats).
+    `share=True` also puts the convention in its shared form (`AbstractConvention.shared`), so
+    that the paper and consistent conventions of one structure share a program (at the price of
+    evaluating both field constants: for jobs that run both, like the demo)."""
+    if share:
+        scene = eqx.tree_at(lambda s: s.convention, scene, scene.convention.shared(scene))
     return jax.tree.map(lambda x: jnp.asarray(x, jnp.float64) if eqx.is_inexact_array_like(x)
                         and not isinstance(x, bool) else x, scene)
 
 
-def solve_point(scene: Scene, modes, *, method: AbstractImpedanceMethod = OuterRiccati(),
-                search: GrowthSearch = GrowthSearch(), progress: Callable[[str], None] | None = None) -> dict:
-    """All modes of one scene with the shared compiled program; a dict of NumPy arrays, per-mode
-    fields shaped like `modes`."""
-    m = check_modes(modes)
+def default_method(scenes: list[Scene], **integrator) -> TabulatedRiccati:
+    """The fast method for these scenes: `TabulatedRiccati` with 17 table nodes, 33 where a shell
+    is thick (R_o/R_i > 1.3: its Stroh coefficients vary more through the thickness); `integrator`:
+    `Integrator` fields (`rtol=1e-8`, ...)."""
+    thick = any(float(s.Ro) > 1.3 for s in scenes)
+    return TabulatedRiccati(nodes=33 if thick else 17, **integrator)
+
+
+def _fallbacks(method: TabulatedRiccati):
+    """The methods a point that the table does not resolve is recomputed with, in order."""
+    out = []
+    n = method.nodes
+    while n < 65:
+        n = 2 * n - 1
+        out.append(TabulatedRiccati(method.integrator, nodes=n, table_tol=method.table_tol, blowup=method.blowup))
+    out.append(OuterRiccati(method.integrator, blowup=method.blowup))
+    return out
+
+
+def _run_batch(scenes: list[Scene], m: np.ndarray, method, search, share, progress, devices=None) -> dict:
+    """One program call for up to a bucket of points (padded with copies of the last point, all of
+    whose modes are inactive)."""
     mp, act = _pad_modes(m)
-    out = run("critical", _point, canonical_scene(scene), mp, act, method, search, progress=progress)
-    M = m.size
-    return {k: np.asarray(v)[:M] if v.ndim == 1 and k in _CRIT else np.asarray(v) for k, v in out.items()}
+    n = len(scenes)
+    b = _point_bucket(n)
+    group = [canonical_scene(sc, share) for sc in scenes]
+    group += [group[-1]] * (b - n)
+    stacked = jax.tree.map(lambda *x: jnp.stack(x), *group)
+    active = jnp.asarray(np.arange(b)[:, None] < n) & act[None, :]
+    in_memory = False
+    if devices is not None and len(devices) > 1:
+        mesh = jax.sharding.Mesh(np.array(devices), ("points",))
+        sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("points"))
+        arrays, rest = eqx.partition(stacked, eqx.is_array)
+        stacked = eqx.combine(jax.device_put(arrays, sharding), rest)
+        in_memory = True
+    out = run(f"critical_x{b}", _batch, stacked, mp, active, method, search, progress=progress, in_memory=in_memory)
+    res = {}
+    for k, v in out.items():
+        v = np.asarray(v)
+        if k.startswith("stats_"):
+            res[k] = v
+        elif k in _CRIT:
+            res[k] = v[:n, : m.size]
+        else:
+            res[k] = v[:n]
+    return res
 
 
-def solve_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod = OuterRiccati(),
+def _merge(outs: list[dict]) -> dict:
+    res = {}
+    for k in outs[0]:
+        if k.startswith("stats_"):
+            res[k] = np.sum([o[k] for o in outs], axis=0)
+        else:
+            res[k] = np.concatenate([o[k] for o in outs])
+    return res
+
+
+def _solve(scenes, m, method, search, share, progress, on_point, batch, devices) -> dict:
+    """All points with one method: batches of at most `batch` points, the batches spread over the
+    cores by a thread pool (XLA releases the GIL; a program runs on one core)."""
+    n = len(scenes)
+    workers = 1 if devices is not None else min(_workers(), n)
+    size = min(batch, max(1, math.ceil(n / workers)))
+    chunks = [list(range(s, min(s + size, n))) for s in range(0, n, size)]
+    # the first batch compiles (or loads) the program; the others reuse it
+    first = _run_batch([scenes[i] for i in chunks[0]], m, method, search, share, progress, devices)
+    outs = [first]
+    if on_point is not None:
+        on_point(chunks[0][-1])
+    if workers > 1 and len(chunks) > 1:
+        with ThreadPoolExecutor(workers) as pool:
+            futures = [pool.submit(_run_batch, [scenes[i] for i in c], m, method, search, share, None)
+                       for c in chunks[1:]]
+            for c, fut in zip(chunks[1:], futures, strict=True):
+                outs.append(fut.result())
+                if on_point is not None:
+                    on_point(c[-1])
+    else:
+        for c in chunks[1:]:
+            outs.append(_run_batch([scenes[i] for i in c], m, method, search, share, None, devices))
+            if on_point is not None:
+                on_point(c[-1])
+    return _merge(outs)
+
+
+def solve_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod | None = None,
                  search: GrowthSearch = GrowthSearch(), batch: int | None = None,
                  progress: Callable[[str], None] | None = None, on_point: Callable[[int], None] | None = None,
-                 devices=None) -> dict:
-    """Scenes of one structure, all modes each: a dict of arrays with a leading point axis.
+                 devices=None, share: bool = False) -> dict:
+    """Scenes of one structure, all modes each: a dict of arrays with a leading point axis
+    (per-mode fields (points, modes), the extreme's fields (points,), summed statistics).
 
-    `batch=None`: one point at a time on a CPU, all at once (vmapped) elsewhere. With `devices`
-    (several), each batch is sharded over them along the point axis (`batch` a multiple of
-    their number)."""
-    if batch is None:
-        batch = 1 if jax.default_backend() == "cpu" else len(scenes)
+    `method=None`: the default fast method (`default_method`); a `TabulatedRiccati` (the default
+    or given) falls back to finer tables and the reference method where its table does not resolve
+    a point (module docstring); `batch`: the most points in one program call (default
+    `MAX_BATCH` on a CPU, all points elsewhere);
+    `devices` (several): each batch sharded over them along the point axis; `share`: one program
+    for both conventions (`canonical_scene`)."""
     m = check_modes(modes)
-    outs = []
-    if batch == 1:
-        # The first point compiles (or loads) the program; the others run on a thread pool, one
-        # point per core: XLA releases the GIL, and a point's program is single-threaded.
-        first = solve_point(scenes[0], m, method=method, search=search, progress=progress)
-        if on_point is not None:
-            on_point(0)
-        outs = [first]
-        workers = min(_workers(), len(scenes) - 1)
-        if workers > 1:
-            with ThreadPoolExecutor(workers) as pool:
-                futures = [pool.submit(solve_point, sc, m, method=method, search=search) for sc in scenes[1:]]
-                for i, fut in enumerate(futures, start=1):
-                    outs.append(fut.result())
-                    if on_point is not None:
-                        on_point(i)
-        else:
-            for i, sc in enumerate(scenes[1:], start=1):
-                outs.append(solve_point(sc, m, method=method, search=search))
-                if on_point is not None:
-                    on_point(i)
-        return {k: np.stack([o[k] for o in outs]) for k in outs[0]}
-    mp, act = _pad_modes(m)
-    for s in range(0, len(scenes), batch):
-        group = [canonical_scene(sc) for sc in scenes[s:s + batch]]
-        n = len(group)
-        group += [group[-1]] * (batch - n)
-        stacked = jax.tree.map(lambda *x: jnp.stack(x), *group)
-        sharding = None
-        if devices is not None and len(devices) > 1:
-            mesh = jax.sharding.Mesh(np.array(devices), ("points",))
-            sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("points"))
-            arrays, rest = eqx.partition(stacked, eqx.is_array)
-            stacked = eqx.combine(jax.device_put(arrays, sharding), rest)
-        out = run(f"critical_x{batch}", _points, stacked, mp, act, method, search, progress=progress,
-                  in_memory=sharding is not None)
-        outs.append({k: np.asarray(v)[:n] for k, v in out.items()})
-        if on_point is not None:
-            on_point(s + n - 1)
-    out = {k: np.concatenate([o[k] for o in outs]) for k in outs[0]}
-    return {k: v[:, : m.size] if k in _CRIT else v for k, v in out.items()}
+    if batch is None:
+        batch = MAX_BATCH if jax.default_backend() == "cpu" else len(scenes)
+    if method is None:
+        method = default_method(scenes)
+    if not isinstance(method, TabulatedRiccati):
+        return _solve(scenes, m, method, search, share, progress, on_point, batch, devices)
+    out = _solve(scenes, m, method, search, share, progress, on_point, batch, devices)
+    fallback = []
+    for nxt in _fallbacks(method):
+        coarse = np.flatnonzero(np.any(out["result"] == CODES.coarse_table, axis=1))
+        fallback.append(int(coarse.size))
+        if coarse.size == 0:
+            break
+        if progress:
+            progress(f"{coarse.size} points need a finer table: {type(nxt).__name__}"
+                     f"{'' if not isinstance(nxt, TabulatedRiccati) else f' ({nxt.nodes} nodes)'}")
+        again = _solve([scenes[i] for i in coarse], m, nxt, search, share, progress, None, batch, devices)
+        for k, v in again.items():
+            if k.startswith("stats_"):
+                out[k] = out[k] + v
+            else:
+                out[k][coarse] = v
+    out["stats_fallback"] = np.asarray(fallback + [0] * (len(_fallbacks(method)) - len(fallback)))
+    return out
+
+
+def solve_point(scene: Scene, modes, *, method: AbstractImpedanceMethod | None = None,
+                search: GrowthSearch = GrowthSearch(), progress: Callable[[str], None] | None = None,
+                share: bool = False) -> dict:
+    """All modes of one scene: a dict of NumPy arrays, per-mode fields shaped like `modes`."""
+    out = solve_points([scene], modes, method=method, search=search, progress=progress, share=share)
+    return {k: (v if k.startswith("stats_") else v[0]) for k, v in out.items()}
 
 
 def critical_ratios(
@@ -167,7 +260,7 @@ def critical_ratios(
     modes,
     voltages=None,
     *,
-    method: AbstractImpedanceMethod = OuterRiccati(),
+    method: AbstractImpedanceMethod | None = None,
     search: GrowthSearch | None = None,
     batch: int | None = None,
     progress: Callable[[str], None] | None = None,
@@ -181,9 +274,10 @@ def critical_ratios(
     - `modes`: 1-D integer modes, each >= 2 (m = 1 is a rigid translation: det Z vanishes
       identically).
     - `voltages`: 1-D array of Vbar; default `[scene.V]`.
-    - `method`: the bifurcation residual (`OuterRiccati()` by default).
+    - `method`: the bifurcation residual; default (None) the fast `TabulatedRiccati` with a
+      fallback to finer tables and to `OuterRiccati` where a table does not resolve the shell.
     - `search`: a `GrowthSearch`; keyword `settings` (e.g. `eta_max=100.0`) replace its fields.
-    - `batch`: voltages vmapped together; default 1 on CPU, all at once on an accelerator.
+    - `batch`: the most voltages in one program call (default 64 on a CPU).
     - `progress`: called with a line of text before compiling (the CLI prints it on stderr).
 
     **Returns:** a `CGRSolution`; `critical` fields have shape (len(voltages), len(modes)).
@@ -207,4 +301,6 @@ def critical_ratios(
     crit = Critical(**{k: jnp.asarray(out[k]) for k in _CRIT}, stats={})
     ext = Extreme(**{k: jnp.asarray(out[f"extreme_{k}"]) for k in _EXT})
     stats = {k: int(np.sum(out[f"stats_{k}"])) for k in _STATS}
+    if "stats_fallback" in out:
+        stats["fallback"] = [int(v) for v in out["stats_fallback"]]
     return CGRSolution(voltages=jnp.asarray(Vs), modes=jnp.asarray(m), critical=crit, extreme=ext, stats=stats)

@@ -25,8 +25,8 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
-from ._constitutive import stress_parts
-from ._quadrature import integrate
+from ._constitutive import hoop_stress
+from ._quadrature import TanhSinh, integrate
 from ._results import CODES
 from ._scene import Scene
 
@@ -66,19 +66,25 @@ def local_state(scene: Scene, R, lam_i, gamma, eta, c) -> Local:
     a = lam / eta
     A = jnp.diag(jnp.stack([a**-2, a, a]))
     D = jnp.stack([c / r**2, 0.0 * r, 0.0 * r])
-    srr, stt, _ = stress_parts(scene.material, scene.electric, jnp.stack([a**-2, a, a]), D)
-    return Local(lam=lam, a=a, A=A, D=D, dlog_r=Jg / lam**3, hoop=stt - srr, I1=a**-4 + 2 * a**2)
+    hoop = hoop_stress(scene.material, scene.electric, jnp.stack([a**-2, a, a]), D)
+    return Local(lam=lam, a=a, A=A, D=D, dlog_r=Jg / lam**3, hoop=hoop, I1=a**-4 + 2 * a**2)
 
 
-def _field_constant(scene: Scene, lam_i, gamma, eta):
-    """c in D_r = c/r^2 for the scene's voltage: the convention decides (`AbstractConvention`)."""
+def _field_constant(scene: Scene, lam_i, gamma, eta, rule=None):
+    """c in D_r = c/r^2 for the scene's voltage: the convention decides (`AbstractConvention`);
+    `rule` is the through-thickness quadrature (`_quadrature.TanhSinh` by default)."""
     if scene.electric is None:
         return jnp.zeros_like(lam_i)
-    return scene.convention.field_constant(scene, lam_i, gamma, eta)
+    return scene.convention.field_constant(scene, lam_i, gamma, eta, rule=rule)
 
 
-def _pressure_from_state(scene: Scene, lam_i, gamma, eta, c, upper=None):
-    """int_{R_i}^{R} 2 (tau_tt - tau_rr) dr/r, to R = upper (default R_o)."""
+def _pressure_from_state(scene: Scene, lam_i, gamma, eta, c, upper=None, rule=None):
+    """int_{R_i}^{R} 2 (tau_tt - tau_rr) dr/r, to R = upper (default R_o), with the tanh-sinh rule
+    in ln R or (to R_o) with `rule`'s nodes (`_quadrature.Lobatto`)."""
+    if rule is not None and not isinstance(rule, TanhSinh) and upper is None:
+        R, w = rule.shell(scene.Ro, lam_i, gamma * eta**2)
+        loc = jax.vmap(lambda Rk: local_state(scene, Rk, lam_i, gamma, eta, c))(R)
+        return jnp.sum(w * 2.0 * loc.hoop)
     T = jnp.log(scene.Ro if upper is None else upper)
 
     def f(t):
@@ -118,23 +124,23 @@ class BaseState(eqx.Module):
     result: Int[Array, ""]
 
 
-def _residual_and_c(lam_i, args):
+def _residual_and_c(lam_i, args, rule=None):
     """(F, c): the pressure residual of Eq. 27 and the field constant it was computed with."""
     scene, gamma, eta = args
-    c = _field_constant(scene, lam_i, gamma, eta)
-    return _pressure_from_state(scene, lam_i, gamma, eta, c) - scene.P, c
+    c = _field_constant(scene, lam_i, gamma, eta, rule)
+    return _pressure_from_state(scene, lam_i, gamma, eta, c, rule=rule) - scene.P, c
 
 
 def _residual(lam_i, args):
     return _residual_and_c(lam_i, args)[0]
 
 
-def _finish(scene: Scene, lam_i, gamma, eta, converged, c=None) -> BaseState:
+def _finish(scene: Scene, lam_i, gamma, eta, converged, c=None, rule=None) -> BaseState:
     """The state at lambda_i (`c`: its field constant, if the caller has it)."""
     Jg = gamma * eta**2
     r_o = jnp.cbrt(lam_i**3 + Jg * (scene.Ro**3 - 1.0))
     lam_o = r_o / scene.Ro
-    c = _field_constant(scene, lam_i, gamma, eta) if c is None else c
+    c = _field_constant(scene, lam_i, gamma, eta, rule) if c is None else c
     I1 = lambda a: a**-4 + 2 * a**2  # noqa: E731
     lock = jnp.maximum(
         scene.material.locking_fraction(I1(lam_i / eta)), scene.material.locking_fraction(I1(lam_o / eta))
@@ -154,12 +160,10 @@ def admissible_interval(scene: Scene, gamma, eta):
         return jnp.zeros(()), jnp.full((), jnp.inf)
     f = lambda a: a**-4 + 2 * a * a - 3.0 - Jm  # noqa: E731
     df = lambda a: -4 * a**-5 + 4 * a  # noqa: E731
-    # Newton from the dominant terms (2 a^2 for a > 1, a^-4 for a < 1): convex, monotone convergence.
-    a_max = jnp.sqrt((3.0 + Jm) / 2.0)
-    a_min = (3.0 + Jm) ** -0.25
-    for _ in range(12):
-        a_max = a_max - f(a_max) / df(a_max)
-        a_min = a_min - f(a_min) / df(a_min)
+    # Newton from the dominant terms (2 a^2 for a > 1, a^-4 for a < 1): convex, monotone convergence
+    # (12 steps, in a loop: the program holds one copy of the step).
+    a0 = jnp.stack([jnp.sqrt((3.0 + Jm) / 2.0), (3.0 + Jm) ** -0.25])
+    a_max, a_min = jax.lax.fori_loop(0, 12, lambda _, a: a - f(a) / df(a), a0)
     rho = gamma / eta
     inv = lambda ao: jnp.cbrt(jnp.maximum(scene.Ro**3 * (ao**3 - rho) + rho, 0.0))  # noqa: E731  a_i giving a_o
     lo = jnp.maximum(a_min, inv(a_min))
@@ -167,7 +171,8 @@ def admissible_interval(scene: Scene, gamma, eta):
     return lo * eta, hi * eta
 
 
-def newton(fn, x0, lo, hi, extra0=None, *, rtol: float = 1e-13, atol: float = 1e-14, max_steps: int = 64):
+def newton(fn, x0, lo, hi, extra0=None, *, rtol: float = 1e-13, atol: float = 1e-14, max_steps: int = 64,
+           active=True):
     """Scalar Newton iteration for fn(x) -> (f, df/dx, extra), iterates clipped to [lo, hi].
 
     The steps and the termination are those of `optimistix.Newton(rtol, atol)` with Cauchy
@@ -176,7 +181,9 @@ def newton(fn, x0, lo, hi, extra0=None, *, rtol: float = 1e-13, atol: float = 1e
     check and the continuation's tangent: the compiled program then holds one copy of the
     pressure residual and its derivative instead of three (`_continuation.advance`).
 
-    `extra0`: a value with the structure of `extra` (its initial value in the loop).
+    `extra0`: a value with the structure of `extra` (its initial value in the loop). `active=False`
+    skips the iteration (a lane of a vmapped batch with nothing to solve: it does not keep the
+    batch's loop running).
     Returns (x, f, df, extra, x_eval): f, df, extra are evaluated at x_eval, the last iterate
     before the final step to x; a non-finite f stops the loop (x is then NaN).
     """
@@ -194,7 +201,7 @@ def newton(fn, x0, lo, hi, extra0=None, *, rtol: float = 1e-13, atol: float = 1e
 
     x0 = jnp.asarray(x0, jnp.float64)
     nan = jnp.full_like(x0, jnp.nan)
-    init = (x0, x0, nan, nan, extra0, jnp.zeros((), jnp.int32), jnp.asarray(False))
+    init = (x0, x0, nan, nan, extra0, jnp.zeros((), jnp.int32), ~jnp.asarray(active, bool))
     x, x_eval, f, df, extra, _, _ = jax.lax.while_loop(cond, body, init)
     return x, f, df, extra, x_eval
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from ._energies import AbstractDielectric, AbstractMaterial, invariants
@@ -43,6 +44,7 @@ __all__ = [
     "omega",
     "omega_elastic",
     "stress_parts",
+    "hoop_stress",
     "elastic_moduli",
     "electroelastic_moduli",
     "moduli_principal",
@@ -71,19 +73,67 @@ def omega(material: AbstractMaterial, electric: AbstractDielectric, A: Float[Arr
 # ------------------------------------------------------------------------ first derivatives
 def stress_parts(material: AbstractMaterial, electric: AbstractDielectric | None, a: Float[Array, " 3"], D):
     """(tau_rr + q, tau_tt + q, E_r) at A = diag(a) and the Eulerian D (radial): the diagonal of
-    A dOmega/dA (Eq. 8) and the radial component of E = A^-T dOmega/dD_g (Eq. 13)."""
-    A = jnp.diag(a)
+    A dOmega/dA (Eq. 8) and the radial component of E = A^-T dOmega/dD_g (Eq. 13).
+
+    For a diagonal A, (A dOmega/dA^T)_ii = a_i dOmega/dA_ii and E_r = (dOmega/dD_g1)/a_1, so only
+    four partial derivatives are needed: they are taken in forward mode along the diagonal family
+    of `_family` (one pass of four tangents through the energy, all scalar operations)."""
     if material.principal:  # l_i dW/dl_i on principal axes
-        T = a * jax.grad(material.principal_energy)(a)
-    else:
-        T = jnp.diag(A @ jax.grad(material.energy)(A).T)
-    if electric is None:
-        return T[0], T[1], jnp.zeros_like(T[0])
-    Dg = D / a
-    dWA, dWD = jax.grad(electric.energy, argnums=(0, 1))(A, Dg)
-    T = T + jnp.diag(A @ dWA.T)
-    E = dWD / a  # A^-T dOmega/dD_g, A diagonal
-    return T[0], T[1], E[0]
+        T = a * jax.jacfwd(material.principal_energy)(a)
+        if electric is None:
+            return T[0], T[1], jnp.zeros_like(T[0])
+        Dg = D / a
+        g = jax.jacfwd(lambda z: electric.energy(*_family(a, Dg, _diagonal(z))))(jnp.zeros(4, a.dtype))
+        return T[0] + a[0] * g[0], T[1] + a[1] * g[1], g[3] / a[0]
+    Dg = None if electric is None else D / a
+
+    def f(z):
+        A, d = _family(a, Dg, _diagonal(z))
+        return material.energy(A) if electric is None else omega(material, electric, A, d)
+
+    g = jax.jacfwd(f)(jnp.zeros(4, a.dtype))
+    E = jnp.zeros_like(g[0]) if electric is None else g[3] / a[0]
+    return a[0] * g[0], a[1] * g[1], E
+
+
+def hoop_stress(material: AbstractMaterial, electric: AbstractDielectric | None, a: Float[Array, " 3"], D):
+    """tau_tt - tau_rr at A = diag(a) and the Eulerian D (radial): with `stress_parts`,
+    a_2 dOmega/dA_22 - a_1 dOmega/dA_11, one directional derivative of the energy (a single
+    forward-mode tangent along (-a_1, a_2, 0) on the diagonal family)."""
+    u = jnp.stack([-a[0], a[1], jnp.zeros_like(a[0]), jnp.zeros_like(a[0])])
+    if material.principal:
+        hoop = jax.jvp(material.principal_energy, (a,), (u[:3],))[1]
+        if electric is None:
+            return hoop
+        Dg = D / a
+        return hoop + jax.jvp(lambda z: electric.energy(*_family(a, Dg, _diagonal(z))), (jnp.zeros(4, a.dtype),),
+                              (u,))[1]
+    Dg = None if electric is None else D / a
+
+    def f(z):
+        A, d = _family(a, Dg, _diagonal(z))
+        return material.energy(A) if electric is None else omega(material, electric, A, d)
+
+    return jax.jvp(f, (jnp.zeros(4, a.dtype),), (u,))[1]
+
+
+def _diagonal(z4):
+    """The 7 coordinates of `_family` from the 4 of its diagonal part (A_11, A_22, A_33, D_g1)."""
+    zero = jnp.zeros_like(z4[0])
+    return jnp.stack([z4[0], z4[1], z4[2], zero, zero, z4[3], zero])
+
+
+def _family(a, Dg, z):
+    """A = diag(a) + z_3 E_21 + z_4 E_12 + diag(z_0, z_1, z_2) and D_g = D_g0 + z_5 e_1 + z_6 e_2,
+    built entry by entry (`jnp.stack` of scalars, no matrix products), so that derivatives in z
+    are elementwise operations that XLA fuses into a few loops even when vmapped over thousands of
+    radii. `Dg = None`: no field (D_g is None)."""
+    zero = jnp.zeros_like(z[0])
+    A = jnp.stack([jnp.stack([a[0] + z[0], z[4], zero]), jnp.stack([z[3], a[1] + z[1], zero]),
+                   jnp.stack([zero, zero, a[2] + z[2]])])
+    if Dg is None:
+        return A, None
+    return A, jnp.stack([Dg[0] + z[5], Dg[1] + z[6], Dg[2] + zero])
 
 
 # ----------------------------------------------------------------------- second derivatives
@@ -146,18 +196,38 @@ def components_from_tensors(A0, G0=None, K0=None) -> dict:
 _DIRS = ((0, 0), (1, 1), (2, 2), (1, 0), (0, 1))
 
 
+# The entries of the restricted Hessian that the components use (`_components_of_hessian`); the
+# others vanish at the spherically symmetric state or are not needed.
+_PAIRS = ((0, 0), (0, 1), (1, 1), (1, 2), (3, 3), (4, 4), (3, 4), (3, 6), (1, 5), (0, 5), (5, 5), (6, 6))
+
+
 def _restricted_hessian(f_of_A_Dg, a, Dg, n):
-    """Hessian of f(A, D_g) on the family A = diag(a) + sum z_k E_k, D_g = D_g0 + z_5 e_0 + z_6 e_1."""
-    E = jnp.zeros((n, 3, 3))
-    for k, (i, j) in enumerate(_DIRS):
-        E = E.at[k, i, j].set(1.0)
-    A = jnp.diag(a)
+    """Hessian of f(A, D_g) on the family A = diag(a) + sum z_k E_k, D_g = D_g0 + z_5 e_0 + z_6 e_1
+    (`_family`; n = 5 without field) at z = 0, by automatic differentiation of the energy.
+
+    Only the entries the Stroh matrix needs (`_PAIRS`) are formed, each as the second directional
+    derivative u^T H v = d/ds d/dt f(z + s v + t u) by forward over forward mode, all of them in one
+    vmapped pass (the primal energy once, the tangents batched): the same numbers as `jax.hessian`
+    (a test checks it), in a form that XLA compiles to a few fused elementwise loops when vmapped
+    over thousands of radii, where forward over reverse mode is an order of magnitude slower and
+    `jax.jacfwd(jax.jacfwd(.))` compiles one loop per entry (benchmarks/README.md)."""
+    pairs = [(i, j) for i, j in _PAIRS if i < n and j < n]
+    U = np.zeros((len(pairs), 7))
+    V = np.zeros((len(pairs), 7))
+    for k, (i, j) in enumerate(pairs):
+        U[k, i] = V[k, j] = 1.0
     if n == 5:
-        f = lambda z: f_of_A_Dg(A + jnp.tensordot(z, E, 1), None)  # noqa: E731
+        f = lambda z: f_of_A_Dg(_family(a, None, z)[0], None)  # noqa: E731
     else:
-        ED = jnp.zeros((n, 3)).at[5, 0].set(1.0).at[6, 1].set(1.0)
-        f = lambda z: f_of_A_Dg(A + jnp.tensordot(z, E, 1), Dg + z @ ED)  # noqa: E731
-    return jax.hessian(f)(jnp.zeros(n, a.dtype))
+        f = lambda z: f_of_A_Dg(*_family(a, Dg, z))  # noqa: E731
+    z0 = jnp.zeros(7, a.dtype)
+
+    def second(u, v):
+        return jax.jvp(lambda z: jax.jvp(f, (z,), (u,))[1], (z0,), (v,))[1]
+
+    h = jax.vmap(second)(jnp.asarray(U, a.dtype), jnp.asarray(V, a.dtype))
+    H = jnp.zeros((7, 7), h.dtype).at[tuple(np.asarray(pairs).T)].set(h)
+    return H + jnp.triu(H, 1).T
 
 
 def _components_of_hessian(H, a, electric: bool) -> dict:
@@ -184,8 +254,8 @@ def _components_of_hessian(H, a, electric: bool) -> dict:
 
 def _principal_axis_moduli(material: AbstractMaterial, l: Float[Array, " 3"]) -> dict:
     """The mechanical `COMPONENTS` of a principal-stretch material at A = diag(l) (formulas above)."""
-    W1 = jax.grad(material.principal_energy)(l)
-    W2 = jax.hessian(material.principal_energy)(l)
+    W1 = jax.jacfwd(material.principal_energy)(l)
+    W2 = jax.jacfwd(jax.jacfwd(material.principal_energy))(l)
     lW = l * W1
 
     def shear(i, j):  # A0_ijij, with the equal-stretch limit; a where that keeps gradients finite
@@ -223,13 +293,13 @@ def principal_components(material: AbstractMaterial, electric: AbstractDielectri
 
 
 # ---------------------------------------------------------------------- the consistent voltage
-def consistent_field_constant(scene, lam_i, gamma, eta):
+def consistent_field_constant(scene, lam_i, gamma, eta, rule=None):
     """c in D_r = c/r^2 such that the potential difference int_{r_i}^{r_o} E_r dr (the constitutive
     field, Eq. 13) equals the scene's V (Eq. 31: V = Vbar (Ro - 1) in units of R_i). With E linear in
     D this is V / int e dr, e = E_r(c = 1); otherwise Newton from that quotient (the derivative by
     forward-mode autodiff), 30 steps at most."""
     from ._base_state import _kinematics
-    from ._quadrature import integrate
+    from ._quadrature import TanhSinh, integrate
 
     if scene.electric is None:
         return jnp.zeros_like(lam_i)
@@ -237,6 +307,17 @@ def consistent_field_constant(scene, lam_i, gamma, eta):
     V = scene.V * (scene.Ro - 1.0)
 
     def potential(c):
+        if rule is not None and not isinstance(rule, TanhSinh):  # the rule's radii (`_quadrature.Lobatto`)
+            R, w = rule.shell(scene.Ro, lam_i, Jg)
+
+            def e_r(Rk):  # E_r r (dr = r d ln r)
+                r, lam = _kinematics(Rk, lam_i, Jg)
+                a = lam / eta
+                return stress_parts(scene.material, scene.electric, jnp.stack([a**-2, a, a]),
+                                    jnp.stack([c / r**2, 0.0 * r, 0.0 * r]))[2] * r
+
+            return jnp.sum(w * jax.vmap(e_r)(R))
+
         def e_dr(t):  # E_r dr/dt
             def one(Rk):
                 r, lam = _kinematics(Rk, lam_i, Jg)

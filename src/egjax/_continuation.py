@@ -31,6 +31,8 @@ system F = 0, F_lambda = 0 (`locate_fold`).
 
 from __future__ import annotations
 
+from typing import Any
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -60,6 +62,8 @@ class Path(eqx.Module):
     gamma_t: Float[Array, ""]
     eta_t: Float[Array, ""]
     on_path: bool = eqx.field(static=True, default=False)
+    # the through-thickness quadrature of the pressure residual (`_quadrature`); None: tanh-sinh
+    quadrature: Any = eqx.field(static=True, default=None)
 
     def at(self, scene: Scene, s):
         # Written with `where` so that forward-mode derivatives at the kinks (s = 1, and 2 off
@@ -95,7 +99,7 @@ def residual(scene: Scene, path: Path, lam, s):
 def residual_and_c(scene: Scene, path: Path, lam, s):
     """(F, c) at the path point s: the residual and the field constant of the state."""
     load, gamma, eta = path.at(scene, s)
-    return _residual_and_c(lam, (_loaded(scene, load), gamma, eta))
+    return _residual_and_c(lam, (_loaded(scene, load), gamma, eta), path.quadrature)
 
 
 # Newton iterations of one corrector: from the tangent predictor Newton reaches round-off in 3-6
@@ -104,7 +108,7 @@ def residual_and_c(scene: Scene, path: Path, lam, s):
 MAX_CORRECTOR_STEPS = 24
 
 
-def _correct(scene: Scene, path: Path, s, guess, gamma, eta):
+def _correct(scene: Scene, path: Path, s, guess, gamma, eta, active=True):
     """The corrector of `advance`: Newton (`_base_state.newton`) for lambda_i at the path point s,
     each iteration taking (F, F_lambda, F_s) in one forward-mode pass, so that the last iteration
     also gives the convergence check and the tangent -F_s / F_lambda of the next predictor.
@@ -121,7 +125,7 @@ def _correct(scene: Scene, path: Path, s, guess, gamma, eta):
 
     zero = jnp.zeros(())
     lam, f, f_l, (f_s, c, c_l), lam_eval = newton(fn, x0, lo, hi, (zero, zero, zero),
-                                                  max_steps=MAX_CORRECTOR_STEPS)
+                                                  max_steps=MAX_CORRECTOR_STEPS, active=active)
     return lam, newton_converged(scene, lam, f, f_l), f_l, f_s, c + c_l * (lam - lam_eval)
 
 
@@ -150,7 +154,7 @@ def start(scene: Scene, path: Path, ds0=0.125) -> Tracker:
                    steps=jnp.zeros((), jnp.int32))
 
 
-def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_min=1e-9, accept=0.3):
+def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_min=1e-9, accept=0.3, active=True):
     # The acceptance test compares the corrector's change with the step in relative terms:
     # |correction| <= accept (|predicted increment| + |lambda| h / max(s, 1)), so that a step
     # along a branch that is flat in lambda is not rejected, while a jump to another branch (tens
@@ -159,8 +163,9 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
 
     Returns (tracker, state, reached): `state` is the corrected base state at the trial point
     (meaningful when the step was accepted), `reached` whether the tracker now stands at `s_goal`.
-    A tracker whose `result` is not ok does not move."""
-    running = tr.result == 0
+    A tracker whose `result` is not ok does not move; `active=False` does not even try (a lane of a
+    vmapped batch with nothing to do: its corrector does not iterate)."""
+    running = (tr.result == 0) & active
     first = tr.sign == 0  # the step off the unloaded state (`start`): it only measures the tangent
     # a step never crosses s = 1, the end of the load ramp: a step from before a fold of the ramp
     # (pull-in) to a grown state where an equilibrium exists again would otherwise step over the
@@ -173,7 +178,7 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
     pred = tr.lam + tr.dlam * h
     width = jnp.where(jnp.isfinite(hi), hi - lo, 1.0)
     pred = jnp.clip(pred, lo + 1e-6 * width, jnp.where(jnp.isfinite(hi), hi - 1e-6 * width, jnp.inf))
-    lam, converged, F_l, F_s, c = _correct(scene, path, s_try, pred, gamma, eta)
+    lam, converged, F_l, F_s, c = _correct(scene, path, s_try, pred, gamma, eta, running)
     st = _finish(_loaded(scene, load), lam, gamma, eta, converged, c=c)
     increment = jnp.abs(pred - tr.lam)
     correction = jnp.abs(st.lam_i - pred)
@@ -200,7 +205,7 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
 def state_at(scene: Scene, path: Path, tr: Tracker) -> BaseState:
     """The base state of the tracker's accepted point (NaN numbers if its branch ended)."""
     load, gamma, eta = path.at(scene, tr.s)
-    st = _finish(_loaded(scene, load), tr.lam, gamma, eta, tr.result == 0)
+    st = _finish(_loaded(scene, load), tr.lam, gamma, eta, tr.result == 0, rule=path.quadrature)
     return eqx.tree_at(lambda q: q.result, st, jnp.where(tr.result != 0, tr.result, st.result))
 
 

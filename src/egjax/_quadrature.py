@@ -9,10 +9,11 @@ of pure jnp operations, so every autodiff mode and vmap works through it.
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["tanh_sinh_rule", "integrate"]
+__all__ = ["Lobatto", "TanhSinh", "tanh_sinh_rule", "integrate"]
 
 
 def tanh_sinh_rule(level: int = 7, umax: float = 3.2):
@@ -40,3 +41,39 @@ def integrate(f, T, *, rule=(_X, _W, _OMX)):
     t = T * (1.0 - 0.5 * omx)  # = T (1 + x)/2, written with 1 - x for accuracy near t = T
     t = jnp.where(x < 0, 0.5 * T * (1.0 + x), t)
     return 0.5 * T * jnp.sum(w * f(t))
+
+
+class TanhSinh(eqx.Module):
+    """The tanh-sinh rule of `integrate` in t = ln R (129 nodes): robust where the integrand is
+    peaked at a face (near Gent locking). The default of every base state."""
+
+    def shell(self, Ro, lam_i, Jg):
+        """Radii R and weights w with int g d ln r = sum w g(R) through the shell."""
+        x, w, omx = (jnp.asarray(v) for v in (_X, _W, _OMX))
+        T = jnp.log(Ro)
+        t = jnp.where(x < 0, 0.5 * T * (1.0 + x), T * (1.0 - 0.5 * omx))
+        R = jnp.exp(t)
+        lam3 = (lam_i**3 + Jg * (R**3 - 1.0)) / R**3
+        return R, 0.5 * T * w * Jg / lam3  # d ln r = (J_g / lambda^3) d ln R
+
+
+class Lobatto(eqx.Module):
+    """Clenshaw-Curtis quadrature on n Chebyshev-Lobatto points in ln r (`_chebyshev`): the grid
+    of `TabulatedRiccati`'s Stroh tables, so that the base states of its search and its tables see
+    the same radii. Spectrally accurate where the integrand is smooth in ln r (thin and moderately
+    thick shells away from Gent locking: 17 points give the pressure of Eq. 27 to 1e-15 there);
+    the table's `tail` says when it is not."""
+
+    n: int = eqx.field(static=True, default=17)
+
+    def shell(self, Ro, lam_i, Jg):
+        from . import _chebyshev as cheb
+
+        x = jnp.asarray(cheb.nodes(self.n))
+        w = jnp.asarray(cheb.integration_matrix(self.n)[-1])  # int_{-1}^{1}
+        r_o = jnp.cbrt(lam_i**3 + Jg * (Ro**3 - 1.0))
+        half = 0.5 * (jnp.log(r_o) - jnp.log(lam_i))
+        r = jnp.exp(jnp.log(lam_i) + (x + 1.0) * half)
+        R = jnp.cbrt(1.0 + (r**3 - lam_i**3) / Jg)
+        R = R.at[0].set(Ro).at[-1].set(1.0)
+        return R, half * w

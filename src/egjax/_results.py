@@ -24,6 +24,13 @@ class RESULTS(eqx.Enumeration):
     )
     precision_loss = "the shooting solutions lost linear independence: the determinant would be noise"
     ode_failed = "the through-thickness ODE solve failed (step budget exhausted or a non-finite value)"
+    budget_exhausted = (
+        "the search ran out of continuation steps (GrowthSearch.max_path) before the end of the growth path"
+    )
+    coarse_table = (
+        "the Chebyshev table of the Stroh coefficients does not resolve the shell (its last coefficients "
+        "are above the table tolerance): more nodes or the reference method are needed"
+    )
 
 
 # The integer code of each outcome, in RESULTS' order (0 = ok): results are stored as these
@@ -40,6 +47,8 @@ STATUS_NAMES = {
     7: "singular_coordinate",
     8: "precision_loss",
     9: "ode_failed",
+    10: "budget_exhausted",
+    11: "coarse_table",
 }
 CODES = types.SimpleNamespace(**{name: code for code, name in STATUS_NAMES.items()})
 
@@ -49,5 +58,6 @@ def status_name(code) -> str:
     return STATUS_NAMES[int(code)]
 
 # Failures of a numerical method (not physics outcomes): the method could not answer there.
-METHOD_FAILURES = ("riccati_blowup", "root_failed", "singular_coordinate", "precision_loss", "ode_failed")
+METHOD_FAILURES = ("riccati_blowup", "root_failed", "singular_coordinate", "precision_loss", "ode_failed",
+                   "budget_exhausted", "coarse_table")
 METHOD_FAILURE_CODES = tuple(k for k, v in STATUS_NAMES.items() if v in METHOD_FAILURES)

@@ -59,8 +59,9 @@ class AbstractConvention(eqx.Module):
 
     name: eqx.AbstractClassVar[str]
 
-    def field_constant(self, scene: Scene, lam_i, gamma, eta):
-        """c for the scene's voltage at the state (lam_i, gamma, eta)."""
+    def field_constant(self, scene: Scene, lam_i, gamma, eta, rule=None):
+        """c for the scene's voltage at the state (lam_i, gamma, eta); `rule`: the quadrature of
+        its through-thickness integrals (`_quadrature`), if it has any."""
         raise NotImplementedError
 
     def moduli_displacement(self, D, lam):
@@ -88,10 +89,10 @@ class Consistent(AbstractConvention):
 
     name: ClassVar[str] = "consistent"
 
-    def field_constant(self, scene, lam_i, gamma, eta):
+    def field_constant(self, scene, lam_i, gamma, eta, rule=None):
         from ._constitutive import consistent_field_constant
 
-        return consistent_field_constant(scene, lam_i, gamma, eta)
+        return consistent_field_constant(scene, lam_i, gamma, eta, rule)
 
     def moduli_displacement(self, D, lam):
         return D
@@ -106,7 +107,7 @@ class Paper(AbstractConvention):
 
     name: ClassVar[str] = "paper"
 
-    def field_constant(self, scene, lam_i, gamma, eta):
+    def field_constant(self, scene, lam_i, gamma, eta, rule=None):
         V = scene.V * (scene.Ro - 1.0)
         r_o = jnp.cbrt(lam_i**3 + gamma * eta**2 * (scene.Ro**3 - 1.0))
         return V / (1.0 / lam_i - 1.0 / r_o)
@@ -136,9 +137,9 @@ class Either(AbstractConvention):
     paper: Float[Array, ""]
     name: ClassVar[str] = "either"
 
-    def field_constant(self, scene, lam_i, gamma, eta):
+    def field_constant(self, scene, lam_i, gamma, eta, rule=None):
         return jnp.where(self.paper > 0.5, Paper().field_constant(scene, lam_i, gamma, eta),
-                         Consistent().field_constant(scene, lam_i, gamma, eta))
+                         Consistent().field_constant(scene, lam_i, gamma, eta, rule))
 
     def moduli_displacement(self, D, lam):
         paper, consistent = Paper().moduli_displacement(D, lam), Consistent().moduli_displacement(D, lam)

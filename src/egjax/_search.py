@@ -1,33 +1,38 @@
-"""The growth-path search for the first critical eta of every mode (Section 5.1, Eq. 59).
+"""The growth-path search for the first critical eta of every mode (Section 5.1, Eq. 59), batched
+over many scenes (points) at once.
 
 Path: eta > 1, gamma = (eta - 1)/Gv + 1. The ratio rho = eta/gamma runs monotonically from 1
 (eta = 1) towards Gv (eta -> infinity) and inverts as eta = rho (1 - Gv)/(rho - Gv); the scan
-grid is uniform in rho from 1 to rho(eta_max).
+grid (`GrowthSearch.grid`) is fixed per scene.
 
-The search is one loop with **one** base-state solve and **one** bifurcation-residual evaluation
-(one Riccati ODE solve) per iteration; each iteration is one of
+The search runs in phases, each with its own small state, driven by one loop per phase in the
+style of `optimistix.iterative_solve` (a step function on a state, a termination test):
 
-1. *ramp*: the loads (P, V) ramped from zero at gamma = eta = 1 by continuation steps (`advance`;
-   `max_path` bounds the ramp and path steps together); base state only;
-2. *scan* (grid point k): the base state by continuation from the previous grid point (`advance`:
-   a tangent predictor and the Newton corrector of `_continuation`), then the
-   residual of every mode not yet resolved, all modes in one ODE at the loose `scan_rtol` (only
-   signs are used). A mode is resolved at its first sign change between two valid points (a
-   bracket) or at its first invalid point (a Riccati blow-up, a failed ODE, or the end of the
-   base-state branch), so a root is never reported past a point where the method could not
-   look; unresolved modes at the end of the grid have `no_bifurcation`;
-3. *refine* (mode by mode): Chandrupatla's bracketing method (an Optimistix root finder,
-   `_rootfind.py`) at the method's tight `rtol`, each trial point one base-state Newton solve
-   (started from the linear interpolation of lambda_i across the bracket) and one single-mode
-   Riccati solve. A root is accepted only if |residual| dropped below `pole_factor` times its
-   size at the bracket ends: a sign change through a pole of the residual keeps it large, and is
-   reported `root_failed`.
+1. **path** (`_path_phase`): every point follows its base state along the path by continuation
+   (`_continuation.advance`: the load ramp at gamma = eta = 1, then the growth; tangent predictor,
+   Newton corrector, branch and fold tests) through the next `chunk` grid points, all points in
+   one vmapped step; the states at the grid points are kept;
+2. **scan** (`_scan_phase`): the residual of every open mode at all those grid points of all
+   points in *one* batched evaluation (`AbstractImpedanceMethod.residual_batch`, at the loose
+   `scan_rtol`: only signs are used), then the scan rule grid point by grid point (`scan_rule`):
+   a mode is resolved at its first sign change between two valid points (a bracket) or at its
+   first invalid point (a Riccati blow-up, a failed solve, the end of the base-state branch), so
+   a root is never reported past a point where the method could not look. Path and scan repeat
+   chunk by chunk until every mode of every point is resolved or its path ended (`no_bifurcation`
+   at the end of the grid; the branch's status where it ended; `budget_exhausted` after
+   `max_path` continuation steps);
+3. **refine** (`_refine_phase`): every bracket of every point at once, in lockstep:
+   Chandrupatla's bracketing method (an Optimistix root finder, `_rootfind.py`) at the method's
+   tight `rtol`, each round one base-state solve per bracket (a continuation step from the
+   bracket's left end, predicted by the secant of lambda_i) and one batched residual evaluation.
+   A root is accepted only if |residual| dropped below `pole_factor` times its size at the bracket
+   ends: a sign change through a pole keeps it large (`root_failed`). A failed solve inside the
+   bracket is the method's failure, reported with its own status, never used as a value.
 
-Why one loop rather than a scan followed by a vmapped `optimistix.root_find` per mode: the
-compiled program then holds one copy of the base-state solve and of the ODE solve instead of
-two, which halves its compile time (the time a user waits on a cold start; measured in
-`benchmarks/README.md`), and on a CPU a single lane is faster than vmapped lanes that run in
-lockstep until the slowest finishes. The same residual and root finder are available through
+Why batches: every compiled kernel then works on all points, grid points and modes at once
+(the per-kernel cost of XLA on a CPU is paid once per batch, not once per point), which is what
+makes the tabulated method (`TabulatedRiccati`) fast; the rules are the same per point as for a
+point searched alone. The same residual and root finder are available through
 `optimistix.root_find` (`_rootfind.bracket_root`), which the tests use as an independent check.
 """
 
@@ -38,14 +43,14 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
+from ._base_state import BaseState
 from ._continuation import Path, Tracker, advance, start
-from ._methods import AbstractImpedanceMethod, Residual
+from ._methods import AbstractImpedanceMethod
 from ._results import CODES
 from ._scene import Scene
 
-__all__ = ["GrowthSearch", "accept_root", "path_gamma", "path_eta", "scan_brackets", "scan_rule", "search_modes"]
-
-_PATH, _REFINE, _DONE = 0, 1, 2
+__all__ = ["GrowthSearch", "accept_root", "path_gamma", "path_eta", "scan_brackets", "scan_rule", "search_modes",
+           "search_points"]
 
 
 def path_gamma(scene: Scene, eta):
@@ -78,7 +83,8 @@ class GrowthSearch(eqx.Module):
     - `rtol`: relative tolerance of the root in eta (bracket width).
     - `pole_factor`: a root must bring |residual| below this fraction of its bracket-end size.
     - `max_refine`: root-finder steps per mode (reaching it is `root_failed`).
-    - `max_path`: continuation steps along the path (load ramp and growth) at most.
+    - `max_path`: continuation steps along the path (load ramp and growth) per point at most;
+      running out before the end of the grid is `budget_exhausted`.
     """
 
     n_scan: int = eqx.field(static=True, default=48)
@@ -104,41 +110,6 @@ class GrowthSearch(eqx.Module):
         x = (1.0 + c) * ((x_end + c) / (1.0 + c)) ** jnp.linspace(0.0, 1.0, self.n_scan) - c
         rho = scene.Gv + x * (1.0 - scene.Gv)
         return path_eta(scene, rho).at[0].set(1.0).at[-1].set(eta_end)
-
-
-class _Carry(eqx.Module):
-    it: Int[Array, ""]
-    phase: Int[Array, ""]
-    k: Int[Array, ""]  # next grid point
-    tr: Tracker  # the base state followed along the path
-    lam_k: Float[Array, ""]  # lambda_i at the last grid point
-    # per mode
-    v_prev: Float[Array, " M"]
-    ok_prev: Bool[Array, " M"]
-    resolved: Bool[Array, " M"]
-    found: Bool[Array, " M"]
-    result: Int[Array, " M"]
-    eta_end: Float[Array, " M"]  # how far along the path each mode was searched
-    eta_lo: Float[Array, " M"]
-    eta_hi: Float[Array, " M"]
-    g_lo: Float[Array, " M"]
-    g_hi: Float[Array, " M"]
-    lam_lo: Float[Array, " M"]
-    lam_hi: Float[Array, " M"]
-    eta_cr: Float[Array, " M"]
-    lam_i_cr: Float[Array, " M"]
-    lam_o_cr: Float[Array, " M"]
-    # the root finder of the mode being refined
-    j: Int[Array, ""]
-    steps_j: Int[Array, ""]
-    fail_j: Int[Array, ""]
-    root: "ChandrupatlaState"  # noqa: F821  (`_rootfind`, imported at trace time)
-    # statistics
-    solves: Int[Array, ""]
-    mode_solves: Int[Array, ""]
-    diffrax_steps: Int[Array, ""]
-    refine_steps: Int[Array, ""]
-    path_steps: Int[Array, ""]
 
 
 def scan_rule(v_prev, ok_prev, resolved, value, valid, first):
@@ -182,146 +153,272 @@ def accept_root(f_best, scale, pole_factor):
     return jnp.isfinite(f_best) & (jnp.abs(f_best) <= pole_factor * scale)
 
 
-def _next_found(found, after):
-    idx = jnp.arange(found.shape[0])
-    cand = found & (idx > after)
-    return jnp.where(jnp.any(cand), jnp.argmax(cand), -1).astype(jnp.int32)
+def _where(c, a, b):
+    """`jnp.where` leaf by leaf, the condition broadcast from the leading axes."""
+    return jax.tree.map(lambda x, y: jnp.where(c.reshape(c.shape + (1,) * (x.ndim - c.ndim)), x, y), a, b)
+
+
+_PATH, _REFINE, _DONE = 0, 1, 2
+
+
+class _Modes(eqx.Module):
+    """Scan phase, per point and mode (P, M): what the scan has found so far."""
+
+    v_prev: Float[Array, "P M"]
+    ok_prev: Bool[Array, "P M"]
+    resolved: Bool[Array, "P M"]
+    found: Bool[Array, "P M"]
+    result: Int[Array, "P M"]
+    eta_end: Float[Array, "P M"]  # how far along the path each mode was searched
+    eta_lo: Float[Array, "P M"]
+    eta_hi: Float[Array, "P M"]
+    g_lo: Float[Array, "P M"]
+    g_hi: Float[Array, "P M"]
+    lam_lo: Float[Array, "P M"]
+    lam_hi: Float[Array, "P M"]
+
+
+class _Path(eqx.Module):
+    """Path phase, per point (P): the continuation along the path and the position on the grid."""
+
+    tr: Tracker
+    k: Int[Array, " P"]  # next grid point
+    lam_k: Float[Array, " P"]  # lambda_i at the last grid point
+    steps: Int[Array, " P"]  # continuation steps taken
+
+
+class _Refine(eqx.Module):
+    """Refinement phase, per point (P): the root finder of the bracket being refined (mode j)."""
+
+    j: Int[Array, " P"]
+    root: "ChandrupatlaState"  # noqa: F821  (`_rootfind`, imported at trace time)
+    steps: Int[Array, " P"]
+    fail: Int[Array, " P"]
+
+
+class _Found(eqx.Module):
+    """The critical states found, per point and mode (P, M)."""
+
+    result: Int[Array, "P M"]
+    eta: Float[Array, "P M"]
+    lam_i: Float[Array, "P M"]
+    lam_o: Float[Array, "P M"]
+
+
+class _State(eqx.Module):
+    phase: Int[Array, " P"]
+    path: _Path
+    modes: _Modes
+    refine: _Refine
+    found: _Found
+    stats: dict
+
+
+def _next(found, after):
+    """The first mode index > after with a bracket, per point (-1 if none)."""
+    idx = jnp.arange(found.shape[1])
+    cand = found & (idx[None, :] > after[:, None])
+    return jnp.where(jnp.any(cand, axis=1), jnp.argmax(cand, axis=1), -1).astype(jnp.int32)
+
+
+def _pick(a, j):
+    """a[p, j[p]] per point."""
+    return jnp.take_along_axis(a, jnp.maximum(j, 0)[:, None], axis=1)[:, 0]
+
+
+def _scan_update(s: _State, scenes, path_obj, tr_out, st, reached, res, etas, search):
+    """The path phase after one continuation step of every point on the path: the scan rule at the
+    points that reached their next grid point, and the end of the path (branch end, step budget,
+    end of the grid)."""
+    P, n = etas.shape
+    on_path = s.phase == _PATH
+    md, pa = s.modes, s.path
+    at_grid = on_path & reached
+    tr = _where(on_path, tr_out, pa.tr)
+    steps = pa.steps + on_path
+    valid = res.ok & jnp.isfinite(res.value)
+    k = pa.k
+    found_k, bad_k = scan_rule(md.v_prev, md.ok_prev, md.resolved, res.value, valid, (k == 0)[:, None])
+    at = at_grid[:, None]
+    new_found = at & found_k
+    bad = at & bad_k
+    eta_here = etas[jnp.arange(P), jnp.minimum(k, n - 1)][:, None]
+    eta_prev = etas[jnp.arange(P), jnp.maximum(k - 1, 0)][:, None]
+    bad_code = jnp.where(res.result != 0, res.result, CODES.riccati_blowup)
+    pick = lambda new, old: jnp.where(new_found, new, old)  # noqa: E731
+    upd = at & ~md.resolved
+    result = jnp.where(bad, bad_code, md.result)
+    eta_end = jnp.where(bad, eta_here, md.eta_end)
+    resolved = md.resolved | new_found | bad
+    # where a point's path stopped: its branch ended (a fold, Gent locking), or it ran out of steps
+    eta_stop = jax.vmap(lambda sc, t: path_obj.at(sc, t.s)[2])(scenes, tr)[:, None]
+    ended = (on_path & (tr.result != 0))[:, None] & ~resolved
+    out_of_steps = (on_path & (tr.result == 0) & ~at_grid & (steps >= search.max_path))[:, None] & ~resolved
+    result = jnp.where(ended, tr.result[:, None], jnp.where(out_of_steps, CODES.budget_exhausted, result))
+    eta_end = jnp.where(ended | out_of_steps, eta_stop, eta_end)
+    resolved = resolved | ended | out_of_steps
+    k = k + at_grid
+    grid_end = (on_path & (k >= n))[:, None] & ~resolved  # no bifurcation up to the end of the grid
+    result = jnp.where(grid_end, CODES.no_bifurcation, result)
+    eta_end = jnp.where(grid_end, etas[:, -1:], eta_end)
+    resolved = resolved | grid_end
+    modes = _Modes(
+        v_prev=jnp.where(upd, res.value, md.v_prev), ok_prev=jnp.where(upd, valid, md.ok_prev), resolved=resolved,
+        found=md.found | new_found, result=result.astype(jnp.int32), eta_end=eta_end,
+        eta_lo=pick(eta_prev, md.eta_lo), eta_hi=pick(eta_here, md.eta_hi),
+        g_lo=pick(md.v_prev, md.g_lo), g_hi=pick(res.value, md.g_hi),
+        lam_lo=pick(pa.lam_k[:, None], md.lam_lo), lam_hi=pick(st.lam_i[:, None], md.lam_hi))
+    path = _Path(tr=tr, k=k, lam_k=jnp.where(at_grid, st.lam_i, pa.lam_k), steps=steps)
+    path_done = on_path & jnp.all(resolved, axis=1)
+    return path, modes, path_done
+
+
+def _refine_update(s: _State, xt, st, res, search, root):
+    """The refinement phase after one trial point of every refining point (Chandrupatla step)."""
+    rf, md = s.refine, s.modes
+    refining = s.phase == _REFINE
+    value, ok, code = res.value[:, 0], res.ok[:, 0], res.result[:, 0]
+    base_ok = st.result == 0
+    usable = base_ok & ok & jnp.isfinite(value)
+    f = jnp.where(usable, value, jnp.nan)
+    stepped = jax.vmap(root.update)(rf.root, xt, f, (st.lam_i, st.lam_o))
+    # a failed solve inside the bracket is the method's failure, reported as such, never a value
+    fail = jnp.where(refining & ~usable & (rf.fail == 0),
+                     jnp.where(base_ok & (code != 0), code, CODES.root_failed), rf.fail)
+    steps = rf.steps + refining
+    finished = refining & (stepped.done | (steps >= search.max_refine))
+    scale = jnp.maximum(jnp.abs(_pick(md.g_lo, rf.j)), jnp.abs(_pick(md.g_hi, rf.j)))
+    converged = stepped.done & accept_root(stepped.f_best, scale, search.pole_factor) & (fail == 0)
+    code_j = jnp.where(converged, CODES.ok, jnp.where(fail != 0, fail, CODES.root_failed))
+    at_j = finished[:, None] & (jnp.arange(md.found.shape[1])[None, :] == rf.j[:, None])
+    fd = s.found
+    found = _Found(result=jnp.where(at_j, code_j[:, None], fd.result),
+                   eta=jnp.where(at_j, stepped.x_best[:, None], fd.eta),
+                   lam_i=jnp.where(at_j, stepped.aux_best[0][:, None], fd.lam_i),
+                   lam_o=jnp.where(at_j, stepped.aux_best[1][:, None], fd.lam_o))
+    refine = _Refine(j=rf.j, root=_where(refining, stepped, rf.root), steps=steps, fail=fail)
+    return refine, found, finished
+
+
+def _start_refine(refine: _Refine, md: _Modes, start_at, j_new, root):
+    """Where `start_at`: the root finder of bracket j_new from its secant estimate."""
+    from ._rootfind import secant
+
+    lo, hi = _pick(md.eta_lo, j_new), _pick(md.eta_hi, j_new)
+    g_lo, g_hi = _pick(md.g_lo, j_new), _pick(md.g_hi, j_new)
+    aux0 = (jnp.zeros_like(lo), jnp.zeros_like(lo))
+    fresh = jax.vmap(root.start)(secant(lo, hi, g_lo, g_hi), lo, hi, g_lo, g_hi, aux0)
+    zero = jnp.zeros_like(refine.steps)
+    return _Refine(j=jnp.where(start_at, j_new, refine.j), root=_where(start_at, fresh, refine.root),
+                   steps=jnp.where(start_at, zero, refine.steps), fail=jnp.where(start_at, zero, refine.fail))
+
+
+def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, search: GrowthSearch):
+    """First critical state of every mode in `m` (1-D float array, shared) for every point of
+    `scenes` (a Scene whose array leaves have a leading point axis P) on its growth path.
+
+    `active` (bool, like `m`, or per point (P, M)) marks the modes to search (padding modes and
+    padding points are left alone). Returns a dict of (P, M) arrays (eta, lambda_i, lambda_o,
+    result, eta_end) and statistics of the whole batch."""
+    from ._rootfind import Chandrupatla  # Optimistix, imported when a program is traced
+
+    P = jax.tree.leaves(scenes)[0].shape[0]
+    M = m.shape[0]
+    no_growth = scenes.Gv == 1.0
+    sc = eqx.tree_at(lambda q: q.Gv, scenes, jnp.where(no_growth, 0.5, scenes.Gv))  # status set below
+    etas = jax.vmap(search.grid)(sc)
+    n = etas.shape[1]
+    path_obj = Path(gamma_t=jnp.ones(()), eta_t=jnp.ones(()), on_path=True, quadrature=method.quadrature)
+    root = Chandrupatla(rtol=search.rtol, atol=0.0)
+    f64 = lambda v: jnp.full((P, M), v, jnp.float64)  # noqa: E731
+    resolved0 = ~jnp.broadcast_to(active, (P, M)) | no_growth[:, None]
+    modes = _Modes(v_prev=f64(jnp.nan), ok_prev=jnp.zeros((P, M), bool), resolved=resolved0,
+                   found=jnp.zeros((P, M), bool), result=jnp.zeros((P, M), jnp.int32), eta_end=f64(jnp.nan),
+                   eta_lo=f64(1.0), eta_hi=f64(2.0), g_lo=f64(-1.0), g_hi=f64(1.0), lam_lo=f64(1.0), lam_hi=f64(1.0))
+    zeros_i = jnp.zeros((P,), jnp.int32)
+    path = _Path(tr=jax.vmap(lambda q: start(q, path_obj))(sc), k=zeros_i, lam_k=jnp.ones((P,)), steps=zeros_i)
+    one = jnp.ones((P,))
+    refine = _Refine(j=jnp.full((P,), -1, jnp.int32),
+                     root=jax.vmap(root.start)(1.5 * one, one, 2.0 * one, -one, one, (0.0 * one, 0.0 * one)),
+                     steps=zeros_i, fail=zeros_i)
+    found = _Found(result=jnp.zeros((P, M), jnp.int32), eta=f64(jnp.nan), lam_i=f64(jnp.nan), lam_o=f64(jnp.nan))
+    zero = jnp.zeros((), jnp.int32)
+    stats = dict(riccati_solves=zero, mode_solves=zero, diffrax_steps=zero, refine_steps=zero, iterations=zero)
+    phase = jnp.where(jnp.all(resolved0, axis=1), _DONE, _PATH).astype(jnp.int32)
+    s0 = _State(phase=phase, path=path, modes=modes, refine=refine, found=found, stats=stats)
+    m_all = jnp.broadcast_to(m, (P, M))
+
+    def body(s: _State) -> _State:
+        on_path, refining = s.phase == _PATH, s.phase == _REFINE
+        md, pa, rf = s.modes, s.path, s.refine
+        # The task of every point this iteration: a continuation step towards its next grid point
+        # (path phase), or a trial point of its root finder (refinement phase): both are one
+        # continuation step (one base-state solve per point), so that the compiled program holds
+        # one copy of it. For a trial point the tracker stands at the bracket's left end with the
+        # secant of lambda_i across the bracket as tangent: its predictor is the linear interpolation.
+        xt = jax.vmap(Chandrupatla.next_point)(rf.root)
+        lo, hi = _pick(md.eta_lo, rf.j), _pick(md.eta_hi, rf.j)
+        lam_lo, lam_hi = _pick(md.lam_lo, rf.j), _pick(md.lam_hi, rf.j)
+        trial = eqx.tree_at(lambda t: (t.s, t.lam, t.dlam, t.ds, t.result), pa.tr,
+                            (lo, lam_lo, (lam_hi - lam_lo) / (hi - lo), xt - lo, zeros_i))
+        tr_in = _where(refining, trial, pa.tr)
+        goal = jnp.where(refining, xt, etas[jnp.arange(P), jnp.minimum(pa.k, n - 1)])
+        tr_out, st, reached = jax.vmap(lambda q, t, g, a: advance(q, path_obj, t, g, ds_max=jnp.inf, active=a))(
+            sc, tr_in, goal, on_path | refining)
+        # one preparation of the states for the residual (TabulatedRiccati: their Stroh tables)
+        base_ok = st.result == 0
+        scan_mask = (on_path & reached)[:, None] & ~md.resolved
+        ref_mask = (refining & base_ok)[:, None]
+        used = jnp.any(scan_mask, axis=1) | ref_mask[:, 0]
+        st_used = _where(used, st, jax.vmap(_blank_state)(sc))
+        prep = method.prepare_batch(sc, st_used, used)
+        res_scan = jax.lax.cond(jnp.any(scan_mask), lambda: method.residual_prepared(prep, m_all, scan_mask, scan=True),
+                                lambda: method.skipped_batch(P, M))
+        m_j = _pick(m_all, rf.j)[:, None]
+        res_ref = jax.lax.cond(jnp.any(ref_mask), lambda: method.residual_prepared(prep, m_j, ref_mask, scan=False),
+                               lambda: method.skipped_batch(P, 1))
+        # --- the path phase
+        path, modes, path_done = _scan_update(s, sc, path_obj, tr_out, st, reached, res_scan, etas, search)
+        # --- the refinement phase
+        refine, found, finished = _refine_update(s, xt, st, res_ref, search, root)
+        # --- next phase, next bracket
+        start_at = path_done | finished
+        j_new = jnp.where(finished, _next(modes.found, refine.j), _next(modes.found, jnp.full((P,), -1)))
+        refine = _start_refine(refine, modes, start_at & (j_new >= 0), j_new, root)
+        phase = jnp.where(start_at, jnp.where(j_new >= 0, _REFINE, _DONE), s.phase).astype(jnp.int32)
+        n_scan, n_ref = jnp.sum(scan_mask).astype(jnp.int32), jnp.sum(ref_mask).astype(jnp.int32)
+        st_ = s.stats
+        stats = dict(
+            riccati_solves=st_["riccati_solves"] + jnp.sum(jnp.any(scan_mask, axis=1)) + n_ref,
+            mode_solves=st_["mode_solves"] + n_scan + n_ref,
+            diffrax_steps=st_["diffrax_steps"] + jnp.where(n_scan > 0, res_scan.num_steps, 0)
+            + jnp.where(n_ref > 0, res_ref.num_steps, 0),
+            refine_steps=st_["refine_steps"] + jnp.sum(refining).astype(jnp.int32),
+            iterations=st_["iterations"] + 1)
+        stats = {k: v.astype(jnp.int32) for k, v in stats.items()}
+        return _State(phase=phase, path=path, modes=modes, refine=refine, found=found, stats=stats)
+
+    limit = search.max_path + M * search.max_refine + 2
+    out = jax.lax.while_loop(lambda s: jnp.any(s.phase != _DONE) & (s.stats["iterations"] < limit), body, s0)
+    md, fd = out.modes, out.found
+    code = jnp.where(md.found, fd.result, md.result)
+    code = jnp.where(no_growth[:, None], CODES.no_differential_growth, code)
+    good = code == CODES.ok
+    nan = lambda v: jnp.where(good, v, jnp.nan)  # noqa: E731
+    stats = dict(out.stats, scan_points=jnp.sum(out.path.k).astype(jnp.int32),
+                 path_steps=jnp.sum(out.path.steps).astype(jnp.int32))
+    return dict(eta=nan(fd.eta), lam_i=nan(fd.lam_i), lam_o=nan(fd.lam_o), result=code.astype(jnp.int32),
+                eta_end=jnp.where(good | no_growth[:, None], jnp.nan, md.eta_end), stats=stats)
+
+
+def _blank_state(scene: Scene) -> BaseState:
+    """The unloaded, ungrown shell: a valid state to stand in for unused lanes of a batch."""
+    one, zero = jnp.ones(()), jnp.zeros(())
+    return BaseState(lam_i=one, lam_o=one, gamma=one, eta=one, c=zero, locking=zero,
+                     result=jnp.zeros((), jnp.int32))
 
 
 def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, search: GrowthSearch):
-    """First critical state of every mode in `m` (1-D float array) on the scene's growth path.
-
-    `active` (bool, like `m`) marks the modes to search (padding lanes are left alone).
-    Returns a dict of per-mode arrays (eta, lambda_i, lambda_o, result, eta_end) and statistics.
-    """
-    from ._rootfind import Chandrupatla, secant  # Optimistix, imported when a program is traced
-
-    M = m.shape[0]
-    no_growth = scene.Gv == 1.0
-    sc = eqx.tree_at(lambda s: s.Gv, scene, jnp.where(no_growth, 0.5, scene.Gv))  # status set below
-    etas = search.grid(sc)
-    n = search.n_scan
-    path = Path(gamma_t=jnp.ones(()), eta_t=jnp.ones(()), on_path=True)
-    root = Chandrupatla(rtol=search.rtol, atol=0.0)
-    f64 = lambda v: jnp.full((M,), v, jnp.float64)  # noqa: E731
-    aux0 = (jnp.zeros(()), jnp.zeros(()))
-
-    def residual_of(st, mask, scan):
-        return method.residual(sc, st, m, scan=scan, active=mask)
-
-    tr0 = start(sc, path)
-    skip_res = Residual.skipped(M)  # no second trace of the solver just for the record's shapes
-
-    def body(c: _Carry) -> _Carry:
-        in_path, in_ref = c.phase == _PATH, c.phase == _REFINE
-        j = jnp.maximum(c.j, 0)
-        # The task of this iteration: a continuation step towards the next grid point, or a
-        # trial point of the root finder. Both go through the same `advance` (one base-state
-        # solve in the program): for a trial point the tracker stands at the bracket's left end
-        # with the secant of lambda_i as tangent, so its predictor is the linear interpolation.
-        xt = Chandrupatla.next_point(c.root)
-        slope = (c.lam_hi[j] - c.lam_lo[j]) / (c.eta_hi[j] - c.eta_lo[j])
-        trial = eqx.tree_at(lambda t: (t.s, t.lam, t.dlam, t.ds, t.result), c.tr,
-                            (c.eta_lo[j], c.lam_lo[j], slope, xt - c.eta_lo[j], jnp.zeros((), jnp.int32)))
-        tr_in = jax.tree.map(lambda a, b: jnp.where(in_ref, a, b), trial, c.tr)
-        goal = jnp.where(in_ref, xt, etas[jnp.minimum(c.k, n - 1)])
-        tr_out, st, reached = advance(sc, path, tr_in, goal, ds_max=jnp.inf)
-        at_grid = in_path & reached
-        mask = jnp.where(at_grid, ~c.resolved, in_ref & (jnp.arange(M) == j))
-        res = jax.lax.cond(jnp.any(mask), lambda: residual_of(st, mask, in_path), lambda: skip_res)
-
-        # --- the path: a grid point reached, or the branch from the unloaded state ended
-        tr = jax.tree.map(lambda a, b: jnp.where(in_path, a, b), tr_out, c.tr)
-        ended = in_path & (tr.result != 0)
-        end_all = ended & ~c.resolved
-        valid = res.ok & jnp.isfinite(res.value)
-        found_k, bad_k = scan_rule(c.v_prev, c.ok_prev, c.resolved, res.value, valid, c.k == 0)
-        new_found = at_grid & found_k
-        bad = at_grid & bad_k
-        bad_code = jnp.where(res.result != 0, res.result, CODES.riccati_blowup)
-        code = jnp.where(end_all, tr.result, jnp.where(bad, bad_code, c.result))
-        eta_here = path.at(sc, tr.s)[2]
-        eta_end = jnp.where(end_all, eta_here, jnp.where(bad, goal, c.eta_end))
-        prev_eta = etas[jnp.maximum(c.k - 1, 0)]
-        pick = lambda new, old: jnp.where(new_found, new, old)  # noqa: E731
-        eta_lo, eta_hi = pick(prev_eta, c.eta_lo), pick(goal, c.eta_hi)
-        g_lo, g_hi = pick(c.v_prev, c.g_lo), pick(res.value, c.g_hi)
-        lam_lo, lam_hi = pick(c.lam_k, c.lam_lo), pick(st.lam_i, c.lam_hi)
-        found = c.found | new_found
-        resolved = c.resolved | new_found | bad | end_all
-        upd = at_grid & ~c.resolved
-        v_prev = jnp.where(upd, res.value, c.v_prev)
-        ok_prev = jnp.where(upd, valid, c.ok_prev)
-        lam_k = jnp.where(at_grid, st.lam_i, c.lam_k)
-        k = jnp.where(at_grid, c.k + 1, c.k)
-        path_done = in_path & (ended | (k >= n) | jnp.all(resolved))
-        # modes still open when the grid ends: no bifurcation up to its end
-        tail = path_done & ~resolved
-        code = jnp.where(tail, CODES.no_bifurcation, code)
-        eta_end = jnp.where(tail, etas[n - 1], eta_end)
-        resolved = resolved | tail
-
-        # --- refine: one Chandrupatla step of mode j
-        usable = (st.result == 0) & res.ok[j] & jnp.isfinite(res.value[j])
-        f = jnp.where(usable, res.value[j], jnp.nan)
-        stepped = root.update(c.root, xt, f, (st.lam_i, st.lam_o))
-        fail_j = jnp.where(in_ref & ~usable & (c.fail_j == 0),
-                           jnp.where(res.result[j] != 0, res.result[j], CODES.root_failed), c.fail_j)
-        steps_j = c.steps_j + in_ref
-        finished = in_ref & (stepped.done | (steps_j >= search.max_refine))
-        scale = jnp.maximum(jnp.abs(c.g_lo[j]), jnp.abs(c.g_hi[j]))
-        converged = stepped.done & accept_root(stepped.f_best, scale, search.pole_factor) & (fail_j == 0)
-        j_code = jnp.where(converged, CODES.ok, jnp.where(fail_j != 0, fail_j, CODES.root_failed))
-        at_j = finished & (jnp.arange(M) == j)
-        code = jnp.where(at_j, j_code, code)
-        eta_cr = jnp.where(at_j, stepped.x_best, c.eta_cr)
-        lam_i_cr = jnp.where(at_j, stepped.aux_best[0], c.lam_i_cr)
-        lam_o_cr = jnp.where(at_j, stepped.aux_best[1], c.lam_o_cr)
-
-        # --- next phase / next mode
-        start_refine = path_done | finished
-        j_next = jnp.where(finished, _next_found(found, j), _next_found(found, -1))
-        j_new = jnp.where(start_refine, j_next, c.j)
-        jn = jnp.maximum(j_new, 0)
-        fresh = root.start(secant(eta_lo[jn], eta_hi[jn], g_lo[jn], g_hi[jn]), eta_lo[jn], eta_hi[jn], g_lo[jn],
-                           g_hi[jn], aux0)
-        root_state = jax.tree.map(lambda a, b: jnp.where(start_refine, a, b), fresh, stepped)
-        phase = jnp.where(start_refine, jnp.where(j_new >= 0, _REFINE, _DONE), c.phase)
-        n_active = jnp.sum(mask).astype(jnp.int32)
-        return _Carry(
-            it=c.it + 1, phase=phase, k=k, tr=tr, lam_k=lam_k,
-            v_prev=v_prev, ok_prev=ok_prev, resolved=resolved, found=found, result=code, eta_end=eta_end,
-            eta_lo=eta_lo, eta_hi=eta_hi, g_lo=g_lo, g_hi=g_hi, lam_lo=lam_lo, lam_hi=lam_hi,
-            eta_cr=eta_cr, lam_i_cr=lam_i_cr, lam_o_cr=lam_o_cr,
-            j=j_new, steps_j=jnp.where(start_refine, 0, steps_j), fail_j=jnp.where(start_refine, 0, fail_j),
-            root=root_state,
-            solves=c.solves + (n_active > 0), mode_solves=c.mode_solves + n_active,
-            diffrax_steps=c.diffrax_steps + jnp.where(n_active > 0, res.num_steps, 0).astype(jnp.int32),
-            refine_steps=c.refine_steps + in_ref, path_steps=c.path_steps + in_path,
-        )
-
-    zero = jnp.zeros((), jnp.float64)
-    init = _Carry(
-        it=jnp.zeros((), jnp.int32), phase=jnp.where(no_growth, _DONE, _PATH).astype(jnp.int32),
-        k=jnp.zeros((), jnp.int32), tr=tr0, lam_k=jnp.ones(()),
-        v_prev=f64(jnp.nan), ok_prev=jnp.zeros((M,), bool), resolved=~active, found=jnp.zeros((M,), bool),
-        result=jnp.zeros((M,), jnp.int32), eta_end=f64(jnp.nan), eta_lo=f64(1.0), eta_hi=f64(2.0), g_lo=f64(-1.0),
-        g_hi=f64(1.0), lam_lo=f64(1.0), lam_hi=f64(1.0), eta_cr=f64(jnp.nan), lam_i_cr=f64(jnp.nan),
-        lam_o_cr=f64(jnp.nan),
-        j=jnp.asarray(-1, jnp.int32), steps_j=jnp.zeros((), jnp.int32), fail_j=jnp.zeros((), jnp.int32),
-        root=root.start(*(jnp.asarray(v) for v in (1.5, 1.0, 2.0, -1.0, 1.0)), aux0),
-        solves=jnp.zeros((), jnp.int32), mode_solves=jnp.zeros((), jnp.int32),
-        diffrax_steps=jnp.zeros((), jnp.int32), refine_steps=jnp.zeros((), jnp.int32),
-        path_steps=jnp.zeros((), jnp.int32),
-    )
-    del zero
-    limit = search.max_path + M * search.max_refine + 2
-    out = jax.lax.while_loop(lambda c: (c.phase != _DONE) & (c.it < limit), body, init)
-    code = jnp.where(no_growth, CODES.no_differential_growth, out.result)
-    good = code == CODES.ok
-    nan = lambda v: jnp.where(good, v, jnp.nan)  # noqa: E731
-    return dict(eta=nan(out.eta_cr), lam_i=nan(out.lam_i_cr), lam_o=nan(out.lam_o_cr), result=code.astype(jnp.int32),
-                eta_end=jnp.where(good | no_growth, jnp.nan, out.eta_end),
-                stats=dict(riccati_solves=out.solves, mode_solves=out.mode_solves, diffrax_steps=out.diffrax_steps,
-                           scan_points=out.k, refine_steps=out.refine_steps, iterations=out.it,
-                           path_steps=out.path_steps))
+    """`search_points` for one scene: per-mode arrays (M,) and statistics."""
+    out = search_points(jax.tree.map(lambda a: a[None], scene), m, active, method, search)
+    return {k: (v if k == "stats" else v[0]) for k, v in out.items()}

@@ -28,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
-from ._api import _pad_modes, _point, canonical_scene, check_modes
+from ._api import _pad_modes, canonical_scene, check_modes, solve_point
 from ._base_state import base_state_at
 from ._critical import critical_modes, extreme
 from ._methods import AbstractImpedanceMethod, OuterRiccati
@@ -196,7 +196,7 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
     _configure()
     with ThreadPoolExecutor(1) as pool:
         jac = pool.submit(prepare, "ratio_jacobian", _ratio_derivatives, scene, mf, jnp.ones(()), jnp.ones(()), method)
-        crit = run("critical", _point, scene, mp, act, method, search, progress=progress)
+        crit = solve_point(scene, [int(m)], method=method, search=search, progress=progress)
         jac.result()
     eta, lam, code = crit["eta"][0], crit["lam_i"][0], crit["result"][0]
     ok = code == CODES.ok

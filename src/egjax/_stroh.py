@@ -28,8 +28,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-__all__ = ["stroh_coefficients", "stroh_from_components", "stroh_at", "stroh_mechanical", "stroh_electroelastic",
-           "stroh_blocks"]
+__all__ = ["REDUCED", "reduced", "riccati_symmetric", "stroh_coefficients", "stroh_from_components", "stroh_at",
+           "stroh_lists", "stroh_mechanical", "stroh_electroelastic", "stroh_blocks"]
 
 # (row, column, power of kappa) of every non-zero entry of Eq. A1 (6x6), in the order of
 # `_entries`' values. Indices: 0 U, 1 V, 2 r D_r | 3 r S_rr, 4 r S_rt, 5 Xi.
@@ -59,42 +59,134 @@ _L6 = _layout(tuple(range(6)))
 _L4 = _layout(_MECH)
 
 
-def _entries(c: dict, tau):
-    """Values of the entries listed in `_SLOTS` (Eq. A1-A2) from the moduli components `c`
-    (`_constitutive.COMPONENTS`; without the Gamma/K ones for a mechanical scene)."""
+# The distinct non-constant expressions of Eq. A1-A2 (`reduced`): every entry of G is a constant or
+# one of these, possibly negated, times kappa^0, kappa or kappa^2 (`_entries`). A mechanical scene
+# uses the first seven only (rho = T = K11 = 0 there).
+REDUCED = ("w_tau", "inv_w", "tau_2w", "s_d", "Lam", "Ups_s_d", "Delta",  # mechanical and electric
+           "rho_w", "tau_rho_w", "rho2_w_K", "T", "K11")  # electric only
+N_MECHANICAL = 7
+
+
+def reduced(c: dict, tau) -> dict:
+    """The quantities of `REDUCED` from the moduli components `c` (`_constitutive.COMPONENTS`;
+    without the Gamma/K ones for a mechanical scene) and the radial stress tau_rr (Eq. A2):
+    q = A1212 - A1221 - tau, and with w, s, rho, T of Eq. A2,
+    w_tau = (w - tau)/w, inv_w = 1/w, tau_2w = (tau - 2w)/w, s_d = s - d with d = (w - tau)^2/w,
+    Lam, Ups_s_d = Ups - s + d, Delta, rho_w = rho/w, tau_rho_w = tau rho/w,
+    rho2_w_K = rho^2/w + 1/K22, T, K11."""
     tau = jnp.asarray(tau, jnp.float64)
     q = c["A1212"] - c["A1221"] - tau
     Lam = 2 * c["A1111"] - 4 * c["A1122"] + c["A2222"] + c["A2233"] + 3 * q
     Delta = 2 * c["A1122"] - c["A1111"] - c["A2222"] - 2 * q
     Ups = c["A2222"] - c["A2233"] + q
-    if "G122" not in c:  # mechanical scene: no electric unknowns, Gamma0 = 0
-        K22 = jnp.ones_like(tau)
-        rho = T = K11 = jnp.zeros_like(tau)
+    electric = "G122" in c
+    if not electric:  # mechanical scene: no electric unknowns, Gamma0 = 0
         w, s = c["A1212"], c["A2121"]
     else:
-        K22, K11 = c["K22"], c["K11"]
+        K22 = c["K22"]
         rho = c["G122"] / K22
         w = c["A1212"] - c["G122"] ** 2 / K22
         s = c["A2121"] - c["G122"] ** 2 / K22
-        T = c["G221"] - c["G111"]
     d = (w - tau) ** 2 / w
-    one = jnp.ones_like(tau)
+    out = dict(w_tau=(w - tau) / w, inv_w=1.0 / w, tau_2w=(tau - 2 * w) / w, s_d=s - d, Lam=Lam, Ups_s_d=Ups - s + d,
+               Delta=Delta)
+    if electric:
+        out.update(rho_w=rho / w, tau_rho_w=tau * rho / w, rho2_w_K=rho**2 / w + 1.0 / K22, T=c["G221"] - c["G111"],
+                   K11=c["K11"])
+    return out
+
+
+def _entries(r: dict):
+    """Values of the entries listed in `_SLOTS` (Eq. A1) from the `reduced` quantities `r`; the
+    electric entries are None for a mechanical scene (they are not in its 4x4 layout)."""
+    e = "rho_w" in r
+    one = 1.0
+    get = lambda k, f=lambda v: v: f(r[k]) if e else None  # noqa: E731  electric-only entries
     return [
         -2.0 * one, one,
-        (tau - w) / w, (w - tau) / w, 1.0 / w, rho / w,
-        -tau * rho / w, tau * rho / w, -one, -rho / w, -(rho**2) / w - 1.0 / K22,
-        s - d, 2 * Lam, d - s - Lam, 2 * T, one, (w - tau) / w, -tau * rho / w,
-        d - s - Lam, -Delta, -(Ups - s + d), -T, -one, (tau - 2 * w) / w, tau * rho / w,
-        -2 * T, T, -K11,
+        -r["w_tau"], r["w_tau"], r["inv_w"], get("rho_w"),
+        get("tau_rho_w", lambda v: -v), get("tau_rho_w"), -one if e else None, get("rho_w", lambda v: -v),
+        get("rho2_w_K", lambda v: -v),
+        r["s_d"], 2 * r["Lam"], -r["s_d"] - r["Lam"], get("T", lambda v: 2 * v), one, r["w_tau"],
+        get("tau_rho_w", lambda v: -v),
+        -r["s_d"] - r["Lam"], -r["Delta"], -r["Ups_s_d"], get("T", lambda v: -v), -one, r["tau_2w"],
+        get("tau_rho_w"),
+        get("T", lambda v: -2 * v), get("T"), get("K11", lambda v: -v),
     ]
+
+
+def stroh_lists(r: dict, kappa, *, flip: bool = False) -> list[list]:
+    """G(kappa) of Eq. A1 as nested lists (n x n) of arrays, None where the entry is structurally
+    zero, from the `reduced` quantities `r` (each broadcasting with `kappa`).
+
+    `flip=True` changes the sign of the third Stroh component r D_r (G_ij -> t_i t_j G_ij with
+    t = (1, 1, -1, 1, 1, 1)): then G12 and G21 are symmetric and G22 = -G11^T - I, so the impedance
+    Z of the Riccati equation stays symmetric (`riccati_symmetric`) and det Z changes sign only
+    (Z -> Z diag(1, 1, -1)). The structural zeros let the Riccati right-hand side skip them."""
+    electric = "rho_w" in r
+    index = tuple(range(6)) if electric else _MECH
+    where = {k: i for i, k in enumerate(index)}
+    n = len(index)
+    G: list[list] = [[None] * n for _ in range(n)]
+    k = jnp.asarray(kappa)
+    powers = (None, k, k * k)
+    for (i, j, p), v in zip(_SLOTS, _entries(r), strict=True):
+        if i not in where or j not in where:
+            continue
+        sign = -1.0 if flip and electric and ((i == 2) != (j == 2)) else 1.0
+        val = sign * v if p == 0 else sign * v * powers[p]
+        old = G[where[i]][where[j]]  # two slots share an entry where it has a kappa^0 and a kappa^2 part
+        G[where[i]][where[j]] = val if old is None else old + val
+    return G
+
+
+def _mm(A, B):
+    """Product of two nested-list matrices whose None entries are zero."""
+    out = []
+    for i in range(len(A)):
+        row = []
+        for j in range(len(B[0])):
+            acc = None
+            for k in range(len(B)):
+                if A[i][k] is None or B[k][j] is None:
+                    continue
+                t = A[i][k] * B[k][j]
+                acc = t if acc is None else acc + t
+            row.append(acc)
+        out.append(row)
+    return out
+
+
+def riccati_symmetric(G: list[list], Z: list[list]) -> list:
+    """dZ/d ln r = G21 + G22 Z - Z G11 - Z G12 Z (Eq. 54 in ln r) for a symmetric Z given as a
+    nested list (Z[i][j] is Z[j][i]), with G from `stroh_lists(..., flip=True)`: the upper
+    triangle (i <= j, row by row) of dZ, which is symmetric again."""
+    n = len(G) // 2
+    G11 = [row[:n] for row in G[:n]]
+    G12 = [row[n:] for row in G[:n]]
+    G21 = [row[:n] for row in G[n:]]
+    G22 = [row[n:] for row in G[n:]]
+    A = _mm(G22, Z)
+    B = _mm(Z, G11)
+    C = _mm(Z, _mm(G12, Z))
+    out = []
+    for i in range(n):
+        for j in range(i, n):
+            acc = G21[i][j]
+            for term, s in ((A[i][j], 1.0), (B[i][j], -1.0), (C[i][j], -1.0)):
+                if term is not None:
+                    acc = (s * term if s < 0 else term) if acc is None else (acc + term if s > 0 else acc - term)
+            out.append(jnp.zeros(()) if acc is None else acc)
+    return out
 
 
 def stroh_from_components(c: dict, tau) -> Float[Array, "3 n n"]:
     """(C0, C1, C2) with G(kappa) = C0 + kappa C1 + kappa^2 C2 (Eq. A1-A2) from the moduli
     components (`_constitutive.principal_components`); 4x4 when `c` has no electric components."""
     L = _L4 if "G122" not in c else _L6
-    v = _entries(c, tau)
-    zero = jnp.zeros_like(v[0])
+    r = reduced(c, tau)
+    zero = jnp.zeros_like(r["Lam"])
+    v = [zero if x is None else x + zero for x in _entries(r)]
     n = len(L[0])
     flat = [zero if e is None else v[e] for p in range(3) for row in L[p] for e in row]
     return jnp.stack(flat).reshape(3, n, n)

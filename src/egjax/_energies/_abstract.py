@@ -12,15 +12,27 @@ __all__ = ["invariants", "AbstractMaterial", "AbstractDielectric"]
 
 
 def invariants(A: Float[Array, "3 3"], Dg: Float[Array, " 3"] | None = None):
-    """(I1, I2, K4, K5, K6) of Eq. 10 (I3 = det c_a = 1); the K's are 0 without D_g."""
-    c = A.T @ A
-    I1 = jnp.trace(c)
-    I2 = 0.5 * (I1 * I1 - jnp.sum(c * c))
+    """(I1, I2, K4, K5, K6) of Eq. 10 (I3 = det c_a = 1); the K's are 0 without D_g.
+
+    I1 = tr c, I2 = (I1^2 - tr c^2)/2, K4 = D_g.D_g, K5 = D_g.c D_g, K6 = c D_g.c D_g with
+    c = A^T A, written entry by entry (sums of products of the entries of A and D_g, no matrix
+    products): the derivatives that the constitutive layer takes of energies built on these, vmapped
+    over thousands of radii, are then elementwise operations that XLA fuses, where small batched
+    matrix products are slow (benchmarks/README.md)."""
+    a = [[A[i, j] for j in range(3)] for i in range(3)]
+    c = [[a[0][i] * a[0][j] + a[1][i] * a[1][j] + a[2][i] * a[2][j] for j in range(3)] for i in range(3)]
+    I1 = c[0][0] + c[1][1] + c[2][2]
+    cc = sum(c[i][j] * c[i][j] for i in range(3) for j in range(3))
+    I2 = 0.5 * (I1 * I1 - cc)
     if Dg is None:
         z = jnp.zeros_like(I1)
         return I1, I2, z, z, z
-    cD = c @ Dg
-    return I1, I2, Dg @ Dg, Dg @ cD, cD @ cD
+    d = [Dg[i] for i in range(3)]
+    cD = [c[i][0] * d[0] + c[i][1] * d[1] + c[i][2] * d[2] for i in range(3)]
+    K4 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    K5 = d[0] * cD[0] + d[1] * cD[1] + d[2] * cD[2]
+    K6 = cD[0] * cD[0] + cD[1] * cD[1] + cD[2] * cD[2]
+    return I1, I2, K4, K5, K6
 
 
 class AbstractMaterial(eqx.Module):

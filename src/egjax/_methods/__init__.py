@@ -9,7 +9,9 @@ step-size controller and step budget, `_integrator.py`):
 - `InnerRiccati`: the paper's route, Z(r_i) = Z_i (Eq. 58) outwards, residual det Z(r_o) (Eq. 59);
 - `OuterOrthonormal`: the outer start in homogeneous coordinates (no poles);
 - `LambdaRiccati`: Eq. 54 in the paper's coordinate lambda (singular where lambda is constant);
-- `DeterminantShooting`: direct shooting of the Stroh system (loses precision at large m).
+- `DeterminantShooting`: direct shooting of the Stroh system (loses precision at large m);
+- `TabulatedRiccati`: `OuterRiccati` on a Chebyshev table of the Stroh coefficients in ln r, with a
+  symmetric impedance and many base states in one solve (the fast method of the batched search).
 
 Blow-up: once |Z| of a mode exceeds `blowup` (scaled by (1 + |P|)(1 + kappa^2) and the stiffness) that mode
 is frozen and reported `ok = False` (a pole inside the shell), never as a number; the other modes
@@ -23,6 +25,7 @@ from .inner_riccati import InnerRiccati
 from .lambda_riccati import LambdaRiccati
 from .outer_orthonormal import OuterOrthonormal
 from .outer_riccati import OuterRiccati
+from .tabulated_riccati import TabulatedRiccati
 
 __all__ = [
     "METHOD_NAMES",
@@ -34,6 +37,7 @@ __all__ = [
     "OuterOrthonormal",
     "OuterRiccati",
     "Residual",
+    "TabulatedRiccati",
 ]
 
 # Names used by configuration files and the CLI (`[solver] method = "outer_riccati"`).
@@ -43,4 +47,5 @@ METHOD_NAMES = {
     "outer_orthonormal": "OuterOrthonormal",
     "lambda_riccati": "LambdaRiccati",
     "determinant_shooting": "DeterminantShooting",
+    "tabulated_riccati": "TabulatedRiccati",
 }

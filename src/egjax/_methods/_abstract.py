@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import ClassVar
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
@@ -70,6 +71,12 @@ class AbstractImpedanceMethod(eqx.Module):
                 raise TypeError(f"{type(self).__name__} got an unexpected argument {k!r}")
             setattr(self, k, v)
 
+    @property
+    def quadrature(self):
+        """The through-thickness rule of the base states a search computes for this method
+        (`_quadrature`): None, the tanh-sinh default of every base state."""
+        return None
+
     # the integrator's settings, read through the method
     @property
     def rtol(self):
@@ -94,6 +101,32 @@ class AbstractImpedanceMethod(eqx.Module):
         sol = self.integrator.solve(riccati_field, t0, t1, (Z0, tau0), (scene, state, kappa, bound, active),
                                     self.integrator.tolerance(scan), active)
         return sol, bound
+
+    def prepare_batch(self, scenes: Scene, states: BaseState, used):
+        """What `residual_prepared` needs of B base states (`scenes`, `states`: array leaves with a
+        leading axis B; `used`: (B,) the states that will be evaluated). By default the scenes
+        and states themselves; `TabulatedRiccati`: their Stroh tables. A search prepares each state
+        once and evaluates several residuals of it."""
+        return scenes, states
+
+    def residual_prepared(self, prepared, m, active, *, scan=False) -> Residual:
+        """Residuals of prepared base states for modes `m` and `active` (B, M): per-mode fields
+        (B, M), `num_steps` the largest of the batch. By default each state is its own `residual`
+        solve, vmapped (each with its own steps); `TabulatedRiccati` integrates the whole batch as
+        one ODE."""
+        scenes, states = prepared
+        r = jax.vmap(lambda sc, st, mm, act: self.residual(sc, st, mm, scan=scan, active=act))(scenes, states, m, active)
+        return Residual(r.value, r.ok, jnp.max(r.num_steps), r.result)
+
+    def residual_batch(self, scenes: Scene, states: BaseState, m, active, *, scan=False) -> Residual:
+        """`residual_prepared` of `prepare_batch`: the residuals of B base states at once."""
+        return self.residual_prepared(self.prepare_batch(scenes, states, jnp.any(active, axis=1)), m, active, scan=scan)
+
+    @staticmethod
+    def skipped_batch(B: int, M: int) -> Residual:
+        """The record of a batch not evaluated (zeros)."""
+        z = jnp.zeros((B, M))
+        return Residual(z, z.astype(bool), jnp.zeros((), jnp.int32), z.astype(jnp.int32))
 
     def residual(self, scene: Scene, state: BaseState, m, *, scan: bool = False, active=None) -> Residual:
         """det of the boundary impedance mismatch for modes `m` (1-D array).

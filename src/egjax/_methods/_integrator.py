@@ -36,17 +36,20 @@ class Integrator(eqx.Module):
         """`scan_rtol` while scanning (`scan` may be traced), `rtol` otherwise."""
         return jnp.where(scan, self.scan_rtol, self.rtol)
 
-    def solve(self, field, t0, t1, y0, args, rtol, active=None, saveat=None):
+    def solve(self, field, t0, t1, y0, args, rtol, active=None, saveat=None, norm=None):
         """One solve of dy/dt = field(t, y, args) from t0 to t1 (forward-mode differentiable,
         never raising: failures come back in `sol.result`).
 
         With `active` (a boolean per mode) the step-size controller measures the error over the
         active modes only (`masked_rms`): frozen or inactive modes have zero error, and counting
         them in an RMS would loosen the tolerance of a one-mode solve by the square root of the
-        mode count."""
+        mode count. `norm` (a function of the scaled error) replaces that measure."""
         import diffrax
 
-        norm = {} if active is None else dict(norm=eqx.Partial(masked_rms, jnp.asarray(active)))
+        if norm is not None:
+            norm = dict(norm=norm)
+        else:
+            norm = {} if active is None else dict(norm=eqx.Partial(masked_rms, jnp.asarray(active)))
         return diffrax.diffeqsolve(
             diffrax.ODETerm(field),
             self.diffrax_solver(),
