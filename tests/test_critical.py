@@ -151,19 +151,30 @@ def test_vmap_over_modes_and_voltages_equals_loop_and_does_not_recompile():
     for i, V in enumerate(Vs):
         for j, m in enumerate(ms):
             one = critical_ratios(eqx.tree_at(lambda s: s.V, sc, V), jnp.array([m]), jnp.array([V]))
-            np.testing.assert_allclose(one.critical.eta[0, 0], batched.critical.eta[i, j], rtol=1e-12)
+            # The batch's points share the Riccati solve's step size (`TabulatedRiccati`, each point at
+            # least as accurate as alone): a point alone and in a batch agree to the solver's
+            # tolerance (rtol 1e-10 for the Riccati equation, 1e-11 for the root), not bitwise.
+            np.testing.assert_allclose(one.critical.eta[0, 0], batched.critical.eta[i, j], rtol=1e-10)
+            ref = critical_ratios(eqx.tree_at(lambda s: s.V, sc, V), jnp.array([m]), jnp.array([V]),
+                                  method=egjax.OuterRiccati())
+            np.testing.assert_allclose(ref.critical.eta[0, 0], batched.critical.eta[i, j], rtol=1e-10)
     n = dict(_programs.TRACES)
     critical_ratios(sc, ms, jnp.array([0.7, 0.9]))  # new voltages
     critical_ratios(eqx.tree_at(lambda s: (s.P, s.electric.beta), sc, (jnp.asarray(-0.002), jnp.asarray(0.12))),
                     ms, jnp.array([0.7, 0.9]))  # new parameter values
     critical_ratios(sc, jnp.arange(2, 6), jnp.array([0.8]))  # another mode count in the same bucket (4)
     critical_ratios(eqx.tree_at(lambda s: s.Gv, sc, 1.3), ms, jnp.array([0.2]))  # a Python float for Gv
-    # the other convention of the same structure (the paper's coupling): one program serves both,
-    # and each keeps its own numbers (the consistent model at Vbar = 0.1 against a fresh paper run)
-    cons = critical_ratios(eqx.tree_at(lambda s: s.convention, sc, egjax.Consistent()), ms, jnp.array([0.1]))
     assert _programs.TRACES == n
-    other = critical_ratios(sc, ms, jnp.array([0.1])).critical.eta
-    assert not np.allclose(np.asarray(cons.critical.eta), np.asarray(other), equal_nan=True)
+    # both conventions of one structure in one program (`share=True`, as the demo runs them), each
+    # with its own numbers (the consistent model at Vbar = 0.1 against the paper's)
+    scs = [eqx.tree_at(lambda s: (s.convention, s.V), sc, (c, jnp.asarray(0.1))) for c in (egjax.Paper(), egjax.Consistent())]
+    both = egjax.solve_points(scs, ms, share=True)
+    n = dict(_programs.TRACES)
+    again = egjax.solve_points(scs[::-1], ms, share=True)
+    assert _programs.TRACES == n
+    assert not np.allclose(both["eta"][0], both["eta"][1], equal_nan=True)
+    np.testing.assert_allclose(again["eta"][::-1], both["eta"], rtol=1e-10)
+    np.testing.assert_allclose(both["eta"][0], critical_ratios(sc, ms, jnp.array([0.1])).critical.eta[0], rtol=1e-10)
 
 
 def test_bad_modes_are_refused():

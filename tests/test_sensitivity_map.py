@@ -17,8 +17,9 @@ BASE = dict(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=2.0, beta=0.1, convention="paper
 
 
 def _extreme(**kw):
+    # the method of the sensitivities (the reference OuterRiccati), so that both sides are the same residual
     sc = egjax.make_scene(**dict(BASE, **kw))
-    return egjax.critical_ratios(sc, MODES).extreme
+    return egjax.critical_ratios(sc, MODES, method=egjax.OuterRiccati()).extreme
 
 
 def test_extreme_gradient_matches_central_differences():
@@ -36,7 +37,7 @@ def test_extreme_gradient_matches_central_differences():
 def test_gap_is_the_distance_to_the_runner_up_mode():
     sc = egjax.make_scene(**BASE)
     es = egjax.extreme_sensitivity(sc, MODES)
-    ratios = np.sort(np.asarray(egjax.critical_ratios(sc, MODES).critical.ratio[0]))[::-1]  # Gv < 1: max
+    ratios = np.sort(np.asarray(egjax.critical_ratios(sc, MODES, method=egjax.OuterRiccati()).critical.ratio[0]))[::-1]
     np.testing.assert_allclose(float(es.gap), ratios[0] - ratios[1], rtol=1e-9)
     assert bool(es.near_tie) == (float(es.gap) < 1e-3 * float(es.ratio))
     tie = egjax.extreme_sensitivity(sc, MODES, tie_rtol=2 * float(es.gap) / float(es.ratio))

@@ -58,8 +58,12 @@ _EXT = ("ratio", "m", "result", "gap")
 _STATS = ("riccati_solves", "mode_solves", "diffrax_steps", "scan_points", "refine_steps", "iterations", "path_steps")
 # point batch sizes of the compiled programs (a batch is padded up to the next one)
 POINT_BUCKETS = (1, 2, 4, 8, 12, 16, 24, 32, 48, 64)
-# the most points in one batch on a CPU: larger batches outgrow the caches (benchmarks/README.md)
-MAX_BATCH = 64
+# The most points in one batch on a CPU (benchmarks/README.md: larger batches gain little per
+# point and leave a core idle). The batches depend on the number of points only, never on the
+# number of threads, so that a point's numbers do not depend on the machine: the points of a
+# batch share the Riccati solve's step size (`TabulatedRiccati`), and a point computed in
+# another batch agrees to the solver's tolerance, not bitwise.
+MAX_BATCH = 16
 
 
 def _batch(scenes: Scene, modes, active, method, search) -> dict:
@@ -179,13 +183,19 @@ def _merge(outs: list[dict]) -> dict:
     return res
 
 
+def _batches(n: int, batch: int) -> list[list[int]]:
+    """n points in ceil(n / batch) batches of (almost) equal size, in order."""
+    k = max(1, math.ceil(n / batch))
+    edges = [round(i * n / k) for i in range(k + 1)]
+    return [list(range(a, b)) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+
+
 def _solve(scenes, m, method, search, share, progress, on_point, batch, devices) -> dict:
-    """All points with one method: batches of at most `batch` points, the batches spread over the
-    cores by a thread pool (XLA releases the GIL; a program runs on one core)."""
+    """All points with one method: batches of at most `batch` points (`_batches`), the batches
+    spread over the cores by a thread pool (XLA releases the GIL; a program runs on one core)."""
     n = len(scenes)
-    workers = 1 if devices is not None else min(_workers(), n)
-    size = min(batch, max(1, math.ceil(n / workers)))
-    chunks = [list(range(s, min(s + size, n))) for s in range(0, n, size)]
+    chunks = _batches(n, batch)
+    workers = 1 if devices is not None else min(_workers(), len(chunks))
     # the first batch compiles (or loads) the program; the others reuse it
     first = _run_batch([scenes[i] for i in chunks[0]], m, method, search, share, progress, devices)
     outs = [first]
@@ -217,7 +227,7 @@ def solve_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod 
     `method=None`: the default fast method (`default_method`); a `TabulatedRiccati` (the default
     or given) falls back to finer tables and the reference method where its table does not resolve
     a point (module docstring); `batch`: the most points in one program call (default
-    `MAX_BATCH` on a CPU, all points elsewhere);
+    `MAX_BATCH` on a CPU, all points elsewhere: the batches are the same for any number of cores);
     `devices` (several): each batch sharded over them along the point axis; `share`: one program
     for both conventions (`canonical_scene`)."""
     m = check_modes(modes)
@@ -277,7 +287,7 @@ def critical_ratios(
     - `method`: the bifurcation residual; default (None) the fast `TabulatedRiccati` with a
       fallback to finer tables and to `OuterRiccati` where a table does not resolve the shell.
     - `search`: a `GrowthSearch`; keyword `settings` (e.g. `eta_max=100.0`) replace its fields.
-    - `batch`: the most voltages in one program call (default 64 on a CPU).
+    - `batch`: the most voltages in one program call (default `MAX_BATCH`, 16, on a CPU).
     - `progress`: called with a line of text before compiling (the CLI prints it on stderr).
 
     **Returns:** a `CGRSolution`; `critical` fields have shape (len(voltages), len(modes)).

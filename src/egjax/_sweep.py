@@ -62,7 +62,7 @@ SOLVER_KEYS = {
     "chunk": "an integer >= 1 (points per chunk)",
 }
 DEFAULT_SCENE = dict(Gv=0.5, P=0.0, V=0.0, beta=0.1, alpha=0.0, Jm=20.0, Ro=1.1, convention="consistent")
-DEFAULT_SOLVER = dict(method="outer_riccati", rtol=1e-10, eta_max=math.inf, n_scan=48, chunk=8)
+DEFAULT_SOLVER = dict(method="tabulated_riccati", rtol=1e-10, eta_max=math.inf, n_scan=48, chunk=8)
 EXECUTOR_KEYS = {
     "workers": "an integer >= 1 (worker processes of an embedded dask cluster)",
     "scheduler": "a scheduler address such as \"tcp://host:8786\"",

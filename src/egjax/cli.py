@@ -390,15 +390,18 @@ def run_cgr(scene, modes, voltages, *, rtol, eta_max, progress=None):
     `critical_ratios` (one cached program per scene structure: `_programs.py`)."""
     import jax
 
-    from . import GrowthSearch, OuterRiccati, critical_ratios
+    from . import GrowthSearch, critical_ratios
+    from ._api import default_method
     from .programs import stats as program_stats
 
     t0 = time.perf_counter()
     search = GrowthSearch(eta_max=eta_max, rtol=min(rtol, 1e-9) / 10)
-    sol = critical_ratios(scene, modes, list(voltages), method=OuterRiccati(rtol=rtol), search=search,
+    sol = critical_ratios(scene, modes, list(voltages), method=default_method([scene], rtol=rtol), search=search,
                           progress=progress)
-    info = program_stats("critical")
-    build = next(iter(info.values()), {})
+    info = {k: v for k, v in program_stats().items() if k.startswith("critical")}
+    build = {"compile_s": sum(v.get("compile_s", 0.0) for v in info.values()),
+             "trace_s": sum(v.get("trace_s", 0.0) for v in info.values()),
+             "source": ",".join(sorted({v.get("source", "") for v in info.values()}))}
     stats = dict(sol.stats)
     stats.update({"compile_s": build.get("compile_s", 0.0) + build.get("trace_s", 0.0),
                   "trace_s": build.get("trace_s", 0.0), "program": build.get("source", ""),
@@ -667,7 +670,7 @@ def cmd_demo(args) -> int:
     _setup_jax()
     from concurrent.futures import ThreadPoolExecutor
 
-    from . import GrowthSearch, OuterRiccati, make_scene, solve_points, status_name
+    from . import GrowthSearch, make_scene, solve_points, status_name
     from .report import PAPER_TABLE  # Section 5.2 (Vbar = 0.9 for Gv = 0.9: the printed 1.0 is a misprint)
 
     modes = _modes(args.modes)
@@ -677,15 +680,14 @@ def cmd_demo(args) -> int:
         f"modes {modes[0]}-{modes[-1]}")
     say(f"{'Gv':>5} {'Vbar':>5} {'printed':>9} {'m':>3} | {'paper convention':>16} {'m':>3} | "
         "consistent model" + (f" (eta <= {args.eta_max:g})" if math.isfinite(args.eta_max) else ""))
-    method, search = OuterRiccati(rtol=1e-10), GrowthSearch(eta_max=args.eta_max, rtol=1e-11)
+    search = GrowthSearch(eta_max=args.eta_max, rtol=1e-11)
 
-    def column(conv):  # the six rows of one convention: one program, rows on the thread pool
+    def column(conv):  # the six rows of one convention: one batch, one program
         scenes = [make_scene(Ro=1.1, P=-0.001, V=V, Gv=Gv, Jm=20.0, beta=0.1, alpha=0.0, convention=conv)
                   for Gv, V, _, _ in PAPER_TABLE]
-        return solve_points(scenes, modes, method=method, search=search, progress=progress)
+        return solve_points(scenes, modes, search=search, progress=progress)
 
-    # One program serves both conventions (`canonical_scene`): the column that starts second waits
-    # for its build, then the rows of both columns run on the threads, one point per core.
+    # The two conventions are two programs, built and run side by side on the two threads.
     with ThreadPoolExecutor(2) as pool:
         paper, consistent = pool.map(column, ("paper", "consistent"))
     table = []
@@ -738,14 +740,14 @@ def cmd_warmup(args) -> int:
     """Compile (or load) the programs of the common scene structures into the cache."""
     t0 = time.perf_counter()
     _setup_jax()
-    from . import GrowthSearch, OuterRiccati, make_scene, solve_point
+    from . import GrowthSearch, make_scene, solve_point
     from .programs import cache_dir, stats
 
     if cache_dir() is None:
         raise InputError("EGJAX_CACHE is empty: there is no cache to warm")
     progress = _progress(args)
     modes = _modes(args.modes)
-    method, search = OuterRiccati(rtol=1e-10), GrowthSearch(rtol=1e-11)
+    search = GrowthSearch(rtol=1e-11)
     kinds = []
     for conv in ("paper", "consistent"):
         for Jm in (20.0, None):
@@ -753,9 +755,9 @@ def cmd_warmup(args) -> int:
                 if conv == "paper" and V == 0.0:
                     continue  # without a field the two conventions are one model
                 sc = make_scene(Ro=1.1, P=-0.001, V=V, Gv=0.5, Jm=Jm, beta=0.1, convention=conv)
-                solve_point(sc, modes, method=method, search=search, progress=progress)
+                solve_point(sc, modes, search=search, progress=progress)
                 kinds.append(f"{conv}/{'neo-Hookean' if Jm is None else 'Gent'}/{'electric' if V else 'mechanical'}")
-    info = stats("critical")
+    info = {k: v for k, v in stats().items() if k.startswith("critical")}
     out = {"cache": str(cache_dir()), "structures": kinds, "programs": len(info),
            "seconds": time.perf_counter() - t0}
     if args.json:
