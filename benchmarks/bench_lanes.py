@@ -56,12 +56,13 @@ def main():
         M = modes.size
         for N in LANES:
             idx = np.arange(N) % len(etas)
-            st = jax.tree.map(lambda a: a[idx], pool)
-            scenes = jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a), (N,) + jnp.shape(a)), sc)
+            st = jax.tree.map(lambda a, idx=idx: a[idx], pool)
+            scenes = jax.tree.map(lambda a, N=N: jnp.broadcast_to(jnp.asarray(a), (N,) + jnp.shape(a)), sc)
             m = jnp.broadcast_to(jnp.asarray(modes), (N, M))
             act = jnp.ones((N, M), bool)
-            f_ref = jax.jit(lambda s, t: jax.vmap(lambda a, b: ref.residual(a, b, jnp.asarray(modes)).value)(s, t))
-            f_tab = jax.jit(lambda s, t: tab.residual_batch(s, t, m, act).value)
+            mm = jnp.asarray(modes)
+            f_ref = jax.jit(lambda s, t, mm=mm: jax.vmap(lambda a, b: ref.residual(a, b, mm).value)(s, t))
+            f_tab = jax.jit(lambda s, t, m=m, act=act: tab.residual_batch(s, t, m, act).value)
             f_table = jax.jit(lambda s, t: jax.vmap(tab.table)(s, t).coef)
             t_ref, t_tab, t_table = best(f_ref, scenes, st), best(f_tab, scenes, st), best(f_table, scenes, st)
             v_ref, v_tab = np.asarray(f_ref(scenes, st)), np.asarray(f_tab(scenes, st))

@@ -167,7 +167,8 @@ def test_vmap_over_modes_and_voltages_equals_loop_and_does_not_recompile():
     assert _programs.TRACES == n
     # both conventions of one structure in one program (`share=True`, as the demo runs them), each
     # with its own numbers (the consistent model at Vbar = 0.1 against the paper's)
-    scs = [eqx.tree_at(lambda s: (s.convention, s.V), sc, (c, jnp.asarray(0.1))) for c in (egjax.Paper(), egjax.Consistent())]
+    scs = [eqx.tree_at(lambda s: (s.convention, s.V), sc, (c, jnp.asarray(0.1)))
+           for c in (egjax.Paper(), egjax.Consistent())]
     both = egjax.solve_points(scs, ms, share=True)
     n = dict(_programs.TRACES)
     again = egjax.solve_points(scs[::-1], ms, share=True)

@@ -24,7 +24,7 @@ import numpy as np
 __all__ = ["nodes", "coefficient_matrix", "integration_matrix", "evaluate", "tail"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _matrices(n: int):
     if n < 3:
         raise ValueError(f"a Chebyshev-Lobatto grid needs n >= 3 nodes; got {n}")

@@ -115,7 +115,8 @@ class AbstractImpedanceMethod(eqx.Module):
         solve, vmapped (each with its own steps); `TabulatedRiccati` integrates the whole batch as
         one ODE."""
         scenes, states = prepared
-        r = jax.vmap(lambda sc, st, mm, act: self.residual(sc, st, mm, scan=scan, active=act))(scenes, states, m, active)
+        one = lambda sc, st, mm, act: self.residual(sc, st, mm, scan=scan, active=act)  # noqa: E731
+        r = jax.vmap(one)(scenes, states, m, active)
         return Residual(r.value, r.ok, jnp.max(r.num_steps), r.result)
 
     def residual_batch(self, scenes: Scene, states: BaseState, m, active, *, scan=False) -> Residual:
