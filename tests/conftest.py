@@ -2,10 +2,13 @@ import os
 
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
 # Every compilation of the run (the tests' own jits and egjax's jitted functions too, not only the
-# cached programs of `_programs.py`, which pass it as a compiler option) with XLA's classic CPU
-# emitter: a quarter less compile time, the same numbers to rounding (`_programs.CPU_COMPILER_OPTIONS`).
+# cached programs of `_programs.py`, which pass them as compiler options) with XLA's classic CPU
+# emitter and LLVM optimisation level 1: about half the compile time, the same numbers
+# (`_programs.CPU_COMPILER_OPTIONS`).
 if "xla_cpu_use_fusion_emitters" not in os.environ["XLA_FLAGS"]:
     os.environ["XLA_FLAGS"] += " --xla_cpu_use_fusion_emitters=false"
+if "xla_backend_optimization_level" not in os.environ["XLA_FLAGS"]:
+    os.environ["XLA_FLAGS"] += " --xla_backend_optimization_level=1"
 # The program cache: `tests/run_all.sh` points EGJAX_CACHE at one fresh directory for the whole run,
 # so test files share compiled programs (as a user's commands do); run alone, pytest uses none.
 os.environ.setdefault("EGJAX_CACHE", "")

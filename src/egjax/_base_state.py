@@ -214,9 +214,10 @@ def newton_converged(scene: Scene, lam_i, f, df):
     return jnp.isfinite(f) & ((jnp.abs(f) < 1e-9 * (1.0 + jnp.abs(scene.P))) | (step <= 1e-12 * jnp.abs(lam_i)))
 
 
-def bounded_guess(scene: Scene, gamma, eta, lam_guess):
-    """The admissible interval of lambda_i, padded off its ends, and the guess clipped into it."""
-    lo, hi = admissible_interval(scene, gamma, eta)
+def bounded_guess(scene: Scene, gamma, eta, lam_guess, interval=None):
+    """The admissible interval of lambda_i (`interval`, if the caller has it), padded off its
+    ends, and the guess clipped into it."""
+    lo, hi = admissible_interval(scene, gamma, eta) if interval is None else interval
     pad = 1e-9 * jnp.where(jnp.isfinite(hi), hi - lo, 1.0)
     lo, hi = lo + pad, jnp.where(jnp.isfinite(hi), hi - pad, jnp.inf)
     return lo, hi, jnp.clip(lam_guess, lo, hi)

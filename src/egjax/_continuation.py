@@ -108,7 +108,7 @@ def residual_and_c(scene: Scene, path: Path, lam, s):
 MAX_CORRECTOR_STEPS = 24
 
 
-def _correct(scene: Scene, path: Path, s, guess, gamma, eta, active=True):
+def _correct(scene: Scene, path: Path, s, guess, gamma, eta, active=True, interval=None):
     """The corrector of `advance`: Newton (`_base_state.newton`) for lambda_i at the path point s,
     each iteration taking (F, F_lambda, F_s) in one forward-mode pass, so that the last iteration
     also gives the convergence check and the tangent -F_s / F_lambda of the next predictor.
@@ -116,7 +116,7 @@ def _correct(scene: Scene, path: Path, s, guess, gamma, eta, active=True):
     carried to the final lambda_i by its derivative: c + c_lambda (lambda_i - lambda_eval), equal
     to c(lambda_i) up to the square of the final Newton step (below 1e-13 of lambda_i).
     Returns (lambda_i, converged, F_lambda, F_s, c)."""
-    lo, hi, x0 = bounded_guess(scene, gamma, eta, guess)
+    lo, hi, x0 = bounded_guess(scene, gamma, eta, guess, interval)
 
     def fn(lam):
         ((f_l, f_s), (c_l, _)), (f, c) = jax.jacfwd(lambda l, q: (residual_and_c(scene, path, l, q),) * 2,
@@ -178,7 +178,7 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
     pred = tr.lam + tr.dlam * h
     width = jnp.where(jnp.isfinite(hi), hi - lo, 1.0)
     pred = jnp.clip(pred, lo + 1e-6 * width, jnp.where(jnp.isfinite(hi), hi - 1e-6 * width, jnp.inf))
-    lam, converged, F_l, F_s, c = _correct(scene, path, s_try, pred, gamma, eta, running)
+    lam, converged, F_l, F_s, c = _correct(scene, path, s_try, pred, gamma, eta, running, (lo, hi))
     st = _finish(_loaded(scene, load), lam, gamma, eta, converged, c=c)
     increment = jnp.abs(pred - tr.lam)
     correction = jnp.abs(st.lam_i - pred)

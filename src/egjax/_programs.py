@@ -16,8 +16,8 @@ it off the critical path:
 3. **XLA's persistent compilation cache** (`<cache>/xla/`) holds the compiled executables, so
    a later process loads instead of compiling.
 
-On a CPU every program is compiled with `CPU_COMPILER_OPTIONS` (XLA's classic emitter: a quarter
-less compilation than XLA's default for the same run time). `prepare` builds a program without
+On a CPU every program is compiled with `CPU_COMPILER_OPTIONS` (XLA's classic emitter and LLVM
+optimisation level 1: about half the compilation of XLA's defaults for the same run time). `prepare` builds a program without
 running it, so a job can compile two programs side by side (`egjax.sensitivity`).
 
 The cache directory is `$EGJAX_CACHE`, default `~/.cache/egjax`; `EGJAX_CACHE=""` switches
@@ -49,12 +49,13 @@ _MEMO: dict[str, Any] = {}
 _LOCK = threading.Lock()
 _STATE = {"configured": False}
 BUCKETS = (4, 24, 64, 128, 256, 512, 1024)
-# XLA options for egjax's programs on the CPU. XLA's newer CPU fusion emitters spend about a quarter
-# more compilation on these loop-heavy programs than the classic elemental emitter, for the same run
-# time (benchmarks/README.md: one `egjax cgr` program traces and compiles in 6.2 s instead of
-# 8.3 s and solves in 0.58 s instead of 0.61 s; results equal to rounding). Part of XLA's cache key;
-# edit or clear to change.
-CPU_COMPILER_OPTIONS: dict[str, Any] = {"xla_cpu_use_fusion_emitters": False}
+# XLA options for egjax's programs on the CPU (benchmarks/README.md, both measured on the batched
+# search's programs): XLA's classic elemental emitter (its newer CPU fusion emitters spend about a
+# quarter more compilation on these loop-heavy programs for the same run time), and LLVM's
+# optimisation level 1 instead of XLA's default 2, which nearly halves the compilation of a
+# critical-ratio program (13.6 -> 7.6 s on a busy core) for the same run time to noise (0.40 vs
+# 0.34 s for 12 points x 19 modes). Part of XLA's cache key; edit or clear to change.
+CPU_COMPILER_OPTIONS: dict[str, Any] = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 1}
 
 
 def mode_bucket(n: int) -> int:

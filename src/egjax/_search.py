@@ -170,12 +170,8 @@ class _Modes(eqx.Module):
     found: Bool[Array, "P M"]
     result: Int[Array, "P M"]
     eta_end: Float[Array, "P M"]  # how far along the path each mode was searched
-    eta_lo: Float[Array, "P M"]
-    eta_hi: Float[Array, "P M"]
-    g_lo: Float[Array, "P M"]
-    g_hi: Float[Array, "P M"]
-    lam_lo: Float[Array, "P M"]
-    lam_hi: Float[Array, "P M"]
+    # the bracket of each mode, one array (fewer kernels): eta_lo, eta_hi, g_lo, g_hi, lam_lo, lam_hi
+    bracket: Float[Array, "6 P M"]
 
 
 class _Path(eqx.Module):
@@ -221,9 +217,9 @@ def _next(found, after):
     return jnp.where(jnp.any(cand, axis=1), jnp.argmax(cand, axis=1), -1).astype(jnp.int32)
 
 
-def _pick(a, j):
-    """a[p, j[p]] per point."""
-    return jnp.take_along_axis(a, jnp.maximum(j, 0)[:, None], axis=1)[:, 0]
+def _pick(bracket, j):
+    """The brackets of modes j[p] of the points p: (eta_lo, eta_hi, g_lo, g_hi, lam_lo, lam_hi), each (P,)."""
+    return tuple(jnp.take_along_axis(bracket, jnp.maximum(j, 0)[None, :, None], axis=2)[..., 0])
 
 
 def _scan_update(s: _State, scenes, path_obj, tr_out, st, reached, res, etas, search):
@@ -245,7 +241,6 @@ def _scan_update(s: _State, scenes, path_obj, tr_out, st, reached, res, etas, se
     eta_here = etas[jnp.arange(P), jnp.minimum(k, n - 1)][:, None]
     eta_prev = etas[jnp.arange(P), jnp.maximum(k - 1, 0)][:, None]
     bad_code = jnp.where(res.result != 0, res.result, CODES.riccati_blowup)
-    pick = lambda new, old: jnp.where(new_found, new, old)  # noqa: E731
     upd = at & ~md.resolved
     result = jnp.where(bad, bad_code, md.result)
     eta_end = jnp.where(bad, eta_here, md.eta_end)
@@ -262,19 +257,21 @@ def _scan_update(s: _State, scenes, path_obj, tr_out, st, reached, res, etas, se
     result = jnp.where(grid_end, CODES.no_bifurcation, result)
     eta_end = jnp.where(grid_end, etas[:, -1:], eta_end)
     resolved = resolved | grid_end
+    shape = md.v_prev.shape
+    new = jnp.stack([jnp.broadcast_to(v, shape) for v in
+                     (eta_prev, eta_here, md.v_prev, res.value, pa.lam_k[:, None], st.lam_i[:, None])])
     modes = _Modes(
         v_prev=jnp.where(upd, res.value, md.v_prev), ok_prev=jnp.where(upd, valid, md.ok_prev), resolved=resolved,
         found=md.found | new_found, result=result.astype(jnp.int32), eta_end=eta_end,
-        eta_lo=pick(eta_prev, md.eta_lo), eta_hi=pick(eta_here, md.eta_hi),
-        g_lo=pick(md.v_prev, md.g_lo), g_hi=pick(res.value, md.g_hi),
-        lam_lo=pick(pa.lam_k[:, None], md.lam_lo), lam_hi=pick(st.lam_i[:, None], md.lam_hi))
+        bracket=jnp.where(new_found[None], new, md.bracket))
     path = _Path(tr=tr, k=k, lam_k=jnp.where(at_grid, st.lam_i, pa.lam_k), steps=steps)
     path_done = on_path & jnp.all(resolved, axis=1)
     return path, modes, path_done
 
 
-def _refine_update(s: _State, xt, st, res, search, root):
-    """The refinement phase after one trial point of every refining point (Chandrupatla step)."""
+def _refine_update(s: _State, xt, st, res, search, root, g_lo, g_hi):
+    """The refinement phase after one trial point of every refining point (Chandrupatla step);
+    g_lo, g_hi: the residual at the ends of each point's bracket."""
     rf, md = s.refine, s.modes
     refining = s.phase == _REFINE
     value, ok, code = res.value[:, 0], res.ok[:, 0], res.result[:, 0]
@@ -287,7 +284,7 @@ def _refine_update(s: _State, xt, st, res, search, root):
                      jnp.where(base_ok & (code != 0), code, CODES.root_failed), rf.fail)
     steps = rf.steps + refining
     finished = refining & (stepped.done | (steps >= search.max_refine))
-    scale = jnp.maximum(jnp.abs(_pick(md.g_lo, rf.j)), jnp.abs(_pick(md.g_hi, rf.j)))
+    scale = jnp.maximum(jnp.abs(g_lo), jnp.abs(g_hi))
     converged = stepped.done & accept_root(stepped.f_best, scale, search.pole_factor) & (fail == 0)
     code_j = jnp.where(converged, CODES.ok, jnp.where(fail != 0, fail, CODES.root_failed))
     at_j = finished[:, None] & (jnp.arange(md.found.shape[1])[None, :] == rf.j[:, None])
@@ -304,8 +301,7 @@ def _start_refine(refine: _Refine, md: _Modes, start_at, j_new, root):
     """Where `start_at`: the root finder of bracket j_new from its secant estimate."""
     from ._rootfind import secant
 
-    lo, hi = _pick(md.eta_lo, j_new), _pick(md.eta_hi, j_new)
-    g_lo, g_hi = _pick(md.g_lo, j_new), _pick(md.g_hi, j_new)
+    lo, hi, g_lo, g_hi, _, _ = _pick(md.bracket, j_new)
     aux0 = (jnp.zeros_like(lo), jnp.zeros_like(lo))
     fresh = jax.vmap(root.start)(secant(lo, hi, g_lo, g_hi), lo, hi, g_lo, g_hi, aux0)
     zero = jnp.zeros_like(refine.steps)
@@ -332,9 +328,10 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
     root = Chandrupatla(rtol=search.rtol, atol=0.0)
     f64 = lambda v: jnp.full((P, M), v, jnp.float64)  # noqa: E731
     resolved0 = ~jnp.broadcast_to(active, (P, M)) | no_growth[:, None]
+    bracket0 = jnp.stack([f64(v) for v in (1.0, 2.0, -1.0, 1.0, 1.0, 1.0)])
     modes = _Modes(v_prev=f64(jnp.nan), ok_prev=jnp.zeros((P, M), bool), resolved=resolved0,
                    found=jnp.zeros((P, M), bool), result=jnp.zeros((P, M), jnp.int32), eta_end=f64(jnp.nan),
-                   eta_lo=f64(1.0), eta_hi=f64(2.0), g_lo=f64(-1.0), g_hi=f64(1.0), lam_lo=f64(1.0), lam_hi=f64(1.0))
+                   bracket=bracket0)
     zeros_i = jnp.zeros((P,), jnp.int32)
     path = _Path(tr=jax.vmap(lambda q: start(q, path_obj))(sc), k=zeros_i, lam_k=jnp.ones((P,)), steps=zeros_i)
     one = jnp.ones((P,))
@@ -357,8 +354,7 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
         # one copy of it. For a trial point the tracker stands at the bracket's left end with the
         # secant of lambda_i across the bracket as tangent: its predictor is the linear interpolation.
         xt = jax.vmap(Chandrupatla.next_point)(rf.root)
-        lo, hi = _pick(md.eta_lo, rf.j), _pick(md.eta_hi, rf.j)
-        lam_lo, lam_hi = _pick(md.lam_lo, rf.j), _pick(md.lam_hi, rf.j)
+        lo, hi, g_lo, g_hi, lam_lo, lam_hi = _pick(md.bracket, rf.j)
         trial = eqx.tree_at(lambda t: (t.s, t.lam, t.dlam, t.ds, t.result), pa.tr,
                             (lo, lam_lo, (lam_hi - lam_lo) / (hi - lo), xt - lo, zeros_i))
         tr_in = _where(refining, trial, pa.tr)
@@ -374,13 +370,13 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
         prep = method.prepare_batch(sc, st_used, used)
         res_scan = jax.lax.cond(jnp.any(scan_mask), lambda: method.residual_prepared(prep, m_all, scan_mask, scan=True),
                                 lambda: method.skipped_batch(P, M))
-        m_j = _pick(m_all, rf.j)[:, None]
+        m_j = m[jnp.maximum(rf.j, 0)][:, None]
         res_ref = jax.lax.cond(jnp.any(ref_mask), lambda: method.residual_prepared(prep, m_j, ref_mask, scan=False),
                                lambda: method.skipped_batch(P, 1))
         # --- the path phase
         path, modes, path_done = _scan_update(s, sc, path_obj, tr_out, st, reached, res_scan, etas, search)
         # --- the refinement phase
-        refine, found, finished = _refine_update(s, xt, st, res_ref, search, root)
+        refine, found, finished = _refine_update(s, xt, st, res_ref, search, root, g_lo, g_hi)
         # --- next phase, next bracket
         start_at = path_done | finished
         j_new = jnp.where(finished, _next(modes.found, refine.j), _next(modes.found, jnp.full((P,), -1)))
