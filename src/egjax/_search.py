@@ -78,7 +78,9 @@ class GrowthSearch(eqx.Module):
     - `rtol`: relative tolerance of the root in eta (bracket width).
     - `pole_factor`: a root must bring |residual| below this fraction of its bracket-end size.
     - `max_refine`: root-finder steps per mode (reaching it is `root_failed`).
-    - `max_path`: continuation steps along the path (load ramp and growth) at most.
+    - `max_path`: continuation steps along the path (load ramp and growth) at most. The search
+      stops after `max_path` + M `max_refine` iterations in all (M modes, padded); a mode it has not
+      resolved or refined by then is `root_failed` (never `ok`).
     """
 
     n_scan: int = eqx.field(static=True, default=48)
@@ -274,6 +276,8 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         j_code = jnp.where(converged, CODES.ok, jnp.where(fail_j != 0, fail_j, CODES.root_failed))
         at_j = finished & (jnp.arange(M) == j)
         code = jnp.where(at_j, j_code, code)
+        # a refinement that failed says where: the trial point of the failed solve (or of the pole)
+        eta_end = jnp.where(at_j & ~converged, xt, eta_end)
         eta_cr = jnp.where(at_j, stepped.x_best, c.eta_cr)
         lam_i_cr = jnp.where(at_j, stepped.aux_best[0], c.lam_i_cr)
         lam_o_cr = jnp.where(at_j, stepped.aux_best[1], c.lam_o_cr)
@@ -317,11 +321,18 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
     del zero
     limit = search.max_path + M * search.max_refine + 2
     out = jax.lax.while_loop(lambda c: (c.phase != _DONE) & (c.it < limit), body, init)
-    code = jnp.where(no_growth, CODES.no_differential_growth, out.result)
+    # The loop ran out of iterations (`max_path` + M `max_refine`) before every mode was resolved:
+    # a mode still open or not yet refined has no answer - not `ok` with a NaN - and says where
+    # its search stood (the bracket's end, or the path's last point).
+    starved = (out.phase != _DONE) & active & (out.result == CODES.ok) & ~jnp.isfinite(out.eta_cr)
+    stood = jnp.where(out.found, out.eta_hi, path.at(sc, out.tr.s)[2])
+    code = jnp.where(starved, CODES.root_failed, out.result)
+    eta_end = jnp.where(starved, stood, out.eta_end)
+    code = jnp.where(no_growth, CODES.no_differential_growth, code)
     good = code == CODES.ok
     nan = lambda v: jnp.where(good, v, jnp.nan)  # noqa: E731
     return dict(eta=nan(out.eta_cr), lam_i=nan(out.lam_i_cr), lam_o=nan(out.lam_o_cr), result=code.astype(jnp.int32),
-                eta_end=jnp.where(good | no_growth, jnp.nan, out.eta_end),
+                eta_end=jnp.where(good | no_growth, jnp.nan, eta_end),
                 stats=dict(riccati_solves=out.solves, mode_solves=out.mode_solves, diffrax_steps=out.diffrax_steps,
                            scan_points=out.k, refine_steps=out.refine_steps, iterations=out.it,
                            path_steps=out.path_steps))
