@@ -293,16 +293,31 @@ def profile(scene: Scene, state: BaseState, n: int = 41, *, R=None):
 def voltage_for_stretch(scene: Scene, lam_i, gamma=1.0, eta=1.0):
     """Vbar at which lambda_i is an equilibrium under the scene's pressure (Fig. P&V d-f).
 
-    The energy is quadratic in D_g (Eq. 30), so at fixed lambda_i the field constant c is linear in
-    V and the electric part of the pressure quadratic: P(V) = p0 - (p0 - p1) V^2 with p0, p1 the
-    pressures at V = 0 and 1. Returns NaN where no real voltage holds the state.
+    For an energy quadratic in D_g (Eq. 30; a dielectric with `linear` fields) the field constant c
+    is linear in V at fixed lambda_i and the electric part of the pressure quadratic:
+    P(V) = p0 - (p0 - p1) V^2 with p0, p1 the pressures at V = 0 and 1. Otherwise (a saturating
+    dielectric) that quadratic's root starts Newton on P(V) = P (the derivative by forward-mode
+    autodiff). Returns NaN where no real voltage holds the state.
     """
     if scene.electric is None:
         raise ValueError("voltage_for_stretch needs a scene with electric coupling (alpha, beta)")
-    p0 = pressure_voltage(eqx.tree_at(lambda s: s.V, scene, jnp.zeros(())), lam_i, gamma, eta)
-    p1 = pressure_voltage(eqx.tree_at(lambda s: s.V, scene, jnp.ones(())), lam_i, gamma, eta)
+
+    def pressure(V):
+        return pressure_voltage(eqx.tree_at(lambda s: s.V, scene, V), lam_i, gamma, eta)
+
+    p0, p1 = pressure(jnp.zeros(())), pressure(jnp.ones(()))
     x = (p0 - scene.P) / (p0 - p1)
-    return jnp.where(x >= 0, jnp.sqrt(jnp.abs(x)), jnp.nan)
+    V = jnp.where(x >= 0, jnp.sqrt(jnp.abs(x)), jnp.nan)
+    if type(scene.electric).linear:
+        return V
+
+    def step(_, v):
+        f, df = jax.jvp(pressure, (v,), (jnp.ones_like(v),))
+        return v - (f - scene.P) / df
+
+    Vn = jax.lax.fori_loop(0, 30, step, jnp.where(jnp.isfinite(V), V, 0.0))
+    ok = jnp.isfinite(V) & (Vn >= 0) & (jnp.abs(pressure(Vn) - scene.P) <= 1e-10 * (1.0 + jnp.abs(scene.P)))
+    return jnp.where(ok, Vn, jnp.nan)
 
 
 def base_state_for_stretch(scene: Scene, lam_i, gamma=1.0, eta=1.0) -> tuple[Float[Array, ""], BaseState]:
