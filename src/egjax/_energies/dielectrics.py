@@ -49,8 +49,8 @@ class ElectricK6(AbstractDielectric):
 
 class SaturatingDielectric(AbstractDielectric):
     """Omega_e = (beta/2) K5 (1 + K5/(2 d_sat^2)), d_sat > 0: E = beta (1 + K5/d_sat^2) D with
-    K5 = |D|^2 (Eulerian D), so D grows like E^(1/3) at strong fields; beta K5/2 (the paper's coupling with alpha = 0) as
-    d_sat -> infinity."""
+    K5 = |D|^2 (Eulerian D), so D grows like E^(1/3) at strong fields; beta K5/2 (the paper's
+    coupling with alpha = 0) as d_sat -> infinity."""
 
     beta: Float[Array, ""] = eqx.field(converter=f64)
     d_sat: Float[Array, ""] = eqx.field(converter=f64)
