@@ -199,6 +199,7 @@ class _Found(eqx.Module):
     eta: Float[Array, "P M"]
     lam_i: Float[Array, "P M"]
     lam_o: Float[Array, "P M"]
+    eta_end: Float[Array, "P M"]  # where a failed refinement stopped: its last trial point
 
 
 class _State(eqx.Module):
@@ -292,7 +293,8 @@ def _refine_update(s: _State, xt, st, res, search, root, g_lo, g_hi):
     found = _Found(result=jnp.where(at_j, code_j[:, None], fd.result),
                    eta=jnp.where(at_j, stepped.x_best[:, None], fd.eta),
                    lam_i=jnp.where(at_j, stepped.aux_best[0][:, None], fd.lam_i),
-                   lam_o=jnp.where(at_j, stepped.aux_best[1][:, None], fd.lam_o))
+                   lam_o=jnp.where(at_j, stepped.aux_best[1][:, None], fd.lam_o),
+                   eta_end=jnp.where(at_j & ~converged[:, None], xt[:, None], fd.eta_end))
     refine = _Refine(j=rf.j, root=_where(refining, stepped, rf.root), steps=steps, fail=fail)
     return refine, found, finished
 
@@ -338,7 +340,8 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
     refine = _Refine(j=jnp.full((P,), -1, jnp.int32),
                      root=jax.vmap(root.start)(1.5 * one, one, 2.0 * one, -one, one, (0.0 * one, 0.0 * one)),
                      steps=zeros_i, fail=zeros_i)
-    found = _Found(result=jnp.zeros((P, M), jnp.int32), eta=f64(jnp.nan), lam_i=f64(jnp.nan), lam_o=f64(jnp.nan))
+    found = _Found(result=jnp.zeros((P, M), jnp.int32), eta=f64(jnp.nan), lam_i=f64(jnp.nan), lam_o=f64(jnp.nan),
+                   eta_end=f64(jnp.nan))
     zero = jnp.zeros((), jnp.int32)
     stats = dict(riccati_solves=zero, mode_solves=zero, diffrax_steps=zero, refine_steps=zero, iterations=zero)
     phase = jnp.where(jnp.all(resolved0, axis=1), _DONE, _PATH).astype(jnp.int32)
@@ -394,17 +397,27 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
         stats = {k: v.astype(jnp.int32) for k, v in stats.items()}
         return _State(phase=phase, path=path, modes=modes, refine=refine, found=found, stats=stats)
 
+    # Every point's path is bounded by `max_path` steps and each refinement by `max_refine`, so this
+    # limit only guards against a loop that would not end.
     limit = search.max_path + M * search.max_refine + 2
     out = jax.lax.while_loop(lambda s: jnp.any(s.phase != _DONE) & (s.stats["iterations"] < limit), body, s0)
     md, fd = out.modes, out.found
     code = jnp.where(md.found, fd.result, md.result)
+    eta_end = jnp.where(md.found, fd.eta_end, md.eta_end)
+    # A point the loop left unfinished: a mode it had not resolved or refined has no answer (never
+    # `ok` with a NaN) and says where its search stood (its bracket's end, or the path's last point).
+    open_ = (out.phase != _DONE)[:, None] & jnp.broadcast_to(active, (P, M)) & ((md.found & (fd.result == CODES.ok) &
+                                                                                 ~jnp.isfinite(fd.eta)) | ~md.resolved)
+    stood = jnp.where(md.found, md.bracket[1], jax.vmap(lambda q, t: path_obj.at(q, t.s)[2])(sc, out.path.tr)[:, None])
+    code = jnp.where(open_, CODES.budget_exhausted, code)
+    eta_end = jnp.where(open_, stood, eta_end)
     code = jnp.where(no_growth[:, None], CODES.no_differential_growth, code)
     good = code == CODES.ok
     nan = lambda v: jnp.where(good, v, jnp.nan)  # noqa: E731
     stats = dict(out.stats, scan_points=jnp.sum(out.path.k).astype(jnp.int32),
                  path_steps=jnp.sum(out.path.steps).astype(jnp.int32))
     return dict(eta=nan(fd.eta), lam_i=nan(fd.lam_i), lam_o=nan(fd.lam_o), result=code.astype(jnp.int32),
-                eta_end=jnp.where(good | no_growth[:, None], jnp.nan, md.eta_end), stats=stats)
+                eta_end=jnp.where(good | no_growth[:, None], jnp.nan, eta_end), stats=stats)
 
 
 def _blank_state(scene: Scene) -> BaseState:
