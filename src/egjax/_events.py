@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._api import solve_points
-from ._methods import AbstractImpedanceMethod, OuterRiccati
+from ._methods import AbstractImpedanceMethod
 from ._results import CODES, METHOD_FAILURE_CODES
 from ._scene import Scene
 from ._search import GrowthSearch
@@ -40,7 +40,7 @@ def _event(result, eta, eta_end, modes, ratio):
     return EVENTS.index("nothing"), float(np.nanmax(eta_end)), -1, np.nan
 
 
-def first_events(scene: Scene, modes, *, V, Ro=None, Gv=None, method: AbstractImpedanceMethod = OuterRiccati(),
+def first_events(scene: Scene, modes, *, V, Ro=None, Gv=None, method: AbstractImpedanceMethod | None = None,
                  search: GrowthSearch | None = None, progress=None) -> dict:
     """The first event along the growth path over the grid V x Ro (or V x Gv).
 
