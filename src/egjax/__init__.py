@@ -27,7 +27,7 @@ _EXPORTS = {
     "CGRSolution": "_api",
     "critical_ratios": "_api",
     "BaseState": "_base_state",
-    "base_state": "_base_state",
+    "base_state": "_continuation",
     "base_state_at": "_base_state",
     "base_state_for_stretch": "_base_state",
     "pressure_voltage": "_base_state",
@@ -38,8 +38,8 @@ _EXPORTS = {
     "GrowthSearch": "_critical",
     "critical_modes": "_critical",
     "extreme": "_critical",
-    "path_eta": "_critical",
-    "path_gamma": "_critical",
+    "path_eta": "_kinematics",
+    "path_gamma": "_kinematics",
     "omega": "_constitutive",
     "omega_elastic": "_constitutive",
     "AbstractImpedanceMethod": "_methods",
@@ -125,7 +125,6 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     )
     from ._base_state import (
         BaseState as BaseState,
-        base_state as base_state,
         base_state_at as base_state_at,
         base_state_for_stretch as base_state_for_stretch,
         pressure_voltage as pressure_voltage,
@@ -141,14 +140,13 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         omega_elastic as omega_elastic,
         principal_components as principal_components,
     )
+    from ._continuation import base_state as base_state
     from ._critical import (
         Critical as Critical,
         Extreme as Extreme,
         GrowthSearch as GrowthSearch,
         critical_modes as critical_modes,
         extreme as extreme,
-        path_eta as path_eta,
-        path_gamma as path_gamma,
     )
     from ._distributed import (
         SweepIncomplete as SweepIncomplete,
@@ -171,6 +169,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     )
     from ._events import EVENTS as EVENTS, first_events as first_events
     from ._impedance import inner_impedance as inner_impedance, stroh_matrix as stroh_matrix
+    from ._kinematics import path_eta as path_eta, path_gamma as path_gamma
     from ._limits import branch as branch, fold_value as fold_value, limit_points as limit_points
     from ._methods import (
         METHOD_NAMES as METHOD_NAMES,

@@ -26,13 +26,13 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
 from ._constitutive import stress_parts
+from ._kinematics import first_invariant, growth_jacobian, stretches
 from ._quadrature import integrate
 from ._results import CODES
 from ._scene import Scene
 
 __all__ = [
     "BaseState",
-    "base_state",
     "base_state_at",
     "newton",
     "pressure_voltage",
@@ -55,19 +55,26 @@ class Local(eqx.Module):
     I1: Float[Array, ""]
 
 
-def _kinematics(R, lam_i, Jg):
-    r = jnp.cbrt(lam_i**3 + Jg * (R**3 - 1.0))
-    return r, r / R
-
-
 def local_state(scene: Scene, R, lam_i, gamma, eta, c) -> Local:
-    Jg = gamma * eta**2
-    r, lam = _kinematics(R, lam_i, Jg)
+    Jg = growth_jacobian(gamma, eta)
+    r, lam = stretches(R, lam_i, Jg)
     a = lam / eta
     A = jnp.diag(jnp.stack([a**-2, a, a]))
     D = jnp.stack([c / r**2, 0.0 * r, 0.0 * r])
     srr, stt, _ = stress_parts(scene.material, scene.electric, jnp.stack([a**-2, a, a]), D)
-    return Local(lam=lam, a=a, A=A, D=D, dlog_r=Jg / lam**3, hoop=stt - srr, I1=a**-4 + 2 * a**2)
+    return Local(lam=lam, a=a, A=A, D=D, dlog_r=Jg / lam**3, hoop=stt - srr, I1=first_invariant(a))
+
+
+def _outer_stretch(scene: Scene, lam_i, gamma, eta):
+    """lambda_o = r_o/R_o (Eq. 17 at R = R_o)."""
+    return stretches(scene.Ro, lam_i, growth_jacobian(gamma, eta))[1]
+
+
+def _locking(scene: Scene, lam_i, lam_o, eta):
+    """max (I1 - 3)/J_m over the two faces (`locking_fraction`; a(R) is monotone through the
+    thickness, so the faces bound it): 1 is locked, 0 for materials without a limit."""
+    frac = scene.material.locking_fraction
+    return jnp.maximum(frac(first_invariant(lam_i / eta)), frac(first_invariant(lam_o / eta)))
 
 
 def _field_constant(scene: Scene, lam_i, gamma, eta):
@@ -96,13 +103,8 @@ def pressure_voltage(scene: Scene, lam_i, gamma, eta):
     """
     c = _field_constant(scene, lam_i, gamma, eta)
     P = _pressure_from_state(scene, lam_i, gamma, eta, c)
-    # a(R) is monotone through the thickness, so the faces bound (I1 - 3)/J_m; at or past
-    # Gent locking there is no state, and NaN says so.
-    Jg = gamma * eta**2
-    lam_o = jnp.cbrt(lam_i**3 + Jg * (scene.Ro**3 - 1.0)) / scene.Ro
-    I1 = lambda a: a**-4 + 2 * a**2  # noqa: E731
-    frac = scene.material.locking_fraction
-    lock = jnp.maximum(frac(I1(lam_i / eta)), frac(I1(lam_o / eta)))
+    # at or past Gent locking there is no state, and NaN says so
+    lock = _locking(scene, lam_i, _outer_stretch(scene, lam_i, gamma, eta), eta)
     return jnp.where(lock < 1.0, P, jnp.nan)
 
 
@@ -131,14 +133,9 @@ def _residual(lam_i, args):
 
 def _finish(scene: Scene, lam_i, gamma, eta, converged, c=None) -> BaseState:
     """The state at lambda_i (`c`: its field constant, if the caller has it)."""
-    Jg = gamma * eta**2
-    r_o = jnp.cbrt(lam_i**3 + Jg * (scene.Ro**3 - 1.0))
-    lam_o = r_o / scene.Ro
+    lam_o = _outer_stretch(scene, lam_i, gamma, eta)
     c = _field_constant(scene, lam_i, gamma, eta) if c is None else c
-    I1 = lambda a: a**-4 + 2 * a**2  # noqa: E731
-    lock = jnp.maximum(
-        scene.material.locking_fraction(I1(lam_i / eta)), scene.material.locking_fraction(I1(lam_o / eta))
-    )
+    lock = _locking(scene, lam_i, lam_o, eta)
     ok = converged & jnp.isfinite(lam_i) & (lam_i > 0) & (lock < 1.0) & jnp.isfinite(c)
     code = jnp.where(ok, CODES.ok, CODES.no_equilibrium)
     return BaseState(lam_i=lam_i, lam_o=lam_o, gamma=gamma, eta=eta, c=c, locking=lock, result=code)
@@ -239,33 +236,6 @@ def base_state_at(scene: Scene, gamma, eta, lam_guess, *, rtol: float = 1e-13) -
     F = _residual(lam0, (scene, gamma, eta))
     lam_i = lam0 - (F - sg(F)) / jnp.where(df != 0, df, 1.0)
     return _finish(scene, lam_i, gamma, eta, newton_converged(scene, lam0, f, df))
-
-
-def base_state(scene: Scene, gamma=1.0, eta=1.0, *, max_steps: int = 2000) -> BaseState:
-    """Solve lambda_i for (gamma, eta, P, V) on the branch connected to the unloaded state.
-
-    Adaptive continuation (`_continuation.follow`): the loads are ramped from zero at
-    gamma = eta = 1, then the growth from (1, 1) to (gamma, eta), with a tangent predictor, Newton
-    corrector, step control and a scale-free test against jumps to other branches. Where the branch
-    ends first (a fold: electric pull-in, a pressure maximum; or Gent locking) the state is
-    `no_equilibrium` or `gent_locking`, and its numbers NaN.
-    """
-    from ._programs import _configure
-
-    _configure()  # the compiled solver goes to the persistent cache (`_programs.py`)
-    return _base_state(scene, jnp.asarray(gamma, jnp.float64), jnp.asarray(eta, jnp.float64), max_steps)
-
-
-@eqx.filter_jit
-def _base_state(scene: Scene, gamma, eta, max_steps: int) -> BaseState:
-    """`base_state` compiled once per scene structure (every number is an array argument)."""
-    from ._continuation import Path, follow
-
-    tr, st = follow(scene, Path(gamma_t=gamma, eta_t=eta), 2.0, max_steps=max_steps)
-    code = st.result
-    nan = lambda v: jnp.where(code == 0, v, jnp.nan)  # noqa: E731  a failed state is not a number
-    return BaseState(lam_i=nan(st.lam_i), lam_o=nan(st.lam_o), gamma=gamma, eta=eta, c=nan(st.c),
-                     locking=st.locking, result=code)
 
 
 def profile(scene: Scene, state: BaseState, n: int = 41, *, R=None):

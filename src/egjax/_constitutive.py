@@ -37,6 +37,8 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ._energies import AbstractDielectric, AbstractMaterial, invariants
+from ._kinematics import growth_jacobian, stretches
+from ._quadrature import integrate
 
 __all__ = [
     "invariants",
@@ -228,18 +230,15 @@ def consistent_field_constant(scene, lam_i, gamma, eta):
     field, Eq. 13) equals the scene's V (Eq. 31: V = Vbar (Ro - 1) in units of R_i). With E linear in
     D this is V / int e dr, e = E_r(c = 1); otherwise Newton from that quotient (the derivative by
     forward-mode autodiff), 30 steps at most."""
-    from ._base_state import _kinematics
-    from ._quadrature import integrate
-
     if scene.electric is None:
         return jnp.zeros_like(lam_i)
-    Jg = gamma * eta**2
+    Jg = growth_jacobian(gamma, eta)
     V = scene.V * (scene.Ro - 1.0)
 
     def potential(c):
         def e_dr(t):  # E_r dr/dt
             def one(Rk):
-                r, lam = _kinematics(Rk, lam_i, Jg)
+                r, lam = stretches(Rk, lam_i, Jg)
                 a = lam / eta
                 return stress_parts(scene.material, scene.electric, jnp.stack([a**-2, a, a]),
                                     jnp.stack([c / r**2, 0.0 * r, 0.0 * r]))[2] * r * Jg / lam**3

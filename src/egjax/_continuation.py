@@ -45,10 +45,12 @@ from ._base_state import (
     newton,
     newton_converged,
 )
+from ._kinematics import path_gamma
 from ._results import CODES
 from ._scene import Scene
 
-__all__ = ["Path", "Tracker", "advance", "start", "residual", "locate_fold", "admissible_interval"]
+__all__ = ["Path", "Tracker", "advance", "base_state", "follow", "start", "residual", "locate_fold",
+           "admissible_interval"]
 
 
 class Path(eqx.Module):
@@ -70,7 +72,7 @@ class Path(eqx.Module):
         g = jnp.where(s >= 1.0, s - 1.0, 0.0)
         if self.on_path:
             eta = jnp.where(s >= 1.0, s, 1.0)
-            gamma = (eta - 1.0) / scene.Gv + 1.0
+            gamma = path_gamma(scene, eta)
         else:
             f = jnp.where(g >= 1.0, 1.0, g)
             gamma = 1.0 + f * (self.gamma_t - 1.0)
@@ -251,3 +253,27 @@ def follow(scene: Scene, path: Path, s_goal, *, max_steps: int = 2000, **kw) -> 
                                                      tr.result).astype(jnp.int32))
     return tr, state_at(scene, path, tr)
 
+
+def base_state(scene: Scene, gamma=1.0, eta=1.0, *, max_steps: int = 2000) -> BaseState:
+    """Solve lambda_i for (gamma, eta, P, V) on the branch connected to the unloaded state.
+
+    Adaptive continuation (`follow`): the loads are ramped from zero at
+    gamma = eta = 1, then the growth from (1, 1) to (gamma, eta), with a tangent predictor, Newton
+    corrector, step control and a scale-free test against jumps to other branches. Where the branch
+    ends first (a fold: electric pull-in, a pressure maximum; or Gent locking) the state is
+    `no_equilibrium` or `gent_locking`, and its numbers NaN.
+    """
+    from ._programs import _configure
+
+    _configure()  # the compiled solver goes to the persistent cache (`_programs.py`)
+    return _base_state(scene, jnp.asarray(gamma, jnp.float64), jnp.asarray(eta, jnp.float64), max_steps)
+
+
+@eqx.filter_jit
+def _base_state(scene: Scene, gamma, eta, max_steps: int) -> BaseState:
+    """`base_state` compiled once per scene structure (every number is an array argument)."""
+    tr, st = follow(scene, Path(gamma_t=gamma, eta_t=eta), 2.0, max_steps=max_steps)
+    code = st.result
+    nan = lambda v: jnp.where(code == 0, v, jnp.nan)  # noqa: E731  a failed state is not a number
+    return BaseState(lam_i=nan(st.lam_i), lam_o=nan(st.lam_o), gamma=gamma, eta=eta, c=nan(st.c),
+                     locking=st.locking, result=code)

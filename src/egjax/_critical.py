@@ -13,10 +13,11 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
+from ._kinematics import path_eta, path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._results import CODES, METHOD_FAILURE_CODES
 from ._scene import Scene
-from ._search import GrowthSearch, path_eta, path_gamma, search_modes
+from ._search import GrowthSearch, search_modes
 
 __all__ = ["Critical", "Extreme", "GrowthSearch", "critical_modes", "extreme", "path_gamma", "path_eta"]
 

@@ -26,6 +26,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from ._base_state import _finish, _residual, admissible_interval
 from ._continuation import Path, follow
+from ._kinematics import path_gamma
 from ._scene import Scene
 
 __all__ = ["ALONG", "Branch", "trace", "limit_points", "fold_value"]
@@ -41,8 +42,7 @@ def _point(scene: Scene, along: str, mu, gamma, eta):
         return eqx.tree_at(lambda s: s.V, scene, mu), gamma, eta
     if along == "P":
         return eqx.tree_at(lambda s: s.P, scene, mu), gamma, eta
-    e = mu
-    return scene, (e - 1.0) / scene.Gv + 1.0, e
+    return scene, path_gamma(scene, mu), mu
 
 
 def F(scene, along, lam, mu, gamma, eta):

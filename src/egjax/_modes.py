@@ -15,9 +15,9 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ._base_state import base_state
-from ._critical import path_gamma
+from ._continuation import base_state
 from ._impedance import inner_impedance, stroh_matrix
+from ._kinematics import path_gamma
 from ._methods import Integrator
 from ._scene import Scene
 from ._stroh import stroh_blocks

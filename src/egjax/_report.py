@@ -12,8 +12,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._api import solve_points
-from ._base_state import base_state
 from ._constitutive import elastic_moduli
+from ._continuation import base_state
 from ._critical import GrowthSearch
 from ._limits import limit_points
 from ._methods import OuterRiccati

@@ -31,6 +31,7 @@ from ._energies import (
     Ogden,
     SaturatingDielectric,
 )
+from ._kinematics import growth_jacobian, radius
 
 __all__ = [
     "AbstractConvention",
@@ -108,7 +109,7 @@ class Paper(AbstractConvention):
 
     def field_constant(self, scene, lam_i, gamma, eta):
         V = scene.V * (scene.Ro - 1.0)
-        r_o = jnp.cbrt(lam_i**3 + gamma * eta**2 * (scene.Ro**3 - 1.0))
+        r_o = radius(scene.Ro, lam_i, growth_jacobian(gamma, eta))
         return V / (1.0 / lam_i - 1.0 / r_o)
 
     def moduli_displacement(self, D, lam):

@@ -31,11 +31,12 @@ from jaxtyping import Array, Bool, Float, Int
 from ._api import _pad_modes, _point, canonical_scene, check_modes
 from ._base_state import base_state_at
 from ._critical import critical_modes, extreme
+from ._kinematics import path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._programs import _configure, prepare, run
 from ._results import CODES
 from ._scene import Gent, Scene, make_scene
-from ._search import GrowthSearch, path_gamma
+from ._search import GrowthSearch
 
 __all__ = [
     "ExtremeSensitivity",

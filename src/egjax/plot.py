@@ -12,7 +12,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._base_state import base_state, pressure_voltage, profile, voltage_for_stretch
+from ._base_state import pressure_voltage, profile, voltage_for_stretch
+from ._continuation import base_state
 from ._scene import make_scene
 
 
