@@ -39,6 +39,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from ._continuation import Path, Tracker, advance, start
+from ._kinematics import path_eta, path_gamma
 from ._methods import AbstractImpedanceMethod, Residual
 from ._results import CODES
 from ._scene import Scene
@@ -46,16 +47,6 @@ from ._scene import Scene
 __all__ = ["GrowthSearch", "accept_root", "path_gamma", "path_eta", "scan_brackets", "scan_rule", "search_modes"]
 
 _PATH, _REFINE, _DONE = 0, 1, 2
-
-
-def path_gamma(scene: Scene, eta):
-    """gamma on the growth path (Section 5.1)."""
-    return (eta - 1.0) / scene.Gv + 1.0
-
-
-def path_eta(scene: Scene, rho):
-    """eta at which eta/gamma = rho on the path."""
-    return rho * (1.0 - scene.Gv) / (rho - scene.Gv)
 
 
 class GrowthSearch(eqx.Module):
