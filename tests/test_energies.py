@@ -274,12 +274,20 @@ def test_the_cli_imports_only_public_names():
 
 
 def test_status_codes_are_the_results_items():
-    """`CODES.name` is the value of `RESULTS.name` for every outcome, `status_name` inverts it, and no
-    module reads the enumeration's private `_value`."""
-    for code, name in egjax._results.STATUS_NAMES.items():
-        assert getattr(egjax.CODES, name) == code and egjax.status_name(code) == name
-        assert int(getattr(egjax.RESULTS, name)._value) == code  # the test may look inside
-    assert not [p.name for p in SRC.rglob("*.py") if "._value" in p.read_text()]
+    """Every status code is the position of its `RESULTS` item: `status_code` and `status_name`
+    invert each other and `CODES` is derived from them; the first ten codes, stored in sweep files
+    and JSON since the first release, never move; no module but `_results.py` reads the
+    enumeration's internals."""
+    names = egjax._results.STATUS_NAMES
+    for i, name in enumerate(names):
+        item = getattr(egjax.RESULTS, name)
+        assert int(item._value) == i  # the test may look inside
+        assert int(egjax.status_code(item)) == i and egjax.status_name(i) == name and getattr(egjax.CODES, name) == i
+    assert names[:10] == ("ok", "no_equilibrium", "gent_locking", "no_bifurcation", "riccati_blowup", "root_failed",
+                          "no_differential_growth", "singular_coordinate", "precision_loss", "ode_failed")
+    readers = [p.name for p in SRC.rglob("*.py") if p.name != "_results.py"
+               and ("._value" in p.read_text() or "_name_to_item" in p.read_text())]
+    assert readers == []
 
 
 def test_the_program_key_covers_every_source_file(monkeypatch):

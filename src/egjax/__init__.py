@@ -76,6 +76,7 @@ _EXPORTS = {
     "Chandrupatla": "_rootfind",
     "RESULTS": "_results",
     "status_name": "_results",
+    "status_code": "_results",
     "AbstractConvention": "_scene",
     "AbstractMaterial": "_energies",
     "AbstractDielectric": "_energies",
@@ -186,6 +187,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         CODES as CODES,
         METHOD_FAILURES as METHOD_FAILURES,
         RESULTS as RESULTS,
+        status_code as status_code,
         status_name as status_name,
     )
     from ._rootfind import Chandrupatla as Chandrupatla

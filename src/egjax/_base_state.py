@@ -28,7 +28,7 @@ from jaxtyping import Array, Float, Int
 from ._constitutive import stress_parts
 from ._kinematics import first_invariant, growth_jacobian, stretches
 from ._quadrature import integrate
-from ._results import CODES
+from ._results import RESULTS, status_code
 from ._scene import Scene
 
 __all__ = [
@@ -137,8 +137,9 @@ def _finish(scene: Scene, lam_i, gamma, eta, converged, c=None) -> BaseState:
     c = _field_constant(scene, lam_i, gamma, eta) if c is None else c
     lock = _locking(scene, lam_i, lam_o, eta)
     ok = converged & jnp.isfinite(lam_i) & (lam_i > 0) & (lock < 1.0) & jnp.isfinite(c)
-    code = jnp.where(ok, CODES.ok, CODES.no_equilibrium)
-    return BaseState(lam_i=lam_i, lam_o=lam_o, gamma=gamma, eta=eta, c=c, locking=lock, result=code)
+    # elementwise (lambda_i may be an array): codes chosen by jnp.where, named from the enumeration
+    result = jnp.where(ok, status_code(RESULTS.ok), status_code(RESULTS.no_equilibrium))
+    return BaseState(lam_i=lam_i, lam_o=lam_o, gamma=gamma, eta=eta, c=c, locking=lock, result=result)
 
 
 def admissible_interval(scene: Scene, gamma, eta):
@@ -287,8 +288,9 @@ def base_state_for_stretch(scene: Scene, lam_i, gamma=1.0, eta=1.0) -> tuple[Flo
     sc = eqx.tree_at(lambda s: s.V, scene, jnp.where(jnp.isfinite(V), V, 0.0))
     st = _finish(sc, lam_i, gamma, eta, jnp.isfinite(V))
     # a prescribed stretch at or past the locking stretch is Gent locking, not a missing voltage
-    st = eqx.tree_at(lambda s: s.result, st, jnp.where(st.locking >= 1.0, CODES.gent_locking, st.result))
-    ok = st.result == 0
+    locked = jnp.where(st.locking >= 1.0, status_code(RESULTS.gent_locking), st.result)
+    st = eqx.tree_at(lambda s: s.result, st, locked)
+    ok = st.result == status_code(RESULTS.ok)
     return jnp.where(ok, V, jnp.nan), eqx.tree_at(lambda s: (s.lam_i, s.lam_o, s.c), st,
                                                    (jnp.where(ok, st.lam_i, jnp.nan), jnp.where(ok, st.lam_o, jnp.nan),
                                                     jnp.where(ok, st.c, jnp.nan)))

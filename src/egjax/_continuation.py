@@ -26,7 +26,7 @@ The end of a branch is a *fold* (F_lambda -> 0: electric pull-in, a pressure max
 limit) - `no_equilibrium` - or *Gent locking* - `gent_locking` - when the state it ended at is
 within 1 % of the locking stretch at a face, or the kinematically admissible interval of lambda_i
 (both faces below the locking stretch) has closed. A fold is located by Newton on the extended
-system F = 0, F_lambda = 0 (`locate_fold`).
+system F = 0, F_lambda = 0 (`locate_fold`, for any control parameter; `_limits` uses it).
 """
 
 from __future__ import annotations
@@ -46,10 +46,10 @@ from ._base_state import (
     newton_converged,
 )
 from ._kinematics import path_gamma
-from ._results import CODES
+from ._results import RESULTS, as_outcome, status_code
 from ._scene import Scene
 
-__all__ = ["Path", "Tracker", "advance", "base_state", "follow", "start", "residual", "locate_fold",
+__all__ = ["Path", "Tracker", "advance", "base_state", "follow", "start", "residual", "fold_system", "locate_fold",
            "admissible_interval"]
 
 
@@ -188,12 +188,12 @@ def advance(scene: Scene, path: Path, tr: Tracker, s_goal, *, ds_max=0.25, ds_mi
     ds_new = jnp.minimum(ds_new, ds_max)
     ended = running & ~ok & (ds_new < ds_min)
     near_lock = (tr.locking > 0.99) | (hi <= lo)
-    code = jnp.where(ended, jnp.where(near_lock, CODES.gent_locking, CODES.no_equilibrium),
-                     tr.result).astype(jnp.int32)
+    end = RESULTS.where(near_lock, RESULTS.gent_locking, RESULTS.no_equilibrium)
+    result = status_code(RESULTS.where(ended, end, as_outcome(tr.result)))
     new = Tracker(
         s=jnp.where(ok, s_try, tr.s), lam=jnp.where(ok, st.lam_i, tr.lam), dlam=jnp.where(ok, -F_s / F_l, tr.dlam),
         sign=jnp.where(first & ok, jnp.sign(F_l), tr.sign), ds=jnp.where(running, ds_new, tr.ds),
-        locking=jnp.where(ok, st.locking, tr.locking), result=code, steps=tr.steps + running,
+        locking=jnp.where(ok, st.locking, tr.locking), result=result, steps=tr.steps + running,
     )
     reached = ok & (s_try >= s_goal)
     return new, st, reached
@@ -206,33 +206,36 @@ def state_at(scene: Scene, path: Path, tr: Tracker) -> BaseState:
     return eqx.tree_at(lambda q: q.result, st, jnp.where(tr.result != 0, tr.result, st.result))
 
 
-def locate_fold(scene: Scene, path: Path, lam, s, *, steps: int = 30):
-    """Newton on F = 0, F_lambda = 0 in (lambda_i, s) from a point near a fold.
-
-    Returns (lambda_i, s, converged)."""
+def fold_system(F):
+    """G(x) = (F, dF/dlambda_i) at x = (lambda_i, mu) for a residual F(lambda_i, mu): zero at a
+    fold (a limit point) of the branch F = 0."""
 
     def G(x):
-        l, q = x[0], x[1]
-        F_l = jax.grad(lambda ll: residual(scene, path, ll, q))(l)
-        return jnp.stack([residual(scene, path, l, q), F_l])
+        F_l = jax.grad(lambda l: F(l, x[1]))(x[0])
+        return jnp.stack([F(x[0], x[1]), F_l])
 
-    def body(carry):
-        x, k, _ = carry
-        g = G(x)
-        J = jax.jacfwd(G)(x)
-        dx = jnp.linalg.solve(J, -g)
+    return G
+
+
+def locate_fold(F, x0, *, steps: int = 30):
+    """Newton on the extended system F = 0, F_lambda = 0 (`fold_system`) in x = (lambda_i, mu)
+    from x0 near a fold of F(lambda_i, mu) = 0; mu is any control parameter (a load, the growth,
+    the path parameter s of a `Path`: `lambda l, s: residual(scene, path, l, s)`).
+
+    Returns (x, converged): converged when the last Newton step moved x by less than 1e-13 of
+    itself and |F| < 1e-9 there (F_lambda has no natural scale; its zero is the Newton limit)."""
+    G = fold_system(F)
+
+    def body(c):
+        x, k, _ = c
+        dx = jnp.linalg.solve(jax.jacfwd(G)(x), -G(x))
         dx = jnp.where(jnp.all(jnp.isfinite(dx)), dx, 0.0)
-        xn = x + dx
-        small = jnp.all(jnp.abs(dx) <= 1e-13 * (1.0 + jnp.abs(x)))
-        return xn, k + 1, small
+        return x + dx, k + 1, jnp.all(jnp.abs(dx) <= 1e-13 * (1.0 + jnp.abs(x)))
 
-    def cond(carry):
-        _, k, done = carry
-        return (k < steps) & ~done
-
-    x, _, done = jax.lax.while_loop(cond, body, (jnp.stack([lam, s]), jnp.zeros((), jnp.int32), jnp.asarray(False)))
+    x, _, done = jax.lax.while_loop(lambda c: (c[1] < steps) & ~c[2], body,
+                                    (x0, jnp.zeros((), jnp.int32), jnp.asarray(False)))
     g = G(x)
-    return x[0], x[1], done & jnp.all(jnp.abs(g) < 1e-9)
+    return x, done & jnp.all(jnp.isfinite(g)) & (jnp.abs(g[0]) < 1e-9)
 
 
 def follow(scene: Scene, path: Path, s_goal, *, max_steps: int = 2000, **kw) -> tuple[Tracker, BaseState]:
@@ -249,8 +252,9 @@ def follow(scene: Scene, path: Path, s_goal, *, max_steps: int = 2000, **kw) -> 
         return tr, reached | (tr.s >= s_goal)
 
     tr, _ = jax.lax.while_loop(cond, body, (tr0, jnp.asarray(False)))
-    tr = eqx.tree_at(lambda t: t.result, tr, jnp.where((tr.result == 0) & (tr.s < s_goal), CODES.no_equilibrium,
-                                                     tr.result).astype(jnp.int32))
+    short = (tr.result == status_code(RESULTS.ok)) & (tr.s < s_goal)  # the step budget ran out first
+    tr = eqx.tree_at(lambda t: t.result, tr, status_code(RESULTS.where(short, RESULTS.no_equilibrium,
+                                                                       as_outcome(tr.result))))
     return tr, state_at(scene, path, tr)
 
 
@@ -273,7 +277,7 @@ def base_state(scene: Scene, gamma=1.0, eta=1.0, *, max_steps: int = 2000) -> Ba
 def _base_state(scene: Scene, gamma, eta, max_steps: int) -> BaseState:
     """`base_state` compiled once per scene structure (every number is an array argument)."""
     tr, st = follow(scene, Path(gamma_t=gamma, eta_t=eta), 2.0, max_steps=max_steps)
-    code = st.result
-    nan = lambda v: jnp.where(code == 0, v, jnp.nan)  # noqa: E731  a failed state is not a number
+    ok = st.result == status_code(RESULTS.ok)
+    nan = lambda v: jnp.where(ok, v, jnp.nan)  # noqa: E731  a failed state is not a number
     return BaseState(lam_i=nan(st.lam_i), lam_o=nan(st.lam_o), gamma=gamma, eta=eta, c=nan(st.c),
-                     locking=st.locking, result=code)
+                     locking=st.locking, result=st.result)

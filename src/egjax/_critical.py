@@ -15,7 +15,7 @@ from jaxtyping import Array, Float, Int
 
 from ._kinematics import path_eta, path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
-from ._results import CODES, METHOD_FAILURE_CODES
+from ._results import METHOD_FAILURE_CODES, RESULTS, status_code
 from ._scene import Scene
 from ._search import GrowthSearch, search_modes
 
@@ -98,7 +98,7 @@ def extreme(scene: Scene, crit: Critical, modes, axis: int = -1, active=None) ->
     `active` (bool, broadcastable to the ratios) excludes padding modes."""
     modes = jnp.broadcast_to(jnp.asarray(modes), crit.ratio.shape)
     act = jnp.ones(crit.ratio.shape, bool) if active is None else jnp.broadcast_to(active, crit.ratio.shape)
-    ok = (crit.result == CODES.ok) & act
+    ok = (crit.result == status_code(RESULTS.ok)) & act
     sign = jnp.where(scene.Gv < 1.0, 1.0, -1.0)
     key = jnp.where(ok, sign * crit.ratio, -jnp.inf)
     i = jnp.argmax(key, axis=axis)
@@ -110,11 +110,14 @@ def extreme(scene: Scene, crit: Critical, modes, axis: int = -1, active=None) ->
     first_code = jnp.take_along_axis(crit.result, first, axis).squeeze(axis)
     # A mode that failed (blow-up, refinement failure) might hold the extreme: then there is none.
     failed = jnp.isin(crit.result, jnp.asarray(METHOD_FAILURE_CODES)) & act
+    # the highest code among the modes that failed (a deterministic pick of one of them; codes >= 0)
     fail_code = jnp.max(jnp.where(failed, crit.result, 0), axis=axis)
-    code = jnp.where(any_ok, CODES.ok, first_code)
+    # elementwise over the other axes (codes chosen by jnp.where, named from the enumeration)
+    ok_code = status_code(RESULTS.ok)
+    code = jnp.where(any_ok, ok_code, first_code)
     code = jnp.where(jnp.any(failed, axis=axis), fail_code, code)
-    code = jnp.where(scene.Gv == 1.0, CODES.no_differential_growth, code)
-    good = code == CODES.ok
+    code = jnp.where(scene.Gv == 1.0, status_code(RESULTS.no_differential_growth), code)
+    good = code == ok_code
     m = jnp.take_along_axis(modes, jnp.expand_dims(i, axis), axis).squeeze(axis)
     return Extreme(
         ratio=jnp.where(good, sign * best, jnp.nan),

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._results import STATUS_NAMES
+from ._results import status_name
 from ._sweep import solve_points
 
 BASE = dict(Gv=0.5, P=-0.001, V=0.8, beta=0.1, alpha=0.0, Jm=20.0, Ro=1.1)
@@ -81,7 +81,7 @@ def _map_panel(ax, b: _Batch, head, xs, xlabel, title, logx=False):
 
 def _why(b: _Batch, idx) -> str:
     codes, counts = np.unique(b.ext["extreme_status"][idx].astype(int), return_counts=True)
-    return ", ".join(f"{STATUS_NAMES[int(c)]}: {n}" for c, n in zip(codes, counts, strict=True))
+    return ", ".join(f"{status_name(c)}: {n}" for c, n in zip(codes, counts, strict=True))
 
 
 def _curve(ax, b: _Batch, head, xs, label, field="extreme_ratio", transform=None, marker="o-"):
@@ -192,7 +192,7 @@ def perturbation_figures(out: str, *, quick: bool = False, conventions: Sequence
             i_star = idx[int(np.argmin(np.abs(Vs - PAPER_V[Gv])))]
             e = b.ext["extreme_ratio"][i_star]
             star = f"; at Vbar={PAPER_V[Gv]}: " + (f"{e:.5f} (m={int(b.ext['m_cr'][i_star])})" if np.isfinite(e) else
-                                                    STATUS_NAMES[int(b.ext["extreme_status"][i_star])])
+                                                    status_name(b.ext["extreme_status"][i_star]))
             _map_panel(ax.flat[j], b, ("P1", Gv), Vs, "Vbar", f"({'abcdef'[j]}) Gv={Gv}{star}")
         for V in (0.2, 0.5, 0.8):
             _curve(ax[2, 0], b, ("P1g", V), Gvs, f"Vbar={V}")
@@ -332,7 +332,7 @@ def mode_shape_figure(path: str, b: _Batch, *, quick: bool = False) -> str:
         i = idx[int(np.argmin(np.abs(Vs - PAPER_V[Gv])))]
         ax = fig.add_subplot(2, 3, j + 1, projection="3d")
         if b.ext["extreme_status"][i] != 0:
-            ax.text2D(0.5, 0.5, f"Gv={Gv}: {STATUS_NAMES[int(b.ext['extreme_status'][i])]}", ha="center",
+            ax.text2D(0.5, 0.5, f"Gv={Gv}: {status_name(b.ext['extreme_status'][i])}", ha="center",
                       transform=ax.transAxes)
             ax.set_axis_off()
             continue

@@ -10,8 +10,9 @@ Newton on the bordered system [F(x) = 0, t . (x - x_pred) = 0], with step contro
 followed through folds (both the stable and the unstable part, through snap-through).
 
 A **fold** is where the mu-component of the tangent changes sign; it is refined by Newton on the
-extended system F = 0, F_lambda = 0 (`_continuation.locate_fold`'s system in (lambda_i, mu)) to the
-solver tolerance. The first fold along V at fixed P is electric pull-in; along P at fixed V the
+extended system F = 0, F_lambda = 0 in (lambda_i, mu) (`_continuation.locate_fold`) to the solver
+tolerance, and reported with a `RESULTS` status (`ok`, or `root_failed` where that Newton did not
+converge). The first fold along V at fixed P is electric pull-in; along P at fixed V the
 pressure maximum (and the minimum after a Gent snap-through); along the growth path, the growth
 at which the path meets a fold. `fold_value` gives a located fold as a differentiable function of
 the scene (the implicit function theorem on the extended system).
@@ -25,15 +26,16 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from ._base_state import _finish, _residual, admissible_interval
-from ._continuation import Path, follow
+from ._continuation import Path, fold_system, follow, locate_fold
 from ._kinematics import path_gamma
+from ._results import RESULTS, status_code, status_name
 from ._scene import Scene
 
 __all__ = ["ALONG", "Branch", "trace", "limit_points", "fold_value"]
 
 ALONG = ("V", "P", "growth")
-LIMIT_OK, LIMIT_NOT_FOUND, LIMIT_REFINE_FAILED = 0, 1, 2
-LIMIT_NAMES = {LIMIT_OK: "ok", LIMIT_NOT_FOUND: "not_found", LIMIT_REFINE_FAILED: "refine_failed"}
+NO_FOLD = -1  # the status of an unused fold slot (not a status code: the store's "no status" fill)
+RUNNING = -2  # `end` while the trace goes on
 
 
 def _point(scene: Scene, along: str, mu, gamma, eta):
@@ -75,23 +77,9 @@ def _tangent(scene, along, lam, mu, gamma, eta, prev):
     return jnp.where(jnp.dot(t, prev) < 0, -t, t)
 
 
-def _refine_fold(scene, along, x, gamma, eta, steps=30):
-    """Newton on F = 0, F_lambda = 0 in (lambda_i, mu) from x; returns (x, converged)."""
-
-    def G(y):
-        F_l = jax.grad(lambda ll: F(scene, along, ll, y[1], gamma, eta))(y[0])
-        return jnp.stack([F(scene, along, y[0], y[1], gamma, eta), F_l])
-
-    def body(c):
-        y, k, _ = c
-        dy = jnp.linalg.solve(jax.jacfwd(G)(y), -G(y))
-        dy = jnp.where(jnp.all(jnp.isfinite(dy)), dy, 0.0)
-        return y + dy, k + 1, jnp.all(jnp.abs(dy) <= 1e-13 * (1.0 + jnp.abs(y)))
-
-    y, _, done = jax.lax.while_loop(lambda c: (c[1] < steps) & ~c[2], body, (x, jnp.zeros((), jnp.int32),
-                                                                          jnp.asarray(False)))
-    g = G(y)
-    return y, done & jnp.all(jnp.isfinite(g)) & (jnp.abs(g[0]) < 1e-9)
+def _refine_fold(scene, along, x, gamma, eta):
+    """The fold near x = (lambda_i, mu) (`_continuation.locate_fold`); returns (x, converged)."""
+    return locate_fold(lambda lam, mu: F(scene, along, lam, mu, gamma, eta), x)
 
 
 class Branch(eqx.Module):
@@ -104,9 +92,11 @@ class Branch(eqx.Module):
     n: Int[Array, ""]
     fold_lam: Float[Array, " K"]
     fold_mu: Float[Array, " K"]
-    fold_status: Int[Array, " K"]
+    fold_status: Int[Array, " K"]  # status codes of the folds (ok, root_failed); NO_FOLD in unused slots
     n_folds: Int[Array, ""]
-    end: Int[Array, ""]  # 0 reached mu_max / the point budget, 1 the admissible interval's edge (Gent locking), 2 lost
+    # how the trace ended, a status code: ok (it reached mu_max or the point budget), gent_locking (the
+    # admissible interval's edge), root_failed (the corrector lost the branch: its step fell below 1e-10)
+    end: Int[Array, ""]
 
 
 def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, n_points: int = 400,
@@ -150,7 +140,7 @@ def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, n_
         yf, okf = _refine_fold(scene, along, 0.5 * (x + y), gamma, eta)
         put = lambda arr, v: jnp.where(fold, arr.at[jnp.minimum(nf, n_folds - 1)].set(v), arr)  # noqa: E731
         fl, fm = put(fl, yf[0]), put(fm, yf[1])
-        fs = put(fs, jnp.where(okf, LIMIT_OK, LIMIT_REFINE_FAILED))
+        fs = put(fs, status_code(RESULTS.where(okf, RESULTS.ok, RESULTS.root_failed)))
         nf = nf + fold
         F_l = _grad(scene, along, y[0], y[1], gamma, eta)[0]
         k_new = jnp.where(good, k + 1, k)
@@ -162,23 +152,23 @@ def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, n_
         h = jnp.where(good, jnp.minimum(h * 1.5, h_max), h * 0.5)
         lost = h < 1e-10
         edge = ~good & ~inside & (h < 1e-6)
-        end = jnp.where(edge, 1, jnp.where(lost, 2, end))
+        end = jnp.where(edge, status_code(RESULTS.gent_locking), jnp.where(lost, status_code(RESULTS.root_failed), end))
         return k_new, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, tries + 1
 
     def cond(c):
         k, x, t, h, *_, end, tries = c
-        return (k < n_points - 1) & (x[1] < mu_max) & (x[1] > mu_min) & (end < 0) & (tries < 4 * n_points)
+        return (k < n_points - 1) & (x[1] < mu_max) & (x[1] > mu_min) & (end == RUNNING) & (tries < 4 * n_points)
 
     N, K = n_points, n_folds
     init = (jnp.zeros((), jnp.int32), jnp.stack([lam0, mu0]), t0, jnp.asarray(h0, jnp.float64),
             jnp.full((N,), jnp.nan).at[0].set(lam0), jnp.full((N,), jnp.nan).at[0].set(mu0),
             jnp.zeros((N,), bool).at[0].set(True), jnp.full((K,), jnp.nan), jnp.full((K,), jnp.nan),
-            jnp.full((K,), LIMIT_NOT_FOUND, jnp.int32), jnp.zeros((), jnp.int32), jnp.asarray(-1, jnp.int32),
+            jnp.full((K,), NO_FOLD, jnp.int32), jnp.zeros((), jnp.int32), jnp.asarray(RUNNING, jnp.int32),
             jnp.zeros((), jnp.int32))
     k, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, _ = jax.lax.while_loop(cond, body, init)
     k = jnp.where(ok0, k, -1)
     return Branch(along=along, lam_i=lams, mu=mus, stable=stab, n=k + 1, fold_lam=fl, fold_mu=fm, fold_status=fs,
-                  n_folds=jnp.where(ok0, nf, 0), end=jnp.where(end < 0, 0, end))
+                  n_folds=jnp.where(ok0, nf, 0), end=jnp.where(end == RUNNING, status_code(RESULTS.ok), end))
 
 
 def _trace_job(along):
@@ -212,7 +202,7 @@ def branch(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, p
 def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, progress=None) -> list[dict]:
     """The folds met along the branch from the unloaded state, in order, each a dict with `kind`
     ("fold"), `V`, `P`, `lambda_i`, `lambda_o`, `gamma`, `eta` and `status` ("ok" when located to
-    the solver tolerance, "refine_failed" otherwise); an empty list when there is none within the
+    the solver tolerance, "root_failed" otherwise); an empty list when there is none within the
     traced range (`mu_max`: V and P up to 2, eta up to 50). The first fold along V at fixed P is
     the pull-in voltage; along P at fixed V the pressure maximum."""
     br = branch(scene, along, gamma, eta, mu_max=mu_max, progress=progress)
@@ -222,7 +212,7 @@ def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=N
         sc, g, e = _point(scene, along, jnp.asarray(mu), jnp.asarray(gamma, float), jnp.asarray(eta, float))
         st = _finish(sc, jnp.asarray(lam), g, e, True)
         out.append(dict(kind="fold", V=float(sc.V), P=float(sc.P), lambda_i=lam, lambda_o=float(st.lam_o),
-                        gamma=float(g), eta=float(e), status=LIMIT_NAMES[int(br["fold_status"][i])]))
+                        gamma=float(g), eta=float(e), status=status_name(br["fold_status"][i])))
     return out
 
 
@@ -249,8 +239,7 @@ def _fold_value(scene: Scene, along: str, lam_guess, mu_guess, gamma, eta):
         return _refine_fold(sc, along, guess, g, e)
 
     def G(yy, s, g, e):
-        F_l = jax.grad(lambda ll: F(s, along, ll, yy[1], g, e))(yy[0])
-        return jnp.stack([F(s, along, yy[0], yy[1], g, e), F_l])
+        return fold_system(lambda lam, mu: F(s, along, lam, mu, g, e))(yy)
 
     @solve.defjvp
     def _jvp(primals, tangents):

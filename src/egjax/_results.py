@@ -1,13 +1,30 @@
-"""Outcomes reported per point, so that a vmapped sweep reports status instead of raising."""
+"""Outcomes reported per point, so that a vmapped sweep reports a status instead of raising.
+
+`RESULTS` is the one enumeration of outcomes (an `equinox.Enumeration`, as `optimistix.RESULTS`):
+the solvers choose outcomes with `RESULTS.where(pred, RESULTS.ok, RESULTS.no_equilibrium)`, and
+every array of results, sweep file and JSON output holds an outcome as its integer *code*, the
+position of its item in `RESULTS` (`status_code(RESULTS.gent_locking)` is 2); `status_name(code)` is the
+way back to its name. The codes are part of the stored format (sweep stores, JSON): they are
+stable, and a new outcome is appended to `RESULTS`, never inserted.
+"""
+
+from __future__ import annotations
 
 import types
 
 import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
 
-__all__ = ["CODES", "RESULTS", "STATUS_NAMES", "status_name"]
+__all__ = ["CODES", "METHOD_FAILURES", "RESULTS", "STATUS_NAMES", "as_outcome", "status_code", "status_name"]
 
 
 class RESULTS(eqx.Enumeration):
+    """The outcome of a base state, a critical search, an extreme over modes or a fold location.
+    Physics outcomes (`ok`, `no_equilibrium`, `gent_locking`, `no_bifurcation`,
+    `no_differential_growth`) are answers; the others (`METHOD_FAILURES`) say that the method
+    could not answer there."""
+
     ok = "ok"
     no_equilibrium = (
         "no spherically symmetric equilibrium on the branch from the unloaded state "
@@ -16,7 +33,10 @@ class RESULTS(eqx.Enumeration):
     gent_locking = "the base state reaches Gent locking (I1 - 3 -> J_m)"
     no_bifurcation = "no bifurcation up to the end of the growth path"
     riccati_blowup = "the impedance blew up inside the shell before a root was bracketed"
-    root_failed = "the root refinement did not converge (or converged to a pole)"
+    root_failed = (
+        "a root refinement did not converge: the critical growth of a mode (or it converged to a pole), "
+        "a fold on the extended system F = F_lambda = 0, or the continuation of a branch"
+    )
     no_differential_growth = "Gv = 1 is isotropic growth: there is no differential growth"
     singular_coordinate = (
         "lambda is (nearly) constant through the thickness: the lambda form of the Riccati equation "
@@ -26,28 +46,33 @@ class RESULTS(eqx.Enumeration):
     ode_failed = "the through-thickness ODE solve failed (step budget exhausted or a non-finite value)"
 
 
-# The integer code of each outcome, in RESULTS' order (0 = ok): results are stored as these
-# int32 codes in every vmapped array, sweep file and JSON output. `CODES.name` is the code of
-# `RESULTS.name`; `status_name(code)` the way back.
-STATUS_NAMES = {
-    0: "ok",
-    1: "no_equilibrium",
-    2: "gent_locking",
-    3: "no_bifurcation",
-    4: "riccati_blowup",
-    5: "root_failed",
-    6: "no_differential_growth",
-    7: "singular_coordinate",
-    8: "precision_loss",
-    9: "ode_failed",
-}
-CODES = types.SimpleNamespace(**{name: code for code, name in STATUS_NAMES.items()})
+# The names in the order of their codes. equinox keeps an enumeration's items by name in the order
+# they were defined and gives no public way to list them or to read an item's index: this module is
+# the one place that reads them (`_name_to_item`, `_value`).
+STATUS_NAMES: tuple[str, ...] = tuple(RESULTS._name_to_item)
 
 
-def status_name(code) -> str:
-    """Short string for an integer status code (as stored in sweeps and JSON output)."""
-    return STATUS_NAMES[int(code)]
+def status_code(item: RESULTS):
+    """The integer code of an outcome (an int32 array, traced inside a compiled program), e.g.
+    `status_code(RESULTS.where(converged, RESULTS.ok, RESULTS.no_equilibrium))`."""
+    return jnp.asarray(item._value, jnp.int32)
+
+
+def as_outcome(codes) -> RESULTS:
+    """The `RESULTS` item(s) of integer codes (an array of codes gives a batched item), so that
+    stored codes can enter `RESULTS.where`."""
+    return type(RESULTS.ok)(jnp.asarray(codes, jnp.int32), RESULTS)
+
+
+def status_name(c) -> str:
+    """The name of an integer status code (as stored in arrays, sweeps and JSON output)."""
+    return STATUS_NAMES[int(c)]
+
+
+# The codes by name, for comparing arrays of stored codes (`result == CODES.ok`); derived from
+# RESULTS, not a second table.
+CODES = types.SimpleNamespace(**{name: i for i, name in enumerate(STATUS_NAMES)})
 
 # Failures of a numerical method (not physics outcomes): the method could not answer there.
 METHOD_FAILURES = ("riccati_blowup", "root_failed", "singular_coordinate", "precision_loss", "ode_failed")
-METHOD_FAILURE_CODES = tuple(k for k, v in STATUS_NAMES.items() if v in METHOD_FAILURES)
+METHOD_FAILURE_CODES = np.asarray([STATUS_NAMES.index(n) for n in METHOD_FAILURES], np.int32)

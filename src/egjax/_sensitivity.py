@@ -34,7 +34,7 @@ from ._critical import critical_modes, extreme
 from ._kinematics import path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._programs import _configure, prepare, run
-from ._results import CODES
+from ._results import RESULTS, status_code
 from ._scene import Gent, Scene, make_scene
 from ._search import GrowthSearch
 
@@ -120,7 +120,7 @@ def _eta_cr_jvp(primals, tangents):
     leaves_j = jax.tree.leaves(eqx.filter(g_sc, eqx.is_inexact_array))
     leaves_t = jax.tree.leaves(eqx.filter(dscene, eqx.is_inexact_array))
     dg = sum(jnp.sum(a * b) for a, b in zip(leaves_j, leaves_t, strict=True))
-    deta = jnp.where(code == 0, -dg / g_eta, jnp.nan)
+    deta = jnp.where(code == status_code(RESULTS.ok), -dg / g_eta, jnp.nan)
     return (eta, lam, code), (deta, jnp.zeros_like(lam), jax.custom_derivatives.zero_from_primal(code))
 
 
@@ -175,7 +175,7 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
     `AbstractMaterial`, replacing `Jm`) and `electric` (an `AbstractDielectric`, replacing `alpha`,
     `beta`; False for no field) select another energy, as in `make_scene`.
 
-    **Returns:** dict with `ratio`, `result` (a `CODES` value; `status_name` gives its name) and
+    **Returns:** dict with `ratio`, `result` (a status code, `status_name` gives its name) and
     `grad` (a dict over parameter names:
     `PARAMETERS` for the Gent model with the paper's coupling, the `Jm` entry absent for a
     neo-Hookean material, `Jm=None`; `c2`, `ogden_mu1`, `gamma6`, `d_sat`, ... for other energies).
@@ -200,7 +200,7 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
         crit = run("critical", _point, scene, mp, act, method, search, progress=progress)
         jac.result()
     eta, lam, code = crit["eta"][0], crit["lam_i"][0], crit["result"][0]
-    ok = code == CODES.ok
+    ok = code == status_code(RESULTS.ok)
     out = run("ratio_jacobian", _ratio_derivatives, scene, mf, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0), method)
     order = [k for k in PARAMETERS if f"d_{k}" in out] + sorted(k[2:] for k in out if k.startswith("d_")
                                                                 and k[2:] not in PARAMETERS and k != "d_Gv")
@@ -228,7 +228,7 @@ class ExtremeSensitivity(eqx.Module):
 def _extreme_job(scene, modes, active, method, search, tie_rtol) -> dict:
     crit = critical_modes(scene, modes, method=method, search=search, active=active)
     ext = extreme(scene, crit, modes, active=active)
-    ok = ext.result == CODES.ok
+    ok = ext.result == status_code(RESULTS.ok)
     i = jnp.argmax(jnp.where(ok, (modes == ext.m) & active, jnp.arange(modes.shape[0]) == 0))
     eta, lam, m = crit.eta[i], crit.lam_i[i], modes[i].astype(jnp.float64)
     d = _ratio_derivatives(scene, m, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0), method)
