@@ -41,7 +41,7 @@ from jaxtyping import Array, Bool, Float, Int
 from ._continuation import Path, Tracker, advance, start
 from ._kinematics import path_eta, path_gamma
 from ._methods import AbstractImpedanceMethod, Residual
-from ._results import CODES
+from ._results import RESULTS, status_code
 from ._scene import Scene
 
 __all__ = ["GrowthSearch", "accept_root", "path_gamma", "path_eta", "scan_brackets", "scan_rule", "search_modes"]
@@ -229,7 +229,7 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         found_k, bad_k = scan_rule(c.v_prev, c.ok_prev, c.resolved, res.value, valid, c.k == 0)
         new_found = at_grid & found_k
         bad = at_grid & bad_k
-        bad_code = jnp.where(res.result != 0, res.result, CODES.riccati_blowup)
+        bad_code = jnp.where(res.result != 0, res.result, status_code(RESULTS.riccati_blowup))
         code = jnp.where(end_all, tr.result, jnp.where(bad, bad_code, c.result))
         eta_here = path.at(sc, tr.s)[2]
         eta_end = jnp.where(end_all, eta_here, jnp.where(bad, goal, c.eta_end))
@@ -248,7 +248,7 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         path_done = in_path & (ended | (k >= n) | jnp.all(resolved))
         # modes still open when the grid ends: no bifurcation up to its end
         tail = path_done & ~resolved
-        code = jnp.where(tail, CODES.no_bifurcation, code)
+        code = jnp.where(tail, status_code(RESULTS.no_bifurcation), code)
         eta_end = jnp.where(tail, etas[n - 1], eta_end)
         resolved = resolved | tail
 
@@ -257,12 +257,13 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
         f = jnp.where(usable, res.value[j], jnp.nan)
         stepped = root.update(c.root, xt, f, (st.lam_i, st.lam_o))
         fail_j = jnp.where(in_ref & ~usable & (c.fail_j == 0),
-                           jnp.where(res.result[j] != 0, res.result[j], CODES.root_failed), c.fail_j)
+                           jnp.where(res.result[j] != 0, res.result[j], status_code(RESULTS.root_failed)), c.fail_j)
         steps_j = c.steps_j + in_ref
         finished = in_ref & (stepped.done | (steps_j >= search.max_refine))
         scale = jnp.maximum(jnp.abs(c.g_lo[j]), jnp.abs(c.g_hi[j]))
         converged = stepped.done & accept_root(stepped.f_best, scale, search.pole_factor) & (fail_j == 0)
-        j_code = jnp.where(converged, CODES.ok, jnp.where(fail_j != 0, fail_j, CODES.root_failed))
+        j_code = jnp.where(converged, status_code(RESULTS.ok),
+                           jnp.where(fail_j != 0, fail_j, status_code(RESULTS.root_failed)))
         at_j = finished & (jnp.arange(M) == j)
         code = jnp.where(at_j, j_code, code)
         eta_cr = jnp.where(at_j, stepped.x_best, c.eta_cr)
@@ -308,8 +309,8 @@ def search_modes(scene: Scene, m, active, method: AbstractImpedanceMethod, searc
     del zero
     limit = search.max_path + M * search.max_refine + 2
     out = jax.lax.while_loop(lambda c: (c.phase != _DONE) & (c.it < limit), body, init)
-    code = jnp.where(no_growth, CODES.no_differential_growth, out.result)
-    good = code == CODES.ok
+    code = jnp.where(no_growth, status_code(RESULTS.no_differential_growth), out.result)
+    good = code == status_code(RESULTS.ok)
     nan = lambda v: jnp.where(good, v, jnp.nan)  # noqa: E731
     return dict(eta=nan(out.eta_cr), lam_i=nan(out.lam_i_cr), lam_o=nan(out.lam_o_cr), result=code.astype(jnp.int32),
                 eta_end=jnp.where(good | no_growth, jnp.nan, out.eta_end),

@@ -11,7 +11,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from .._base_state import BaseState
 from .._impedance import riccati_field, stiffness
-from .._results import CODES
+from .._results import RESULTS, status_code
 from .._scene import Scene
 from ._integrator import Integrator, succeeded
 
@@ -29,7 +29,7 @@ class Residual(eqx.Module):
     value: Float[Array, " modes"] = eqx.field(converter=_as(jnp.float64))
     ok: Bool[Array, " modes"] = eqx.field(converter=_as(bool))
     num_steps: Int[Array, ""] = eqx.field(converter=_as(jnp.int32))
-    result: Int[Array, " modes"] = eqx.field(converter=_as(jnp.int32))  # a `CODES` value: 0 where ok, else why
+    result: Int[Array, " modes"] = eqx.field(converter=_as(jnp.int32))  # a status code (`RESULTS`): ok, else why
 
     @classmethod
     def skipped(cls, n: int) -> Residual:
@@ -106,7 +106,7 @@ class AbstractImpedanceMethod(eqx.Module):
 
 
 def codes(ok, failure: int):
-    return jnp.where(ok, CODES.ok, failure).astype(jnp.int32)
+    return jnp.where(ok, status_code(RESULTS.ok), failure).astype(jnp.int32)
 
 
 def pole_bound(method, scene, state, kappa):
@@ -122,7 +122,8 @@ def finish(sol, bound, D, Zfar):
     det = jnp.linalg.det(D)
     ok = solved & bounded & jnp.isfinite(det)
     # A frozen (blown-up) mode is a pole; a failed solve of a bounded impedance is the ODE's failure.
-    result = jnp.where(ok, CODES.ok, jnp.where(bounded, CODES.ode_failed, CODES.riccati_blowup))
+    result = jnp.where(ok, status_code(RESULTS.ok), jnp.where(bounded, status_code(RESULTS.ode_failed),
+                                                               status_code(RESULTS.riccati_blowup)))
     return Residual(det, ok, sol.stats["num_steps"], result.astype(jnp.int32))
 
 

@@ -6,7 +6,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .._impedance import inner_impedance, stroh_matrix
-from .._results import CODES
+from .._results import RESULTS, status_code
 from ._abstract import AbstractImpedanceMethod, Residual, outer_frame
 from ._integrator import succeeded
 
@@ -56,5 +56,6 @@ class DeterminantShooting(AbstractImpedanceMethod):
         # sign is used, so an error below 0.1 of the value suffices.
         precise = cond * rtol <= jnp.where(scan, 0.1, self.max_loss)
         ok = solved & precise
-        result = jnp.where(ok, CODES.ok, jnp.where(solved, CODES.precision_loss, CODES.ode_failed))
+        result = jnp.where(ok, status_code(RESULTS.ok), jnp.where(solved, status_code(RESULTS.precision_loss),
+                                                                   status_code(RESULTS.ode_failed)))
         return Residual(value, ok, sol.stats["num_steps"], result.astype(jnp.int32))

@@ -6,7 +6,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .._impedance import inner_impedance, riccati_field
-from .._results import CODES
+from .._results import RESULTS, status_code
 from ._abstract import AbstractImpedanceMethod, Residual, finish, pole_bound
 
 __all__ = ["LambdaRiccati"]
@@ -51,5 +51,5 @@ class LambdaRiccati(AbstractImpedanceMethod):
         Z = sol.ys[0][-1]
         r = finish(sol, bound, Z - Zi, Z)
         ok = r.ok & ~singular
-        result = jnp.where(singular, CODES.singular_coordinate, r.result).astype(jnp.int32)
+        result = jnp.where(singular, status_code(RESULTS.singular_coordinate), r.result).astype(jnp.int32)
         return Residual(r.value, ok, r.num_steps, result)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from .._impedance import inner_impedance, stroh_matrix
-from .._results import CODES
+from .._results import RESULTS, status_code
 from ._abstract import AbstractImpedanceMethod, Residual, codes, outer_frame
 from ._integrator import succeeded
 
@@ -48,4 +48,4 @@ class OuterOrthonormal(AbstractImpedanceMethod):
         U, S = Phi[..., :n, :], Phi[..., n:, :]
         value = jnp.linalg.det(S - Zi @ U)
         ok = succeeded(sol) & jnp.isfinite(value)
-        return Residual(value, ok, sol.stats["num_steps"], codes(ok, CODES.ode_failed))
+        return Residual(value, ok, sol.stats["num_steps"], codes(ok, status_code(RESULTS.ode_failed)))
