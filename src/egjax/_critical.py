@@ -17,7 +17,8 @@ from ._kinematics import path_eta, path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._results import METHOD_FAILURE_CODES, RESULTS, status_code
 from ._scene import Scene
-from ._search import GrowthSearch, search_modes
+from ._search import GrowthSearch
+from ._settings import replace, search_modes
 
 __all__ = ["Critical", "Extreme", "GrowthSearch", "critical_modes", "extreme", "path_gamma", "path_eta"]
 
@@ -75,9 +76,7 @@ def critical_modes(
     **Returns:** a `Critical` with fields shaped like `modes`; `stats` holds the number of
     Riccati solves, mode-evaluations and Diffrax steps.
     """
-    search = GrowthSearch() if search is None else search
-    if settings:  # e.g. eta_max=100.0: a copy of the search with those fields replaced
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     modes = jnp.asarray(modes)
     m = modes.reshape(-1).astype(jnp.float64)
     act = jnp.ones(m.shape, bool) if active is None else jnp.asarray(active).reshape(-1)

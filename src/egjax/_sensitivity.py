@@ -37,6 +37,7 @@ from ._programs import _configure, prepare, run
 from ._results import RESULTS, status_code
 from ._scene import Gent, Scene, make_scene
 from ._search import GrowthSearch
+from ._settings import replace
 
 __all__ = [
     "ExtremeSensitivity",
@@ -129,9 +130,7 @@ def critical_eta(scene: Scene, m, *, method=OuterRiccati(), search: GrowthSearch
 
     Only eta_cr carries derivatives (lambda_i is returned for information). The derivative is the
     implicit-function-theorem rule of the module docstring (forward and reverse mode)."""
-    search = GrowthSearch() if search is None else search
-    if settings:
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     method = jax.tree.map(jax.lax.stop_gradient, method)
     search = jax.tree.map(jax.lax.stop_gradient, search)
     return _eta_cr(scene, jnp.asarray(m, jnp.float64), method, search)
@@ -182,9 +181,7 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
     Derivatives are at fixed values of the other parameters, in the given convention; NaN where the
     status is not ok.
     """
-    search = GrowthSearch() if search is None else search
-    if settings:
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     scene = canonical_scene(make_scene(Jm=Jm, alpha=alpha, beta=beta, V=V, P=P, Ro=Ro, Gv=Gv, convention=convention,
                                        material=material, electric=True if electric is None else electric))
     if float(m) != int(m):
@@ -260,9 +257,7 @@ def extreme_sensitivity(
     The critical states of all modes come from `critical_modes`; the derivative is taken at m_cr
     by the implicit function theorem (module docstring). See `ExtremeSensitivity` for `near_tie`.
     """
-    search = GrowthSearch() if search is None else search
-    if settings:
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     out = _extreme(scene, modes, method, search, tie_rtol, progress)
     grad = {k[2:]: out[k] for k in out if k.startswith("d_")}
     return ExtremeSensitivity(ratio=out["ratio"], m=out["m"], result=out["result"], gap=out["gap"],
@@ -311,9 +306,7 @@ def sensitivity_map(
         raise ValueError(f"betas must be >= 0; got {betas}")
     if not bool(np.all(Jms > 0)):
         raise ValueError(f"Jms must be > 0; got {Jms}")
-    search = GrowthSearch() if search is None else search
-    if settings:
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     rows = []
     for b in betas:
         for J in Jms:
