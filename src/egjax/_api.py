@@ -29,6 +29,7 @@ from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._programs import mode_bucket, run
 from ._scene import Scene
 from ._search import GrowthSearch
+from ._settings import replace
 
 __all__ = ["CGRSolution", "critical_ratios", "solve_point", "solve_points", "check_modes"]
 
@@ -191,7 +192,7 @@ def critical_ratios(
     m = check_modes(modes)
     search = GrowthSearch() if search is None else search
     if settings:
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+        search = replace(search, **settings)
     if voltages is None:
         voltages = np.atleast_1d(np.asarray(scene.V, np.float64))
     Vs = np.atleast_1d(np.asarray(voltages, np.float64))
