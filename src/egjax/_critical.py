@@ -17,8 +17,8 @@ from ._kinematics import path_eta, path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._results import METHOD_FAILURE_CODES, RESULTS, status_code
 from ._scene import Scene
-from ._search import GrowthSearch
-from ._settings import replace, search_modes
+from ._search import GrowthSearch, search_modes
+from ._settings import replace
 
 __all__ = ["Critical", "Extreme", "GrowthSearch", "critical_modes", "extreme", "path_gamma", "path_eta"]
 
