@@ -90,12 +90,20 @@ _EXPORTS = {
     "NeoHookean": "_energies",
     "Ogden": "_energies",
     "energy_from_function": "_energies",
-    "MATERIALS": "_scene",
-    "DIELECTRICS": "_scene",
+    "MATERIALS": "_energies",
+    "DIELECTRICS": "_energies",
     "CONVENTIONS": "_scene",
     "Paper": "_scene",
     "Scene": "_scene",
     "make_scene": "_scene",
+    "DEFAULT_SCENE": "_scenes",
+    "SECTION_52": "_scenes",
+    "SCENES": "_scenes",
+    "ReferenceScene": "_scenes",
+    "SolverSettings": "_settings",
+    "refine_rtol": "_settings",
+    "replace": "_settings",
+    "ParameterError": "_checks",
 }
 __all__ = sorted(_EXPORTS)
 
@@ -132,7 +140,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         profile as profile,
         voltage_for_stretch as voltage_for_stretch,
     )
-    from ._checks import RANGES as RANGES
+    from ._checks import RANGES as RANGES, ParameterError as ParameterError
     from ._constitutive import (
         elastic_moduli as elastic_moduli,
         electroelastic_moduli as electroelastic_moduli,
@@ -156,6 +164,8 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         worker_env as worker_env,
     )
     from ._energies import (
+        DIELECTRICS as DIELECTRICS,
+        MATERIALS as MATERIALS,
         AbstractDielectric as AbstractDielectric,
         AbstractMaterial as AbstractMaterial,
         Electric as Electric,
@@ -193,13 +203,17 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._rootfind import Chandrupatla as Chandrupatla
     from ._scene import (
         CONVENTIONS as CONVENTIONS,
-        DIELECTRICS as DIELECTRICS,
-        MATERIALS as MATERIALS,
         AbstractConvention as AbstractConvention,
         Consistent as Consistent,
         Paper as Paper,
         Scene as Scene,
         make_scene as make_scene,
+    )
+    from ._scenes import (
+        DEFAULT_SCENE as DEFAULT_SCENE,
+        SCENES as SCENES,
+        SECTION_52 as SECTION_52,
+        ReferenceScene as ReferenceScene,
     )
     from ._sensitivity import (
         ExtremeSensitivity as ExtremeSensitivity,
@@ -210,6 +224,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         sensitivity as sensitivity,
         sensitivity_map as sensitivity_map,
     )
+    from ._settings import SolverSettings as SolverSettings, refine_rtol as refine_rtol, replace as replace
     from ._sweep import (
         ConfigError as ConfigError,
         SweepConfig as SweepConfig,

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-__all__ = ["RANGES", "concrete", "check", "check_range", "f64"]
+__all__ = ["RANGES", "ParameterError", "concrete", "check", "check_range", "f64"]
 
 # The one table of parameters and their allowed ranges: name -> (allowed, predicate). `Scene`, the
 # energies, the command line (`--Ro`, ...) and sweep configs (`scene.Ro`, ...) all check against
@@ -41,8 +41,28 @@ def concrete(x) -> float | None:
     return float(a)
 
 
-def check(name: str, x, ok, allowed: str) -> None:
-    """Raise a ValueError naming the parameter and its allowed range (concrete values only)."""
+class ParameterError(ValueError):
+    """A parameter outside its allowed range. `name` is what the message names (`Ro`, `ogden
+    sum(mu*alpha)`), `key` the flat parameter it belongs to (a key of `RANGES` or of the energy
+    registry, e.g. `ogden_mu`), so that the command line and sweep configs can name their own flag
+    or key instead (`named`)."""
+
+    def __init__(self, name: str, allowed: str, got, key: str | None = None):
+        self.name, self.allowed, self.got, self.key = name, allowed, got, key or name
+        super().__init__(self._text(name))
+
+    def _text(self, label: str) -> str:
+        if self.got is None:  # a required parameter that was not given
+            return f"{label} is required: {self.allowed}"
+        return f"{label} must be {self.allowed}; got {self.got!r}"
+
+    def named(self, label: str) -> str:
+        """The message with `label` (a flag, a config key) for the parameter."""
+        return self._text(label) if self.name == self.key else f"{label}: {self}"
+
+
+def check(name: str, x, ok, allowed: str, *, key: str | None = None) -> None:
+    """Raise a `ParameterError` naming the parameter and its allowed range (concrete values only)."""
     if isinstance(x, jax.core.Tracer):
         return
     try:
@@ -51,7 +71,7 @@ def check(name: str, x, ok, allowed: str) -> None:
         return
     if not bool(np.all(np.isfinite(a))) or not bool(np.all(ok(a))):
         shown = float(a) if a.ndim == 0 else a.tolist()
-        raise ValueError(f"{name} must be {allowed}; got {shown!r}")
+        raise ParameterError(name, allowed, shown, key)
 
 
 def check_range(name: str, x) -> None:

@@ -16,12 +16,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from ._results import status_name
+from ._scenes import PAPER_TABLE, SECTION_52
 from ._sweep import solve_points
 
-BASE = dict(Gv=0.5, P=-0.001, V=0.8, beta=0.1, alpha=0.0, Jm=20.0, Ro=1.1)
-GV6 = (0.5, 0.7, 0.9, 1.1, 1.3, 1.5)
-# Section 5.2 (0.9 for Gv = 0.9: docs/conventions.md)
-PAPER_V = {0.5: 0.8, 0.7: 0.9, 0.9: 0.9, 1.1: 0.1, 1.3: 0.2, 1.5: 0.3}
+# the Section 5.2 scene at its first row; each panel varies some of it
+BASE = dict({k: v for k, v in SECTION_52.params.items() if k != "convention"}, Gv=PAPER_TABLE[0][0],
+            V=PAPER_TABLE[0][1])
+GV6 = tuple(row[0] for row in PAPER_TABLE)
+PAPER_V = {row[0]: row[1] for row in PAPER_TABLE}  # Section 5.2 (0.9 for Gv = 0.9: docs/conventions.md)
 
 
 def _plt():

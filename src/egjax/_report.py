@@ -14,24 +14,16 @@ import numpy as np
 from ._api import solve_points
 from ._constitutive import elastic_moduli
 from ._continuation import base_state
-from ._critical import GrowthSearch
 from ._limits import limit_points
-from ._methods import OuterRiccati
 from ._results import status_name
 from ._scene import make_scene
+from ._scenes import PAPER_TABLE, SECTION_52 as _SECTION_52
+from ._settings import SolverSettings
 
-# Section 5.2, after Eq. 64: (Gv, Vbar, printed CGR, printed m_cr); Vbar = 0.9 for Gv = 0.9 (see MISPRINTS).
-PAPER_TABLE = (
-    (0.5, 0.8, 0.57396, 4),
-    (0.7, 0.9, 0.81605, 5),
-    (0.9, 0.9, 0.95574, 5),
-    (1.1, 0.1, 1.09105, 6),
-    (1.3, 0.2, 1.22764, 6),
-    (1.5, 0.3, 1.29414, 6),
-)
-SECTION_52 = dict(Ro=1.1, P=-0.001, Jm=20.0, beta=0.1, alpha=0.0)
-MODES = np.arange(2, 13)
-METHOD, SEARCH = OuterRiccati(rtol=1e-10), GrowthSearch(rtol=1e-11)
+# the Section 5.2 scene without its convention (each row below names one)
+SECTION_52 = {k: v for k, v in _SECTION_52.params.items() if k != "convention"}
+MODES = np.arange(_SECTION_52.modes[0], _SECTION_52.modes[1] + 1)
+METHOD, SEARCH = SolverSettings().impedance_method(), SolverSettings().growth_search()
 
 
 def _solve(points: list[dict], progress=None) -> list[dict]:

@@ -18,19 +18,8 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import check, check_range, concrete, f64
-from ._energies import (
-    AbstractDielectric,
-    AbstractMaterial,
-    Electric,
-    ElectricK6,
-    Gent,
-    GentGent,
-    MooneyRivlin,
-    NeoHookean,
-    Ogden,
-    SaturatingDielectric,
-)
+from ._checks import ParameterError, check, check_range, concrete, f64
+from ._energies import DIELECTRICS, MATERIALS, AbstractDielectric, AbstractMaterial, NeoHookean
 from ._kinematics import growth_jacobian, radius
 
 __all__ = [
@@ -195,21 +184,6 @@ class Scene(eqx.Module):
         self.convention.check(self)
 
 
-# name -> (class, its parameters in order): one table for make_scene, the CLI and sweep configs
-MATERIALS: dict[str, tuple[type[AbstractMaterial], tuple[str, ...]]] = {
-    "neo-hookean": (NeoHookean, ()),
-    "gent": (Gent, ("Jm",)),
-    "mooney-rivlin": (MooneyRivlin, ("c2",)),
-    "gent-gent": (GentGent, ("Jm", "c2")),
-    "ogden": (Ogden, ("mu", "alpha")),
-}
-DIELECTRICS: dict[str, tuple[type[AbstractDielectric], tuple[str, ...]]] = {
-    "paper": (Electric, ("alpha", "beta")),
-    "k6": (ElectricK6, ("alpha", "beta", "gamma6")),
-    "saturating": (SaturatingDielectric, ("beta", "d_sat")),
-}
-
-
 def make_scene(
     *,
     Ro: ArrayLike = 1.1,
@@ -222,47 +196,60 @@ def make_scene(
     convention: str | AbstractConvention = "consistent",
     electric: bool | AbstractDielectric | None = None,
     material: str | AbstractMaterial | None = None,
+    dielectric: str | None = None,
     **params,
 ) -> Scene:
     """Build a `Scene` from flat parameters, carrying only the physics it needs.
 
-    `material`: a name of `MATERIALS` (its parameters as keywords: `c2=` for Mooney-Rivlin,
-    `Jm=`, `c2=` for Gent-Gent, `mu=`, `alpha_ogden=` for Ogden) or an `AbstractMaterial`. Without
-    it, `Jm` selects Gent, and `Jm=None` or `Jm=inf` the neo-Hookean model. `electric`: an
-    `AbstractDielectric`, True/False, or None: then the scene is electric exactly when `V` is not
-    the concrete scalar 0 (a batched or traced `V` keeps the coupling), with `Electric(alpha, beta)`.
+    The energies are named and parametrised as in the registry (`MATERIALS`, `DIELECTRICS`: every
+    parameter by its key):
+
+    - `material`: a name of `MATERIALS` with its parameters as keywords (`c2=` for
+      `"mooney-rivlin"`; `Jm=`, `c2=` for `"gent-gent"`; `ogden_mu=[...]`, `ogden_alpha=[...]` for
+      `"ogden"`), or an `AbstractMaterial`. Without it, `Jm` selects Gent, and `Jm=None` or
+      `Jm=inf` the neo-Hookean material.
+    - `dielectric`: a name of `DIELECTRICS` (default `"paper"`, the coupling of Eq. 30 with
+      `alpha`, `beta`; `"k6"` adds `gamma6=`, `"saturating"` takes `beta`, `d_sat=` and no alpha).
+    - `electric`: an `AbstractDielectric` (instead of `dielectric`), True/False, or None: then the
+      scene is electric exactly when `V` is not the concrete scalar 0 (a batched or traced `V`
+      keeps the coupling).
+
+    These keyword defaults are an API call's (no loads); the command line and sweep configs start
+    from `egjax.DEFAULT_SCENE` instead. `Jm`, `alpha` and `beta` are ignored by energies that do
+    not take them (but alpha must be 0 for a dielectric without K4 term); any other keyword that
+    the chosen energies do not take is refused.
     """
-    convention = convention_of(convention)
+    conv = convention_of(convention)
+    values = dict(params, Jm=Jm, alpha=alpha, beta=beta)
+    takes = {"Jm", "alpha", "beta"}
     if isinstance(material, AbstractMaterial):
         mat = material
-    elif material is None:
-        if Jm is None or (_concrete(Jm) is not None and math.isinf(_concrete(Jm)) and _concrete(Jm) > 0):
-            mat = NeoHookean()
-        else:
-            mat = Gent(Jm)
     else:
+        if material is None:
+            j = _concrete(Jm)
+            material = "neo-hookean" if Jm is None or (j is not None and math.isinf(j) and j > 0) else "gent"
         if material not in MATERIALS:
             raise ValueError(f"material must be one of {sorted(MATERIALS)}; got {material!r}")
-        cls, names = MATERIALS[material]
-        given = dict(params)
-        if "Jm" in names:
-            given["Jm"] = Jm
-        if "alpha" in names:  # Ogden's exponents; `alpha` is the electric coupling
-            if "alpha_ogden" not in given:
-                raise ValueError("material 'ogden' needs mu=[...] and alpha_ogden=[...] (one value per term)")
-            given["alpha"] = given.pop("alpha_ogden")
-        missing = [n for n in names if n not in given]
-        if missing:
-            raise ValueError(f"material {material!r} needs {', '.join(missing)}")
-        mat = cls(**{n: given.pop(n) for n in names})
-        params = given
-    if params:
-        raise TypeError(f"make_scene got unexpected parameters {sorted(params)} for material {material!r}")
+        mat = MATERIALS[material].build(values)
+        takes |= set(MATERIALS[material].keys)
     if isinstance(electric, AbstractDielectric):
+        if dielectric is not None:
+            raise ValueError("give the dielectric as electric=<object> or as dielectric=<name>, not both")
         coupling = electric
     else:
+        dielectric = "paper" if dielectric is None else dielectric
+        if dielectric not in DIELECTRICS:
+            raise ValueError(f"dielectric must be one of {sorted(DIELECTRICS)}; got {dielectric!r}")
+        entry = DIELECTRICS[dielectric]
+        takes |= set(entry.keys)
+        if "alpha" not in entry.keys and _concrete(alpha) != 0.0:
+            raise ParameterError("alpha", f"0 for dielectric {dielectric!r} (its energy has no K4 term)",
+                                 _concrete(alpha))
         if electric is None:
             v = _concrete(V)
             electric = not (v is not None and v == 0.0)
-        coupling = Electric(alpha, beta) if electric else None
-    return Scene(Ro=Ro, P=P, V=V, Gv=Gv, material=mat, electric=coupling, convention=convention)
+        coupling = entry.build(values) if electric else None
+    unknown = sorted(set(params) - takes)
+    if unknown:
+        raise TypeError(f"make_scene got parameters that neither the material nor the dielectric takes: {unknown}")
+    return Scene(Ro=Ro, P=P, V=V, Gv=Gv, material=mat, electric=coupling, convention=conv)

@@ -19,7 +19,6 @@ jumps where m_cr changes (`Extreme.gap` small).
 
 from __future__ import annotations
 
-import dataclasses
 from concurrent.futures import ThreadPoolExecutor
 
 import equinox as eqx
@@ -31,11 +30,12 @@ from jaxtyping import Array, Bool, Float, Int
 from ._api import _pad_modes, _point, canonical_scene, check_modes
 from ._base_state import base_state_at
 from ._critical import critical_modes, extreme
+from ._energies import energy_of, parameters_of
 from ._kinematics import path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._programs import _configure, prepare, run
 from ._results import RESULTS, status_code
-from ._scene import Gent, Scene, make_scene
+from ._scene import Scene, make_scene
 from ._search import GrowthSearch
 from ._settings import replace
 
@@ -78,32 +78,14 @@ def _root_jacobian(scene: Scene, m, eta, lam, method):
     return jax.jacfwd(g, argnums=(0, 1))(e0, jax.lax.stop_gradient(scene))
 
 
-def _leaves(module, prefix: str = "") -> dict:
-    """The float parameters of an energy object by field name (array fields as name1, name2, ...;
-    a user function's params by their keys), for derivative reports."""
-    out = {}
-    for f in dataclasses.fields(module):
-        v = getattr(module, f.name)
-        items = v.items() if isinstance(v, dict) else [(f.name, v)]
-        for name, x in items:
-            if not eqx.is_inexact_array(x):
-                continue
-            if x.ndim == 0:
-                out[prefix + name] = x
-            else:
-                out.update({f"{prefix}{name}{i + 1}": x[i] for i in range(x.shape[0])})
-    return out
-
-
 def _named(grad_scene: Scene) -> dict:
-    """Scene-shaped derivatives as a dict over parameter names: Ro, P, V, Gv, the material's
-    parameters (Jm, c2, ...; Ogden's as ogden_mu1, ogden_alpha1, ... so that they do not clash with
-    the electric alpha) and the dielectric's (alpha, beta, gamma6, d_sat)."""
+    """Scene-shaped derivatives as a dict over parameter names: Ro, P, V, Gv, then the material's and
+    the dielectric's parameters by their registry labels (`Jm`, `c2`, `ogden_mu1`, ..., `alpha`,
+    `beta`, `gamma6`, `d_sat`; a user energy's by its own field names)."""
     out = dict(Ro=grad_scene.Ro, P=grad_scene.P, V=grad_scene.V, Gv=grad_scene.Gv)
-    mat = grad_scene.material
-    out.update(_leaves(mat, "ogden_" if type(mat).__name__ == "Ogden" else ""))
+    out.update(parameters_of(grad_scene.material))
     if grad_scene.electric is not None:
-        out.update(_leaves(grad_scene.electric))
+        out.update(parameters_of(grad_scene.electric))
     return out
 
 
@@ -165,12 +147,14 @@ def _ratio_derivatives(scene: Scene, m, eta, lam, method) -> dict:
 
 
 def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5, convention="consistent",
-                material=None, electric=None, method=OuterRiccati(), search: GrowthSearch | None = None,
-                progress=None, **settings):
+                material=None, electric=None, scene: Scene | None = None, method=OuterRiccati(),
+                search: GrowthSearch | None = None, progress=None, **settings):
     """Critical ratio of mode m and its derivatives with respect to every parameter of the scene.
 
     Two compiled programs, cached like every egjax program (`_programs.py`): the critical-ratio
-    program of `critical_ratios` and the Jacobian at the root, compiled side by side. `material` (an
+    program of `critical_ratios` and the Jacobian at the root, compiled side by side. The scene is
+    `scene` if given (the flat parameters are then not used), else `make_scene` of the flat
+    parameters, electric even at V = 0 so that the coupling's derivatives exist: `material` (an
     `AbstractMaterial`, replacing `Jm`) and `electric` (an `AbstractDielectric`, replacing `alpha`,
     `beta`; False for no field) select another energy, as in `make_scene`.
 
@@ -182,8 +166,10 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
     status is not ok.
     """
     search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
-    scene = canonical_scene(make_scene(Jm=Jm, alpha=alpha, beta=beta, V=V, P=P, Ro=Ro, Gv=Gv, convention=convention,
-                                       material=material, electric=True if electric is None else electric))
+    if scene is None:
+        scene = make_scene(Jm=Jm, alpha=alpha, beta=beta, V=V, P=P, Ro=Ro, Gv=Gv, convention=convention,
+                           material=material, electric=True if electric is None else electric)
+    scene = canonical_scene(scene)
     if float(m) != int(m):
         raise ValueError(f"m must be an integer >= 2; got {m!r}")
     mp, act = _pad_modes(check_modes([int(m)]))
@@ -298,8 +284,9 @@ def sensitivity_map(
     """
     if scene.electric is None:
         raise ValueError("sensitivity_map needs an electric scene (beta is varied): give V > 0 or electric=True")
-    if not isinstance(scene.material, Gent):
-        raise ValueError("sensitivity_map needs a Gent material (J_m is varied); got a neo-Hookean scene")
+    entry = energy_of(scene.material)
+    if entry is None or "Jm" not in entry.keys:
+        raise ValueError("sensitivity_map varies J_m: it needs a material with a J_m (gent, gent-gent)")
     betas = np.atleast_1d(np.asarray(betas, np.float64))
     Jms = np.atleast_1d(np.asarray(Jms, np.float64))
     if not bool(np.all(betas >= 0)):

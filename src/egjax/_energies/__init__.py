@@ -31,10 +31,13 @@ K4 = D_g.D_g, K5 = (c_a D_g).D_g, K6 = (c_a^2 D_g).D_g with c_a = A^T A (Eq. 10)
 
 One file per family: `_abstract.py` (the two abstract energies, the invariants), `neo_hookean.py`,
 `gent.py` (Gent, Gent-Gent), `mooney_rivlin.py`, `ogden.py`, `user.py` (`energy_from_function`),
-`dielectrics.py`.
+`dielectrics.py`; `_registry.py` registers each built-in energy once (`MATERIALS`, `DIELECTRICS`:
+its name, parameters, defaults, ranges, label), and everything that names an energy - `make_scene`,
+the command line, sweep configs, derivative labels, result records, the docs - reads it there.
 """
 
 from ._abstract import AbstractDielectric, AbstractMaterial, invariants
+from ._registry import DIELECTRICS, MATERIALS, Energy, Parameter, describe, energy_of, parameters_of, record
 from .dielectrics import Electric, ElectricK6, SaturatingDielectric
 from .gent import Gent, GentGent
 from .mooney_rivlin import MooneyRivlin
@@ -56,4 +59,12 @@ __all__ = [
     "ElectricK6",
     "SaturatingDielectric",
     "invariants",
+    "MATERIALS",
+    "DIELECTRICS",
+    "Energy",
+    "Parameter",
+    "describe",
+    "energy_of",
+    "parameters_of",
+    "record",
 ]

@@ -7,7 +7,7 @@ from typing import ClassVar
 import equinox as eqx
 from jaxtyping import Array, Float
 
-from .._checks import check, check_range, f64
+from .._checks import ParameterError, check, check_range, concrete, f64
 from ._abstract import AbstractDielectric, invariants
 
 __all__ = ["Electric", "ElectricK6", "SaturatingDielectric"]
@@ -66,8 +66,6 @@ class SaturatingDielectric(AbstractDielectric):
 
 
 def _positive_sum(a, b):
-    from .._checks import concrete
-
     a, b = concrete(a), concrete(b)
     if a is not None and b is not None and a + b <= 0:
-        raise ValueError("alpha + beta must be > 0 when the scene has an electric field; got 0")
+        raise ParameterError("alpha + beta", "> 0 when the scene has an electric field", a + b, key="beta")

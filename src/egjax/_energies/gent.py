@@ -18,7 +18,7 @@ class Gent(AbstractMaterial):
     Jm: Float[Array, ""] = eqx.field(converter=f64)
 
     def __check_init__(self):
-        check("Jm", self.Jm, lambda a: a > 0, "a positive number (J_m > 0; use NeoHookean for J_m = inf)")
+        check("Jm", self.Jm, lambda a: a > 0, "a finite number > 0 (J_m = inf is the neo-Hookean material)")
 
     def strain_energy(self, I1):
         return -0.5 * self.Jm * jnp.log1p(-(I1 - 3.0) / self.Jm)
@@ -35,7 +35,7 @@ class GentGent(AbstractMaterial):
     c2: Float[Array, ""] = eqx.field(converter=f64)
 
     def __check_init__(self):
-        check("Jm", self.Jm, lambda a: a > 0, "a positive number (J_m > 0)")
+        check("Jm", self.Jm, lambda a: a > 0, "a finite number > 0")
         check_range("c2", self.c2)
 
     def w(self, I1, I2):

@@ -8,7 +8,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from .._checks import check, f64
+from .._checks import ParameterError, check, f64
 from ._abstract import AbstractMaterial
 
 __all__ = ["Ogden"]
@@ -24,12 +24,12 @@ class Ogden(AbstractMaterial):
 
     def __check_init__(self):
         if self.mu.shape != self.alpha.shape:
-            raise ValueError(f"ogden: mu and alpha must have one value per term; got {self.mu.shape} and "
-                             f"{self.alpha.shape}")
-        check("ogden mu*alpha", self.mu * self.alpha, lambda a: a > 0, "positive for every term")
-        check("ogden alpha", self.alpha, lambda a: a != 0, "non-zero")
+            raise ParameterError("ogden mu and alpha", "one value per term each",
+                                 f"{self.mu.shape} and {self.alpha.shape}", key="ogden_mu")
+        check("ogden mu*alpha", self.mu * self.alpha, lambda a: a > 0, "positive for every term", key="ogden_mu")
+        check("ogden alpha", self.alpha, lambda a: a != 0, "non-zero", key="ogden_alpha")
         check("ogden sum(mu*alpha)", jnp.sum(self.mu * self.alpha), lambda a: abs(a - 2.0) < 1e-9,
-              "2 (the ground-state shear modulus is the unit)")
+              "2 (the ground-state shear modulus is the unit)", key="ogden_mu")
 
     def principal_energy(self, l):
         return jnp.sum(self.mu / self.alpha * (jnp.sum(l[:, None] ** self.alpha[None, :], axis=0) - 3.0))
