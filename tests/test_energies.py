@@ -312,13 +312,14 @@ def test_the_program_key_covers_every_source_file(monkeypatch):
 def test_one_table_of_parameter_ranges():
     """`egjax.RANGES` is the table `Scene`, the energies, the CLI and sweep configs check against:
     the same entries, and the same words in every refusal."""
-    from egjax import _sweep, cli
+    from egjax import cli
+    from egjax._sweep import config
 
     R = egjax.RANGES
     for k in ("Ro", "P", "V", "Gv", "alpha", "beta", "Jm", "c2", "gamma6"):
         assert cli._NUM[k] is R[k]
     assert cli._NUM["d-sat"] is R["d_sat"]
-    assert all(_sweep.NUMBERS[k] is R[k] for k in _sweep.NUMBERS)
+    assert all(config.NUMBERS[k] is R[k] for k in config.NUMBERS)
     for make, name in ((lambda: egjax.make_scene(Ro=0.9), "Ro"), (lambda: egjax.MooneyRivlin(1.5), "c2"),
                        (lambda: egjax.ElectricK6(0.1, 0.1, -1.0), "gamma6"),
                        (lambda: egjax.SaturatingDielectric(0.1, 0.0), "d_sat")):
@@ -331,7 +332,7 @@ def test_one_registry_of_names():
 
     assert set(cli.CONVENTION_NAMES) == set(egjax.CONVENTIONS)
     assert set(cli.MATERIAL_FLAGS) == set(egjax.MATERIALS)
-    from egjax._sweep import CONVENTIONS
+    from egjax._sweep.config import CONVENTIONS
 
     assert set(CONVENTIONS) == set(egjax.CONVENTIONS)
 
@@ -365,14 +366,14 @@ def test_a_dielectric_table_builds_the_scenes_it_names(tmp_path):
     and the table's parameter (V = 0 points no field), and the table is refused where it cannot
     apply. (The solve of such scenes is the API's; `test_a_dielectric_sweep_equals_direct_calls`,
     slow, compares the stored numbers.)"""
-    from egjax._sweep import _scene_of, _structure, _template
+    from egjax._sweep.points import point_scene
 
     out = dict(path=str(tmp_path / "b.nc"))
     base = dict(scene=dict(Gv=0.2, Ro=2.0, P=0.0, beta=0.4), grid=dict(V=[0.0, 0.1], alpha=[0.0, 0.3], m=[8]),
                 output=out)
     cfg = egjax.load_sweep_config(dict(base, dielectric=dict(name="k6", gamma6=0.25)))
     for p in cfg.points():
-        sc = _scene_of(_template(_structure(p)), p)
+        sc = point_scene(p)
         if p["V"] == 0.0:
             assert sc.electric is None
         else:

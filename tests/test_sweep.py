@@ -11,7 +11,8 @@ import pytest
 import xarray as xr
 
 import egjax
-from egjax._sweep import ConfigError, _structure, _template, _with
+from egjax._sweep import ConfigError
+from egjax._sweep.points import plan_chunks, point_scene, structure
 
 CFG = dict(
     scene=dict(Gv=0.5, P=-0.001, beta=0.1, Jm=20.0, Ro=1.1, convention="paper"),
@@ -59,22 +60,27 @@ def test_cli_refuses_bad_config_with_exit_2(tmp_path):
 
 
 def test_structure_groups_and_parameter_placement():
-    """Points are grouped by what their scene needs at compile time; numbers land in the right leaves."""
+    """Points are grouped by what their scene needs at compile time (its tree structure and leaf
+    shapes); every number lands in the right leaf of the scene the registry builds."""
     p = dict(Gv=0.3, P=0.01, V=0.0, beta=0.2, alpha=0.1, Jm=float("inf"), Ro=2.0, convention="consistent")
-    assert _structure(p) == ("consistent", True, False, None, None)
-    assert _structure(dict(p, V=0.1, Jm=5.0)) == ("consistent", False, True, None, None)
-    mr = (("c2", 0.2), ("name", "mooney-rivlin"))  # a [material] table's spec is part of the structure
-    assert _structure(dict(p, material=mr)) == ("consistent", True, False, mr, None)
-    k6 = (("gamma6", 0.3), ("name", "k6"))  # and so is a [dielectric] table's
-    assert _structure(dict(p, V=0.1, dielectric=k6)) == ("consistent", True, True, None, k6)
-    assert type(_template(("consistent", False, True, None, k6)).electric).__name__ == "ElectricK6"
-    assert type(_template(("consistent", False, False, mr, None)).material).__name__ == "MooneyRivlin"
-    t = _template(("paper", False, True, None, None))
-    sc = _with(t, jax.numpy.asarray([0.3, 0.01, 0.2, 0.4, 0.1, 5.0, 2.0]))
-    assert (float(sc.Gv), float(sc.P), float(sc.V), float(sc.electric.beta), float(sc.electric.alpha),
-            float(sc.material.Jm), float(sc.Ro)) == (0.3, 0.01, 0.2, 0.4, 0.1, 5.0, 2.0)
-    nh = _template(("consistent", True, False, None, None))
+    nh = point_scene(p)
     assert isinstance(nh.material, egjax.NeoHookean) and nh.electric is None
+    el = point_scene(dict(p, V=0.1, Jm=5.0, convention="paper"))
+    assert (float(el.Gv), float(el.P), float(el.V), float(el.electric.beta), float(el.electric.alpha),
+            float(el.material.Jm), float(el.Ro)) == (0.3, 0.01, 0.1, 0.2, 0.1, 5.0, 2.0)
+    assert isinstance(el.convention, egjax.Paper) and isinstance(el.material, egjax.Gent)
+    mr = (("c2", 0.2), ("name", "mooney-rivlin"))  # a [material] table's spec
+    k6 = (("gamma6", 0.3), ("name", "k6"))  # and a [dielectric] table's
+    assert float(point_scene(dict(p, material=mr)).material.c2) == 0.2
+    sc = point_scene(dict(p, V=0.1, dielectric=k6))
+    assert type(sc.electric).__name__ == "ElectricK6" and float(sc.electric.gamma6) == 0.3
+    mr3 = (("c2", 0.3), ("name", "mooney-rivlin"))
+    scenes = [point_scene(q) for q in (p, dict(p, V=0.1), dict(p, Gv=0.4), dict(p, V=0.1, Jm=5.0),
+                                       dict(p, material=mr), dict(p, material=mr3))]
+    keys = [structure(sc) for sc in scenes]
+    # V = 0 and V > 0, neo-Hookean and Gent, Mooney-Rivlin: four structures; values never split a group
+    assert keys[0] == keys[2] and keys[4] == keys[5] and len(set(keys)) == 4
+    assert [(g, idx) for g, _, idx in plan_chunks(scenes, 8)] == [(0, [0, 2]), (1, [1]), (2, [3]), (3, [4, 5])]
 
 
 def test_sweep_sharded_equals_single_device_and_direct_calls(tmp_path):

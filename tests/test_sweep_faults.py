@@ -127,9 +127,9 @@ def test_unwritable_or_missing_output_fails_before_computing(tmp_path, monkeypat
         egjax.sweep(dict(base, output=dict(path="/proc/egjax-sweep.nc")), progress=False)
     import shutil
 
-    from egjax import _sweep
+    from egjax._sweep import store
 
-    monkeypatch.setattr(_sweep.shutil, "disk_usage", lambda p: shutil._ntuple_diskusage(10, 10, 10))
+    monkeypatch.setattr(store.shutil, "disk_usage", lambda p: shutil._ntuple_diskusage(10, 10, 10))
     with pytest.raises(ConfigError, match="bytes free"):
         egjax.sweep(dict(base, output=dict(path=str(tmp_path / "x.nc"))), progress=False)
     assert not os.path.exists(tmp_path / "x.nc") and not os.path.exists(str(tmp_path / "x.nc") + ".parts")

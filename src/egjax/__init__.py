@@ -69,10 +69,10 @@ _EXPORTS = {
     "worker_env": "_distributed",
     "export_netcdf": "_distributed",
     "SweepIncomplete": "_distributed",
-    "ConfigError": "_sweep",
-    "SweepConfig": "_sweep",
-    "load_sweep_config": "_sweep",
-    "sweep": "_sweep",
+    "ConfigError": "_sweep.config",
+    "SweepConfig": "_sweep.config",
+    "load_sweep_config": "_sweep.config",
+    "sweep": "_sweep.driver",
     "Chandrupatla": "_rootfind",
     "RESULTS": "_results",
     "status_name": "_results",
@@ -225,12 +225,12 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         sensitivity_map as sensitivity_map,
     )
     from ._settings import SolverSettings as SolverSettings, refine_rtol as refine_rtol, replace as replace
-    from ._sweep import (
+    from ._sweep.config import (
         ConfigError as ConfigError,
         SweepConfig as SweepConfig,
         load_sweep_config as load_sweep_config,
-        sweep as sweep,
     )
+    from ._sweep.driver import sweep as sweep
 
 try:
     __version__ = _version("egjax")

@@ -41,8 +41,13 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SweepIncomplete", "plan_tasks", "run_task", "local_cluster", "worker_env", "sweep_zarr", "export_netcdf",
-           "run_tasks"]
+from ._programs import cache_dir
+from ._sweep.config import ConfigError, load_sweep_config
+from ._sweep.points import EXTREME, FIELDS, solve_points
+from ._sweep.store import dataset_attrs, variable_attrs
+
+__all__ = ["SweepIncomplete", "plan_tasks", "pool", "run_task", "local_cluster", "worker_env", "sweep_zarr",
+           "export_netcdf", "run_tasks"]
 
 RETRIES = 2
 
@@ -97,8 +102,6 @@ def run_task(config_json: str, k: int, zarr_path: str | None = None) -> dict:
     Pure: the same arguments give the same numbers. With `zarr_path`, the results are written to
     the task's region of that store and its `task_done` flag is set; the return value is then a
     small summary. Without it the arrays are returned (the client writes them)."""
-    from ._sweep import EXTREME, FIELDS, load_sweep_config, solve_points
-
     t0 = time.perf_counter()
     cfg = load_sweep_config(json.loads(config_json))
     task = plan_tasks(cfg)[k]
@@ -126,8 +129,6 @@ def worker_env(threads: int = 1, *, gpu: int | None = None, cache: str | None = 
         + f" --xla_cpu_multi_thread_eigen={'true' if threads > 1 else 'false'}",
     }
     if cache is None:
-        from ._programs import cache_dir
-
         c = cache_dir()
         cache = "" if c is None else str(c)
     env["EGJAX_CACHE"] = cache
@@ -153,7 +154,7 @@ def local_cluster(n_workers: int, *, threads: int | None = None, gpus: int = 0, 
 
 
 @contextlib.contextmanager
-def _pool(executor=None, workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
+def pool(executor=None, workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
     """The executor to submit to: the one given, a client of `scheduler`, or an embedded cluster
     of `workers` processes (closed on exit); None for in-process."""
     if executor is not None:
@@ -278,8 +279,6 @@ def _dataset_template(cfg, digest: str):
     import dask.array as da
     import xarray as xr
 
-    from ._sweep import EXTREME, FIELDS, dataset_attrs, variable_attrs
-
     pdims = cfg.point_dims
     shape = [len(cfg.grid[d]) for d in pdims]
     modes = sorted(cfg.grid["m"])
@@ -306,8 +305,6 @@ def _dataset_template(cfg, digest: str):
 def _write_region(path: str, cfg, task: dict, out: Mapping[str, np.ndarray]) -> None:
     """Write one task's results into its chunk-aligned region, then set its done flag."""
     import zarr
-
-    from ._sweep import EXTREME, FIELDS
 
     g = zarr.open_group(path, mode="r+")
     lead, (j0, j1) = task["lead"], task["block"]
@@ -336,8 +333,6 @@ def sweep_zarr(cfg, *, executor=None, workers: int | None = None, scheduler: str
     one). Raises `SweepIncomplete` (after writing everything else) when tasks failed."""
     import shutil
 
-    from ._sweep import ConfigError
-
     require("zarr")
     require("dask")
     digest = cfg.digest()
@@ -360,7 +355,7 @@ def sweep_zarr(cfg, *, executor=None, workers: int | None = None, scheduler: str
         os.replace(tmp, path)
     done = np.asarray(_open_store(path)["task_done"].values).ravel()
     todo = [k for k in range(done.size) if not done[k]]
-    with _pool(executor, workers, scheduler) as ex:
+    with pool(executor, workers, scheduler) as ex:
         failures = run_tasks(cfg, todo, executor=ex, zarr_path=path, retries=retries, progress=progress)
     ds = _open_store(path)
     ds.attrs["tasks_run"] = len(todo)
@@ -372,8 +367,6 @@ def sweep_zarr(cfg, *, executor=None, workers: int | None = None, scheduler: str
 def export_netcdf(zarr_path: str, nc_path: str) -> str:
     """Write a complete zarr sweep store as the netCDF file today's engine writes (the same
     variables, coordinates and attributes; `task_done` dropped)."""
-    from ._sweep import ConfigError, load_sweep_config
-
     ds = _open_store(zarr_path)
     missing = int((ds["task_done"].values == 0).sum())
     if missing:

@@ -1,0 +1,400 @@
+"""A sweep configuration: the TOML tables, checked before anything is computed.
+
+Tables: `[scene]` fixed values (defaults: `egjax.DEFAULT_SCENE`), `[grid]` swept values (lists;
+`m`, the modes searched for the extreme CGR, is required), `[output] path` (`.nc` or `.zarr`),
+optional `[solver]` (`egjax.SolverSettings` and `chunk`), `[executor]` (how, not what: not in the
+hash), `[material]` and `[dielectric]` (a name of the energy registry and its parameters, or for
+the material `energy = "package.module:function"` with `params`). `[scene]` and `[grid]` take the
+scene's numbers (Gv, P, V, Ro), the convention and any scalar parameter of the chosen energies by
+its registry key (Jm, alpha, beta; c2, gamma6, d_sat); the energy tables take their own
+parameters by field name. A `ConfigError` names the offending key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import os
+import sys
+from collections.abc import Mapping
+from typing import Any
+
+from .._checks import RANGES, ParameterError
+from .._energies import DIELECTRICS, MATERIALS
+from .._methods import METHOD_NAMES
+from .._scene import CONVENTIONS as _SCENE_CONVENTIONS
+from .._scenes import DEFAULT_SCENE as _DEFAULT
+from .._settings import SolverSettings
+from .points import import_energy, material_spec, point_scene
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["ConfigError", "SweepConfig", "load_sweep_config"]
+
+# the scalar parameters of the registered energies, by key (Ogden's term lists go in [material])
+ENERGY_KEYS = tuple(dict.fromkeys(p.key for e in (*MATERIALS.values(), *DIELECTRICS.values()) for p in e.params
+                                  if not p.terms))
+NUMBERS: dict[str, tuple] = {k: RANGES[k] for k in ("Gv", "P", "V", "Ro", *ENERGY_KEYS)}
+SCENE_KEYS = (*NUMBERS, "convention")
+CONVENTIONS = tuple(_SCENE_CONVENTIONS)  # the one registry of names (`egjax.CONVENTIONS`)
+DEFAULT_SCENE = dict(_DEFAULT.params)
+DEFAULT_SOLVER = dict(dataclasses.asdict(SolverSettings()), chunk=8)
+SOLVER_KEYS = {
+    "method": "a method name",
+    "rtol": "a number in (0, 1e-3]",
+    "eta_max": "a number > 1 or \"inf\" (to within 1 % of the eta/gamma asymptote)",
+    "n_scan": "an integer >= 4",
+    "chunk": "an integer >= 1 (points per chunk)",
+}
+EXECUTOR_KEYS = {
+    "workers": "an integer >= 1 (worker processes of an embedded dask cluster)",
+    "scheduler": "a scheduler address such as \"tcp://host:8786\"",
+    "retries": "an integer >= 0 (retries of a failed task)",
+}
+SECTIONS = ("scene", "grid", "output", "solver", "executor", "material", "dielectric")
+
+
+class ConfigError(ValueError):
+    """A sweep configuration was refused (the message names the key or the file)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    """A validated sweep: fixed scene values, swept values (in the file's order), output, solver."""
+
+    scene: dict[str, Any]
+    grid: dict[str, list]
+    path: str
+    solver: dict[str, Any]
+    executor: dict[str, Any] = dataclasses.field(default_factory=dict)  # how, not what: not in the hash
+    material: dict[str, Any] = dataclasses.field(default_factory=dict)  # [material]; {} = Gent / neo-Hookean by Jm
+    dielectric: dict[str, Any] = dataclasses.field(default_factory=dict)  # [dielectric]; {} = the paper's coupling
+
+    @property
+    def dims(self) -> list[str]:
+        return list(self.grid)
+
+    @property
+    def point_dims(self) -> list[str]:
+        return [d for d in self.grid if d != "m"]
+
+    @property
+    def settings(self) -> SolverSettings:
+        """The solver settings of `[solver]` (without `chunk`, which is how the work is cut)."""
+        return SolverSettings(**{k: v for k, v in self.solver.items() if k != "chunk"})
+
+    def to_json(self) -> str:
+        d = dict(scene=self.scene, grid=self.grid, output=dict(path=self.path), solver=self.solver)
+        if self.material:
+            d["material"] = self.material
+        if self.dielectric:
+            d["dielectric"] = self.dielectric
+        return json.dumps(d, sort_keys=True, default=_json_default)
+
+    def points(self) -> list[dict]:
+        """Every point of the grid (C order over the swept names), each a dict of scene values
+        (and the specs of `[material]` and `[dielectric]`, `material_spec`)."""
+        pdims = self.point_dims
+        out = []
+        for combo in itertools.product(*(self.grid[d] for d in pdims)):
+            p = dict(self.scene)
+            p.update(zip(pdims, combo, strict=True))
+            if self.material:
+                p["material"] = material_spec(self.material)
+            if self.dielectric:
+                p["dielectric"] = material_spec(self.dielectric)
+            out.append(p)
+        return out
+
+    def digest(self) -> str:
+        from .. import __version__
+
+        return hashlib.sha256((self.to_json() + __version__).encode()).hexdigest()[:16]
+
+
+def _json_default(x):
+    if isinstance(x, float) and math.isinf(x):
+        return "inf"
+    raise TypeError(x)
+
+
+def _number(where: str, key: str, x) -> float:
+    allowed, ok = NUMBERS[key]
+    if key == "Jm" and isinstance(x, str) and x.strip().lower() in ("inf", "infinity"):
+        x = math.inf
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        raise ConfigError(f"{where}.{key} must be {allowed}; got {x!r} ({type(x).__name__})")
+    x = float(x)
+    if math.isnan(x) or not ok(x) or (math.isinf(x) and key != "Jm"):
+        raise ConfigError(f"{where}.{key} must be {allowed}; got {x!r}")
+    return x
+
+
+def _convention(where: str, x) -> str:
+    if x not in CONVENTIONS:
+        raise ConfigError(f"{where}.convention must be one of {CONVENTIONS}; got {x!r}")
+    return x
+
+
+def _solver(d: Mapping) -> dict:
+    out = dict(DEFAULT_SOLVER)
+    for k, v in d.items():
+        if k not in SOLVER_KEYS:
+            raise ConfigError(f"unknown key solver.{k}; allowed: {sorted(SOLVER_KEYS)}")
+        if k == "method":
+            if not isinstance(v, str) or v not in METHOD_NAMES:
+                raise ConfigError(f"solver.method must be one of {sorted(METHOD_NAMES)}; got {v!r}")
+        elif k in ("n_scan", "chunk"):
+            lo = 4 if k == "n_scan" else 1
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
+        else:
+            if k == "eta_max" and isinstance(v, str) and v.strip().lower() in ("inf", "infinity"):
+                v = math.inf
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
+            bad = not (0 < v <= 1e-3) if k == "rtol" else not (v > 1 and not math.isnan(v))
+            if bad:
+                raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
+            v = float(v)
+        out[k] = v
+    return out
+
+
+def _read(source) -> tuple[dict, str]:
+    """The TOML file as a dict and its folder; a file that cannot be read is a `ConfigError`
+    naming it (no such file, a directory, no permission, not UTF-8, not TOML)."""
+    try:
+        with open(source, "rb") as f:
+            raw = tomllib.load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"{source}: no such file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{source}: is a directory, not a TOML file") from None
+    except PermissionError:
+        raise ConfigError(f"{source}: not readable (permission denied)") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{source}: not a text file (TOML is UTF-8)") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{source}: not valid TOML ({e})") from None
+    except OSError as e:
+        raise ConfigError(f"{source}: cannot be read ({e.strerror or e})") from None
+    return raw, os.path.dirname(os.path.abspath(source))
+
+
+def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
+    """Parse and validate a sweep configuration (a TOML file or an equivalent dict).
+
+    Sections: `[scene]` fixed values (defaults `egjax.DEFAULT_SCENE`), `[grid]` swept values
+    (lists; `m` is required: the modes searched for the extreme CGR), `[output] path` (`.nc` or
+    `.zarr`), optional `[solver]` (`method`, `rtol`, `eta_max`, `n_scan`, `chunk`), `[executor]`,
+    `[material]`, `[dielectric]` (module docstring). Everything is checked before any
+    computation; a `ConfigError` names the offending key.
+    """
+    if isinstance(source, Mapping):
+        raw, base_dir = dict(source), "."
+    else:
+        raw, base_dir = _read(source)
+    for k in raw:
+        if k not in SECTIONS:
+            raise ConfigError(f"unknown section [{k}]; allowed: " + ", ".join(f"[{s}]" for s in SECTIONS))
+    for k in SECTIONS:
+        if k in raw and not isinstance(raw[k], Mapping):
+            raise ConfigError(f"[{k}] must be a table")
+    scene = dict(DEFAULT_SCENE)
+    given = {}  # key -> where the user gave it ("scene" or "grid"); defaults are not given
+    for k, v in raw.get("scene", {}).items():
+        if k not in SCENE_KEYS:
+            raise ConfigError(f"unknown key scene.{k}; allowed: {list(SCENE_KEYS)}")
+        scene[k] = _convention("scene", v) if k == "convention" else _number("scene", k, v)
+        given[k] = "scene"
+    grid: dict[str, list] = {}
+    for k, vs in raw.get("grid", {}).items():
+        if k not in (*SCENE_KEYS, "m"):
+            raise ConfigError(f"unknown key grid.{k}; allowed: {[*SCENE_KEYS, 'm']}")
+        if not isinstance(vs, list) or not vs:
+            raise ConfigError(f"grid.{k} must be a non-empty list; got {vs!r}")
+        if k == "m":
+            if any(isinstance(v, bool) or not isinstance(v, int) or v < 2 for v in vs):
+                raise ConfigError(f"grid.m must be a list of integers >= 2 (m = 1 is a rigid translation); got {vs!r}")
+            vals: list = [int(v) for v in vs]
+        elif k == "convention":
+            vals = [_convention("grid", v) for v in vs]
+        else:
+            vals = [_number("grid", k, v) for v in vs]
+        if len(set(vals)) != len(vals):
+            raise ConfigError(f"grid.{k} has repeated values: {vs!r}")
+        grid[k] = vals
+        scene.pop(k, None)
+        given[k] = "grid"
+    if "m" not in grid:
+        raise ConfigError("grid.m is required: the list of modes (integers >= 2) searched for the extreme CGR")
+    path = _output(raw.get("output", {}), base_dir)
+    material = _material_table(raw.get("material", {}))
+    dielectric = _dielectric_table(raw.get("dielectric", {}))
+    _check_energies(scene, grid, given, material, dielectric)
+    return SweepConfig(scene=scene, grid=grid, path=path, solver=_solver(raw.get("solver", {})),
+                       executor=_executor(raw.get("executor", {})), material=material, dielectric=dielectric)
+
+
+def _output(out: Mapping, base_dir: str) -> str:
+    for k in out:
+        if k != "path":
+            raise ConfigError(f"unknown key output.{k}; allowed: ['path']")
+    path = out.get("path")
+    if not isinstance(path, str) or not path.endswith((".nc", ".zarr")):
+        raise ConfigError(f"output.path must be a name ending in .nc (netCDF) or .zarr (a store many workers "
+                          f"write); got {path!r}")
+    return path if os.path.isabs(path) else os.path.join(base_dir, path)
+
+
+def _named_table(section: str, d: dict, registry: Mapping) -> str:
+    """Pop `name` from a `[material]`/`[dielectric]` table and check it and its keys (the named
+    entry's parameters by field name)."""
+    name = d.pop("name", None)
+    if name not in registry:
+        raise ConfigError(f"{section}.name must be one of {sorted(registry)}; got {name!r}")
+    fields = [p.field for p in registry[name].params]
+    for k in d:
+        if k not in fields:
+            raise ConfigError(f"unknown key {section}.{k} for {name!r}; allowed: {fields}")
+    return name
+
+
+def _table_values(section: str, name: str, d: Mapping, registry: Mapping) -> dict:
+    """The parameters of a named table, checked against their registry ranges (by field name)."""
+    out: dict[str, Any] = dict(name=name)
+    for p in registry[name].params:
+        if p.field not in d:
+            continue
+        v = d[p.field]
+        if p.terms:
+            if not (isinstance(v, list) and v and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                      for x in v)):
+                raise ConfigError(f"{section}.{p.field} must be a non-empty list of numbers; got {v!r}")
+            out[p.field] = [float(x) for x in v]
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ConfigError(f"{section}.{p.field} must be {p.allowed}; got {v!r}")
+        try:
+            p.check(v)
+        except ParameterError:
+            raise ConfigError(f"{section}.{p.field} must be {p.allowed}; got {v!r}") from None
+        out[p.field] = float(v)
+    return out
+
+
+def _material_table(d: Mapping) -> dict:
+    """`[material]`: `name` (one of `egjax.MATERIALS`) and its parameters, or `energy =
+    "package.module:function"` (W = function(I1, I2, **params)) with `params = {...}`."""
+    if not d:
+        return {}
+    d = dict(d)
+    if ("name" in d) == ("energy" in d):
+        raise ConfigError("[material] needs exactly one of name = \"mooney-rivlin\" (etc.) and energy = "
+                          "\"package.module:function\"")
+    if "energy" in d:
+        spec = d.pop("energy")
+        params = d.pop("params", {})
+        if d:
+            raise ConfigError(f"unknown key material.{sorted(d)[0]}; with energy = ... allowed: ['energy', 'params']")
+        if not isinstance(spec, str) or spec.count(":") != 1:
+            raise ConfigError(f"material.energy must be \"package.module:function\"; got {spec!r}")
+        if not isinstance(params, Mapping) or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                                  for v in params.values()):
+            raise ConfigError(f"material.params must be a table of numbers; got {params!r}")
+        try:
+            import_energy(spec)  # refused now if it cannot be imported
+        except (ImportError, TypeError) as e:
+            raise ConfigError(str(e)) from None
+        return dict(energy=spec, params={k: float(v) for k, v in params.items()})
+    name = _named_table("material", d, MATERIALS)
+    return _table_values("material", name, d, MATERIALS)
+
+
+def _dielectric_table(d: Mapping) -> dict:
+    """`[dielectric]`: `name` (one of `egjax.DIELECTRICS`) and its parameters (e.g. `gamma6` for
+    k6, `d_sat` for saturating; alpha and beta usually from [scene] or [grid])."""
+    if not d:
+        return {}
+    d = dict(d)
+    name = _named_table("dielectric", d, DIELECTRICS)
+    return _table_values("dielectric", name, d, DIELECTRICS)
+
+
+def _check_energies(scene: Mapping, grid: Mapping, given: Mapping, material: Mapping, dielectric: Mapping) -> None:
+    """The energies' parameters: each in one place (its table, or [scene]/[grid]), required ones
+    given, keys that the chosen energies do not take refused, the energy objects constructible."""
+    mat = MATERIALS.get(material.get("name")) if material else None
+    diel = DIELECTRICS[dielectric.get("name", "paper")]
+    implicit = not material  # Gent, or neo-Hookean where J_m is inf
+    takes = set(diel.keys) | ({"Jm"} if implicit else set() if mat is None else set(mat.keys))
+    what = (f"[material] {material.get('name') or material.get('energy')!r}" if material else "the Gent material")
+    for k, where in given.items():
+        if k in ENERGY_KEYS and k not in takes and not (k == "alpha" and diel.name == "saturating"):
+            raise ConfigError(f"{where}.{k} does not apply to {what} and [dielectric] {diel.name!r}")
+    for section, table, entry in (("material", material, mat), ("dielectric", dielectric, diel)):
+        for p in entry.params if entry is not None else ():
+            in_table = p.field in table
+            if in_table and p.key in given:
+                raise ConfigError(f"{section}.{p.field} and {given[p.key]}.{p.key} give the same parameter twice")
+            if p.default is None and not in_table and p.key not in given:
+                raise ConfigError(f"{section}.{p.field} is required for {entry.name!r}")
+    if mat is not None and "Jm" in mat.keys and "Jm" not in material:
+        if any(math.isinf(j) for j in grid.get("Jm", [scene.get("Jm", 20.0)])):
+            raise ConfigError(f"{given.get('Jm', 'scene')}.Jm must be finite for [material] {mat.name!r} "
+                              "(J_m = inf is the neo-Hookean material)")
+    if diel.name != "paper":
+        convs = grid.get("convention", [scene.get("convention", "consistent")])
+        if "paper" in convs:
+            raise ConfigError(f"[dielectric] {diel.name}: the paper convention is defined for the paper's coupling "
+                              "only")
+    if diel.name == "saturating" and ("alpha" in grid or scene.get("alpha", 0.0) != 0.0):
+        raise ConfigError("[dielectric] saturating has no K4 term: scene.alpha must be 0 and alpha not swept")
+    # one point of each energy built now: what involves several parameters (Ogden's sum of mu alpha)
+    probe = dict(scene, **{k: v[0] for k, v in grid.items() if k != "m"})
+    probe["V"] = 1.0  # with the field, so that the dielectric is built too
+    if material:
+        probe["material"] = material_spec(material)
+    if dielectric:
+        probe["dielectric"] = material_spec(dielectric)
+    try:
+        point_scene(probe)
+    except ParameterError as e:
+        section, field = _where(e.key, material, dielectric, given)
+        raise ConfigError(e.named(f"{section}.{field}")) from None
+    except ValueError as e:
+        raise ConfigError(f"[material] / [dielectric]: {e}") from None
+
+
+def _where(key: str, material: Mapping, dielectric: Mapping, given: Mapping) -> tuple[str, str]:
+    """The config key of a registry parameter (for messages)."""
+    for section, table, registry in (("material", material, MATERIALS), ("dielectric", dielectric, DIELECTRICS)):
+        entry = registry.get(table.get("name")) if table else None
+        for p in entry.params if entry is not None else ():
+            if p.key == key and p.field in table:
+                return section, p.field
+    return given.get(key, "scene"), key
+
+
+def _executor(d: Mapping) -> dict:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if k not in EXECUTOR_KEYS:
+            raise ConfigError(f"unknown key executor.{k}; allowed: {sorted(EXECUTOR_KEYS)}")
+        if k == "scheduler":
+            if not isinstance(v, str) or not v.strip():
+                raise ConfigError(f"executor.scheduler must be {EXECUTOR_KEYS[k]}; got {v!r}")
+        elif isinstance(v, bool) or not isinstance(v, int) or v < (1 if k == "workers" else 0):
+            raise ConfigError(f"executor.{k} must be {EXECUTOR_KEYS[k]}; got {v!r}")
+        out[k] = v
+    if "workers" in out and "scheduler" in out:
+        raise ConfigError("executor.workers and executor.scheduler exclude each other: "
+                          "start a cluster here, or join one")
+    return out

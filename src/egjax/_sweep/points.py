@@ -1,0 +1,165 @@
+"""The points of a sweep: each point (a dict of flat scene values) to its `Scene` through the energy
+registry, points grouped by the compiled solver their scenes need, and the chunk engine that
+solves them.
+
+All modes of one scene are solved together (they share the base state, `critical_modes`), so a
+*point* is one scene and a point's result holds every mode. Points whose scenes have the same tree
+structure and leaf shapes (convention, material and dielectric classes, electric or not) share one
+compiled program, and are cut into chunks of `chunk` points (`_api.solve_points`): on a CPU one
+point per call of the shared program, the points on a thread pool, one per core (a vmapped adaptive
+solve would wait for its slowest lane); elsewhere the chunk's points vmapped in one call and, with
+several devices, sharded along the point axis (`jax.sharding`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Callable, Mapping, Sequence
+
+import jax
+import numpy as np
+
+from .._api import solve_points as api_solve_points
+from .._energies import DIELECTRICS, MATERIALS, energy_from_function
+from .._scene import Scene, make_scene
+from .._settings import SolverSettings
+
+__all__ = ["EXTREME", "FIELDS", "import_energy", "material_spec", "plan_chunks", "point_scene", "solve_points",
+           "structure"]
+
+FIELDS = ("ratio", "eta", "gamma", "lambda_i", "lambda_o", "status", "eta_end")  # per point and mode
+EXTREME = ("extreme_ratio", "m_cr", "extreme_status", "gap")  # per point
+_API_NAME = dict(ratio="ratio", eta="eta", gamma="gamma", lambda_i="lam_i", lambda_o="lam_o", status="result",
+                 eta_end="eta_end",
+                 extreme_ratio="extreme_ratio", m_cr="extreme_m", extreme_status="extreme_result", gap="extreme_gap")
+
+
+def material_spec(table: Mapping) -> tuple:
+    """A hashable form of a `[material]` / `[dielectric]` table (part of a point)."""
+    return tuple(sorted((k, tuple(v.items()) if isinstance(v, Mapping) else tuple(v) if isinstance(v, list) else v)
+                        for k, v in table.items()))
+
+
+def import_energy(spec: str):
+    """The function of `energy = "package.module:function"`; an ImportError (or TypeError for
+    something that is not a function) saying why not."""
+    mod, _, fn = spec.partition(":")
+    try:
+        f = getattr(importlib.import_module(mod), fn)
+    except (ImportError, AttributeError) as e:
+        raise ImportError(f"material.energy {spec!r} cannot be imported ({e})") from None
+    if not callable(f):
+        raise TypeError(f"material.energy {spec!r} is not a function")
+    return f
+
+
+def point_scene(p: Mapping) -> Scene:
+    """The scene of a point: its numbers and convention, the energies of its `[material]` and
+    `[dielectric]` specs (`material_spec`) with their parameters, the Gent (or, at J_m = inf,
+    neo-Hookean) material and the paper's coupling where there are none; no field at V = 0
+    (`make_scene`, which ignores the default J_m and alpha = 0 where an energy has neither)."""
+    values = {k: v for k, v in p.items() if k not in ("material", "dielectric", "convention")}
+    material = dielectric = None
+    mat = dict(p.get("material") or ())
+    if "energy" in mat:
+        material = energy_from_function(import_energy(mat["energy"]), **dict(mat.get("params", ())))
+    elif mat:
+        material = mat.pop("name")
+        values.update(_by_key(material, mat, "material"))
+    diel = dict(p.get("dielectric") or ())
+    if diel:
+        dielectric = diel.pop("name")
+        values.update(_by_key(dielectric, diel, "dielectric"))
+    return make_scene(**values, convention=p["convention"], material=material, dielectric=dielectric)
+
+
+def _entry(name: str, kind: str):
+    return (DIELECTRICS if kind == "dielectric" else MATERIALS)[name]
+
+
+def _by_key(name: str, table: Mapping, kind: str) -> dict:
+    """A table's parameters (by field name) as flat registry keys."""
+    fields = {p.field: p.key for p in _entry(name, kind).params}
+    return {fields[k]: (list(v) if isinstance(v, tuple) else v) for k, v in table.items()}
+
+
+def structure(scene: Scene) -> tuple:
+    """What the compiled solver of a scene depends on: its tree structure (convention, material and
+    dielectric classes, electric or not) and the shapes of its leaves (Ogden's number of terms)."""
+    leaves, treedef = jax.tree.flatten(scene)
+    return treedef, tuple(np.shape(x) for x in leaves)
+
+
+def plan_chunks(scenes: Sequence[Scene], chunk: int) -> list[tuple[int, tuple, list[int]]]:
+    """(group, structure, point indices) per chunk; groups in order of first appearance."""
+    groups: dict[tuple, list[int]] = {}
+    for i, sc in enumerate(scenes):
+        groups.setdefault(structure(sc), []).append(i)
+    return [(g, key, idx[s:s + chunk]) for g, (key, idx) in enumerate(groups.items())
+            for s in range(0, len(idx), chunk)]
+
+
+def solve_points(
+    points: Sequence[Mapping],
+    modes: Sequence[int],
+    solver: Mapping | None = None,
+    *,
+    devices: Sequence | None = None,
+    progress: bool = True,
+    skip: Callable[[int], bool] | None = None,
+    save: Callable[[int, list[int], dict], None] | None = None,
+    on_chunk: Callable[[int, int], None] | None = None,
+    desc: str = "egjax sweep",
+):
+    """Solve a list of points (dicts with every scene name) for `modes`, chunk by chunk.
+
+    `solver`: a `[solver]` table (`SolverSettings` fields and `chunk`; defaults for those not
+    given). Every point of one structure runs the same compiled program (`_api.solve_points`):
+    one point at a time on one CPU device; with several devices, `len(devices)` points at a time,
+    vmapped and sharded over the devices. Without `save`, returns (per-mode dict of arrays (n, M),
+    per-point dict of arrays (n,)); with it, each chunk's results go to `save(k, indices, out)` and
+    chunks with `skip(k)` true are not computed (the resumable sweep), and the method used is
+    returned.
+    """
+    solver = dict(solver or {})
+    chunk = solver.pop("chunk", 8)
+    settings = SolverSettings(**solver)
+    scenes = [point_scene(p) for p in points]
+    jobs = plan_chunks(scenes, chunk)
+    modes_s = sorted(modes)
+    devices = list(jax.devices() if devices is None else devices)
+    method, search = settings.impedance_method(), settings.growth_search()
+    from tqdm.auto import tqdm
+
+    done = sum(bool(skip(k)) for k in range(len(jobs))) if skip else 0
+    collected = {}
+    bar = tqdm(total=len(jobs), initial=done, desc=desc, unit="chunk", disable=not progress, file=sys.stderr)
+    say = (lambda msg: bar.write(f"egjax: {msg}", file=sys.stderr)) if progress else None
+    for k, (_, _, idx) in enumerate(jobs):
+        if skip is not None and skip(k):
+            continue
+        res = api_solve_points([scenes[i] for i in idx], modes_s, method=method, search=search, progress=say,
+                               batch=1 if len(devices) == 1 else len(devices),
+                               devices=devices if len(devices) > 1 else None)
+        out = {f: res[_API_NAME[f]] for f in FIELDS + EXTREME}
+        if save is not None:
+            save(k, idx, out)
+        else:
+            collected[k] = (idx, out)
+        done += 1
+        bar.update(1)
+        if on_chunk is not None:
+            on_chunk(done, len(jobs))
+    bar.close()
+    if save is not None:
+        return method
+    n, M = len(points), len(modes_s)
+    per_mode = {f: np.full((n, M), np.nan) for f in FIELDS}
+    per_point = {f: np.full((n,), np.nan) for f in EXTREME}
+    for idx, out in collected.values():
+        for f in FIELDS:
+            per_mode[f][idx] = out[f]
+        for f in EXTREME:
+            per_point[f][idx] = out[f]
+    return per_mode, per_point
