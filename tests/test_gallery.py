@@ -1,6 +1,6 @@
 """The committed figure gallery (docs/figures, written by `egjax figures --quick --dpi 60`) holds
 what the code draws now: one panel is recomputed and compared by numbers (the JSON beside each
-PNG, `egjax.plot.figure_data`), not by pixels; every PNG has its data and its caption."""
+PNG, `FILE.png.json`, `egjax.plot.figure_data`), not by pixels; every PNG has its data and its caption."""
 
 import json
 import pathlib
@@ -19,7 +19,7 @@ QUICK_SOLVER = dict(rtol=1e-8, eta_max=20.0, n_scan=32, chunk=8)  # perturbation
 def test_every_gallery_figure_has_its_data_and_caption():
     pngs = sorted(p.stem for p in FIG.glob("fig_*.png"))
     assert len(pngs) == 13  # Fig. P&V, Cauchy; Perturbation-1..4 and modes per convention; the consistent set
-    assert pngs == sorted(p.stem for p in FIG.glob("fig_*.json"))
+    assert pngs == sorted(p.name[: -len(".png.json")] for p in FIG.glob("fig_*.png.json"))
     gallery = (ROOT / "docs" / "gallery.md").read_text()
     assert all(f"figures/{p}.png" in gallery for p in pngs)
 
@@ -27,7 +27,7 @@ def test_every_gallery_figure_has_its_data_and_caption():
 def test_perturbation_1h_panel_is_what_the_code_computes():
     """Fig. Perturbation-1 (h), paper convention: the extreme CGR of Gv = 0.5 against Vbar,
     recomputed at the quick settings and compared with the committed JSON."""
-    data = json.loads((FIG / "fig_perturbation1_paper.json").read_text())
+    data = json.loads((FIG / "fig_perturbation1_paper.png.json").read_text())
     panel = next(p for p in data["panels"] if p["title"].startswith("(h)"))
     line = next(ln for ln in panel["lines"] if ln["label"].startswith("Gv=0.5"))
     Vs = np.array(line["x"])
@@ -44,8 +44,8 @@ def test_perturbation_1h_panel_is_what_the_code_computes():
 
 
 def test_cgr_plot_draws_what_cgr_computed(tmp_path, capsys):
-    """`egjax cgr --plot`: the drawn lines (the JSON beside the PNG) are the ratios `--json`
-    prints, m_cr starred at the extreme; a non-png path is refused before computing."""
+    """`egjax cgr --plot`: the drawn lines (the JSON beside the PNG, `cgr.png.json`) are the ratios
+    `--json` prints, m_cr starred at the extreme; a non-png path is refused before computing."""
     from egjax import cli
 
     png = tmp_path / "cgr.png"
@@ -53,7 +53,7 @@ def test_cgr_plot_draws_what_cgr_computed(tmp_path, capsys):
             "--plot", str(png), "--json", "-q"]
     assert cli.main(argv) == 0
     results = json.loads(capsys.readouterr().out)["results"]
-    drawn = json.loads(png.with_suffix(".json").read_text())["panels"][0]["lines"]
+    drawn = json.loads((tmp_path / "cgr.png.json").read_text())["panels"][0]["lines"]
     assert png.stat().st_size > 1000
     per_voltage = [ln for ln in drawn if ln["label"].startswith("Vbar")]
     stars = [ln for ln in drawn if not ln["label"].startswith("Vbar")]

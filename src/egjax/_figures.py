@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ._results import status_name
+from ._savefig import pyplot, save_figure
 from ._scenes import PAPER_TABLE, SECTION_52
 from ._sweep import solve_points
 
@@ -26,13 +27,7 @@ GV6 = tuple(row[0] for row in PAPER_TABLE)
 PAPER_V = {row[0]: row[1] for row in PAPER_TABLE}  # Section 5.2 (0.9 for Gv = 0.9: docs/conventions.md)
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+_plt = pyplot
 
 
 class _Batch:
@@ -112,8 +107,6 @@ def _critical_stretch_ratio(b: _Batch, idx):
 
 
 def _finish(fig, path, title):
-    from .plot import save_figure
-
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return save_figure(fig, path, dpi=100)

@@ -1,64 +1,27 @@
 """Figures (matplotlib, Agg). Thin shell over the API: each function writes PNG files, each with
-a JSON file of the numbers it draws beside it (`figure_data`), so that a figure can be checked
-against a recomputation by numbers rather than pixels."""
+the numbers it draws beside it (`figure_data`, in `FILE.png.json`), so that a figure can be
+checked against a recomputation by numbers rather than pixels. The paper's perturbation figures
+are drawn in `egjax._figures`."""
 
 from __future__ import annotations
 
-import json
-import math
 import os
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import _figures
 from ._base_state import pressure_voltage, profile, voltage_for_stretch
 from ._continuation import base_state
+from ._savefig import data_path, figure_data, pyplot, save_figure, set_dpi
 from ._scene import make_scene
 
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+__all__ = ["base_state_figures", "cgr_figure", "consistent_figure", "data_path", "events_figure", "figure_data",
+           "figure_files", "perturbation_figures", "save_figure", "sensitivity_map_figure", "set_dpi", "sweep_figure"]
 
 
-DPI: int | None = None  # overrides the resolution of every figure written (`egjax figures --dpi`)
-
-
-def _numbers(a) -> list:
-    return [None if not math.isfinite(float(v)) else float(v) for v in np.ravel(np.asarray(a, dtype=float))]
-
-
-def figure_data(fig) -> dict:
-    """The numbers a figure draws, panel by panel: title, axis labels, every line (label, x, y)
-    and every colour mesh (its values, row-major); NaN (a point left blank) as null."""
-    from matplotlib.collections import QuadMesh
-
-    panels = []
-    for ax in fig.axes:
-        if hasattr(ax, "_colorbar") or (not ax.get_title() and not ax.lines and not ax.collections):
-            continue  # a colour bar, or an empty axes
-        lines = [dict(label=str(ln.get_label()), x=_numbers(ln.get_xdata()), y=_numbers(ln.get_ydata()))
-                 for ln in ax.lines]
-        meshes = [dict(shape=list(np.shape(c.get_array())), values=_numbers(c.get_array()))
-                  for c in ax.collections if isinstance(c, QuadMesh)]
-        panels.append(dict(title=ax.get_title(), xlabel=ax.get_xlabel(), ylabel=ax.get_ylabel(), lines=lines,
-                           meshes=meshes))
-    title = fig._suptitle.get_text() if fig._suptitle is not None else ""
-    return dict(title=title, panels=panels)
-
-
-def save_figure(fig, path: str, dpi: int = 100) -> str:
-    """Write the PNG and, beside it, `figure_data` as JSON (same name, `.json`); close the figure."""
-    fig.savefig(path, dpi=DPI or dpi)
-    with open(os.path.splitext(path)[0] + ".json", "w") as f:
-        json.dump(figure_data(fig), f, indent=None, separators=(",", ":"))
-    _plt().close(fig)
-    return path
+_plt = pyplot
 
 
 def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
@@ -287,16 +250,19 @@ def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> 
     return save_figure(fig, path, dpi=110)
 
 
-def perturbation_figures(out: str, **kw) -> list[str]:
-    """The paper's Fig. Perturbation-1 to -3 panels in `out` (`egjax figures`; see `_figures`)."""
-    from ._figures import perturbation_figures as f
-
-    return f(out, **kw)
+perturbation_figures = _figures.perturbation_figures
+consistent_figure = _figures.consistent_figure
 
 
-def consistent_figure(path: str, **kw) -> str:
-    """The consistent model's counterpart figure (`egjax figures`; see `_figures`)."""
-    from ._figures import consistent_figure as f
-
-    return f(path, **kw)
-
+def figure_files(only: str = "all", conventions=("paper", "consistent")) -> list[str]:
+    """The PNG names `egjax figures --only ONLY --conventions ...` writes (each with its
+    `.png.json`), so that the command can refuse to overwrite them before computing."""
+    out = []
+    if only in ("all", "base"):
+        out += ["fig_PV.png", "fig_cauchy.png"]
+    if only in ("all", "perturbation"):
+        out += [f"fig_{k}_{c}.png" for c in conventions for k in
+                ("perturbation1", "perturbation2", "perturbation3", "perturbation4", "modes")]
+    if only in ("all", "consistent"):
+        out.append("fig_consistent_set.png")
+    return out
