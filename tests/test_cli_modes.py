@@ -91,13 +91,17 @@ def test_base_prescribed_stretch_gives_the_voltage(capsys):
 
 
 def test_cgr_json_paper_value(capsys):
-    rc = cli.main(["cgr", "--Gv", "0.5", "--V", "0.8", "--modes", "3-5", "--convention", "paper", "--json"])
+    rc = cli.main(["cgr", "--scene", "section52", "--modes", "3-5", "--json"])
     assert rc == 0
     d = json.loads(capsys.readouterr().out)
     r = d["results"][0]
     assert r["V"] == 0.8 and [m["m"] for m in r["modes"]] == [3, 4, 5]
     assert r["extreme"]["m"] == 4 and abs(r["extreme"]["ratio"] - 0.57396) < 5e-6 and r["extreme"]["status"] == "ok"
     assert {"compile_s", "run_s", "riccati_solves"} <= set(d["stats"])
+    # the result states its full scene, solver and version (the Section 5.2 scene, first row)
+    assert d["scene"] == dict(Ro=1.1, P=-0.001, V=[0.8], Gv=0.5, material=dict(name="gent", Jm=20.0),
+                              dielectric=dict(name="paper", alpha=0.0, beta=0.1), convention="paper")
+    assert d["egjax_version"] == egjax.__version__ and d["solver"] == egjax.SolverSettings().to_dict()
 
 
 def test_mode_shape_at_critical_state():
@@ -129,10 +133,10 @@ def cache_env(tmp_path_factory):
 
 
 def test_cgr_in_a_second_process_loads_instead_of_compiling(cache_env):
-    args = ["cgr", "--Gv", "0.5", "--V", "0.8", "--modes", "3-5", "--convention", "paper", "--json", "-q"]
+    args = ["cgr", "--scene", "section52", "--modes", "3-5", "--json", "-q"]
     first = _run_json(args, cache_env)
     second = _run_json(args, cache_env)
-    assert first["stats"]["program"] == "traced" and second["stats"]["program"] == "disk"
+    assert first["stats"]["compiled_from"] == "traced" and second["stats"]["compiled_from"] == "disk"
     assert second["stats"]["trace_s"] < 0.1 and second["stats"]["compile_s"] < 0.25 * first["stats"]["compile_s"]
     assert second["results"] == first["results"]
 
@@ -159,8 +163,7 @@ def test_success_paths_agree_with_the_api(tmp_path):
     sol = egjax.critical_ratios(sc, [4, 5], [0.7, 0.8])
     st = egjax.base_state(egjax.make_scene(Ro=1.5, P=0.05, V=0.05, Jm=20.0, beta=0.1), 1.2, 1.1)
     # sensitivity
-    d = _run_json(["sensitivity", "--m", "4", "--Gv", "0.5", "--V", "0.8", "--convention", "paper", "--json", "-q"],
-                  env)
+    d = _run_json(["sensitivity", "--scene", "section52", "--m", "4", "--json", "-q"], env)
     assert d["status"] == "ok" and abs(d["ratio"] - float(api_sens["ratio"])) < 1e-13
     for k, v in api_sens["grad"].items():
         assert abs(d["grad"][k] - float(v)) <= 1e-10 * max(1.0, abs(float(v))), k
@@ -187,6 +190,6 @@ def test_success_paths_agree_with_the_api(tmp_path):
     with xr.open_dataset(tmp_path / "s.nc", engine="h5netcdf") as ds:
         np.testing.assert_allclose(ds.ratio.values, np.asarray(sol.critical.ratio), rtol=1e-12)
     # base
-    d = _run_json(["base", "--gamma", "1.2", "--eta", "1.1", "--Ro", "1.5", "--P", "0.05", "--V", "0.05", "--json",
-                   "-q"], env)
+    d = _run_json(["base", "--gamma", "1.2", "--eta", "1.1", "--Ro", "1.5", "--P", "0.05", "--V", "0.05", "--beta",
+                   "0.1", "--json", "-q"], env)
     assert d["status"] == "ok" and abs(d["lambda_i"] - float(st.lam_i)) < 1e-13

@@ -254,16 +254,20 @@ def test_only_the_constitutive_layer_differentiates_the_energy():
 
 
 def test_the_cli_imports_only_public_names():
-    """cli.py imports egjax's public names (`egjax.__all__`) and public modules (`egjax.programs`,
-    `egjax.report`, `egjax.plot`) only: no `._private` module, no `_name`."""
+    """cli.py imports egjax's public names (`egjax.__all__`, `__version__`) and public modules
+    (`egjax.programs`, `egjax.report`, `egjax.plot`, `egjax.records`) only: no `._private` module,
+    no `_name`."""
     tree = ast.parse((SRC / "cli.py").read_text())
     bad = []
+    public_modules = ("programs", "report", "plot", "records")
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.level >= 1:
             if node.module and node.module.split(".")[0].startswith("_"):
                 bad.append(f"from .{node.module} import ...")
             for a in node.names:
-                if node.module is None and a.name not in egjax.__all__ and a.name not in ("programs", "report", "plot"):
+                if a.name == "__version__":
+                    continue
+                if node.module is None and a.name not in egjax.__all__ and a.name not in public_modules:
                     bad.append(f"from . import {a.name}")
                 if a.name.startswith("_"):
                     bad.append(f"import of {a.name}")
@@ -328,13 +332,24 @@ def test_one_table_of_parameter_ranges():
 
 
 def test_one_registry_of_names():
+    """The command line's --material, --dielectric and --convention choices and every energy flag
+    are the registry's (`egjax.MATERIALS`, `egjax.DIELECTRICS`, `egjax.CONVENTIONS`), and so are
+    the sweep's names."""
+    import argparse
+
     from egjax import cli
+    from egjax._sweep.config import CONVENTIONS, ENERGY_KEYS
 
-    assert set(cli.CONVENTION_NAMES) == set(egjax.CONVENTIONS)
-    assert set(cli.MATERIAL_FLAGS) == set(egjax.MATERIALS)
-    from egjax._sweep.config import CONVENTIONS
-
-    assert set(CONVENTIONS) == set(egjax.CONVENTIONS)
+    sub = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for name in ("base", "limits", "events", "cgr", "sensitivity"):
+        acts = {a.dest: a for a in sub.choices[name]._actions}
+        assert acts["material"].choices == list(egjax.MATERIALS)
+        assert acts["dielectric"].choices == list(egjax.DIELECTRICS)
+        assert acts["convention"].choices == list(egjax.CONVENTIONS)
+        keys = {p.key for e in (*egjax.MATERIALS.values(), *egjax.DIELECTRICS.values()) for p in e.params
+                if not p.terms}
+        assert keys <= set(acts) and {e.name for e in egjax.MATERIALS.values() if e.terms} <= set(acts)
+    assert set(CONVENTIONS) == set(egjax.CONVENTIONS) and set(ENERGY_KEYS) == keys
 
 
 def test_a_mooney_rivlin_sweep_and_a_users_energy_by_name_equal_direct_calls(tmp_path):

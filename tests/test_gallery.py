@@ -49,7 +49,7 @@ def test_cgr_plot_draws_what_cgr_computed(tmp_path, capsys):
     from egjax import cli
 
     png = tmp_path / "cgr.png"
-    argv = ["cgr", "--Gv", "0.5", "--V", "0.6,0.8", "--modes", "3-5", "--convention", "paper", "--rtol", "1e-8",
+    argv = ["cgr", "--scene", "section52", "--V", "0.6,0.8", "--modes", "3-5", "--rtol", "1e-8",
             "--plot", str(png), "--json", "-q"]
     assert cli.main(argv) == 0
     results = json.loads(capsys.readouterr().out)["results"]

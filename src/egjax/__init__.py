@@ -104,6 +104,7 @@ _EXPORTS = {
     "refine_rtol": "_settings",
     "replace": "_settings",
     "ParameterError": "_checks",
+    "base_profile": "_profiles",
 }
 __all__ = sorted(_EXPORTS)
 
@@ -193,6 +194,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         OuterRiccati as OuterRiccati,
     )
     from ._modes import ModeShape as ModeShape, mode_shape as mode_shape
+    from ._profiles import base_profile as base_profile
     from ._results import (
         CODES as CODES,
         METHOD_FAILURES as METHOD_FAILURES,

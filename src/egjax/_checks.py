@@ -10,8 +10,8 @@ from jaxtyping import Array, Float
 __all__ = ["RANGES", "ParameterError", "concrete", "check", "check_range", "f64"]
 
 # The one table of parameters and their allowed ranges: name -> (allowed, predicate). `Scene`, the
-# energies, the command line (`--Ro`, ...) and sweep configs (`scene.Ro`, ...) all check against
-# it, so a range is stated once. Predicates take floats and NumPy arrays alike.
+# energies, the command line (`--Ro`, ...) and sweep configs (`scene.Ro`, `solver.rtol`, ...) all
+# check against it, so a range is stated once. Predicates take floats and NumPy arrays alike.
 RANGES = {
     "Ro": ("a number > 1 (R_o/R_i)", lambda x: x > 1),
     "P": ("a finite number", np.isfinite),
@@ -23,6 +23,18 @@ RANGES = {
     "c2": ("a number in [0, 1) (the I2 share of the shear modulus)", lambda x: (x >= 0) & (x < 1)),
     "gamma6": ("a number >= 0", lambda x: x >= 0),
     "d_sat": ("a number > 0 (the saturation displacement)", lambda x: x > 0),
+    # the growth of a base state, and the settings of a solve
+    "gamma": ("a number > 0", lambda x: x > 0),
+    "eta": ("a number > 0", lambda x: x > 0),
+    "lambda_i": ("a number > 0", lambda x: x > 0),
+    "rtol": ("a number in (0, 1e-3]", lambda x: (x > 0) & (x <= 1e-3)),
+    "eta_max": ("a number > 1, or inf (to within 1 % of the eta/gamma asymptote)", lambda x: x > 1),
+    "n_scan": ("an integer >= 4", lambda x: (x >= 4) & (np.floor(x) == x)),
+    "chunk": ("an integer >= 1 (points per chunk)", lambda x: (x >= 1) & (np.floor(x) == x)),
+    "m": ("an integer >= 2 (m = 1 is a rigid translation)", lambda x: (x >= 2) & (np.floor(x) == x)),
+    # outputs
+    "points": ("an integer >= 2 (radii through the thickness)", lambda x: (x >= 2) & (np.floor(x) == x)),
+    "dpi": ("an integer from 20 to 600", lambda x: (x >= 20) & (x <= 600) & (np.floor(x) == x)),
 }
 
 

@@ -21,8 +21,7 @@ from ._scenes import PAPER_TABLE, SECTION_52
 from ._sweep import solve_points
 
 # the Section 5.2 scene at its first row; each panel varies some of it
-BASE = dict({k: v for k, v in SECTION_52.params.items() if k != "convention"}, Gv=PAPER_TABLE[0][0],
-            V=PAPER_TABLE[0][1])
+BASE = {k: v for k, v in SECTION_52.params.items() if k != "convention"}
 GV6 = tuple(row[0] for row in PAPER_TABLE)
 PAPER_V = {row[0]: row[1] for row in PAPER_TABLE}  # Section 5.2 (0.9 for Gv = 0.9: docs/conventions.md)
 

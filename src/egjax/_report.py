@@ -8,6 +8,9 @@ the numbers with the committed page, so the page cannot drift from the code.
 
 from __future__ import annotations
 
+import math
+from concurrent.futures import ThreadPoolExecutor
+
 import jax.numpy as jnp
 import numpy as np
 
@@ -15,13 +18,14 @@ from ._api import solve_points
 from ._constitutive import elastic_moduli
 from ._continuation import base_state
 from ._limits import limit_points
+from ._records import number
 from ._results import status_name
 from ._scene import make_scene
 from ._scenes import PAPER_TABLE, SECTION_52 as _SECTION_52
 from ._settings import SolverSettings
 
 # the Section 5.2 scene without its convention (each row below names one)
-SECTION_52 = {k: v for k, v in _SECTION_52.params.items() if k != "convention"}
+SECTION_52 = {k: v for k, v in _SECTION_52.params.items() if k not in ("convention", "Gv", "V")}
 MODES = np.arange(_SECTION_52.modes[0], _SECTION_52.modes[1] + 1)
 METHOD, SEARCH = SolverSettings().impedance_method(), SolverSettings().growth_search()
 
@@ -34,6 +38,34 @@ def _solve(points: list[dict], progress=None) -> list[dict]:
         rows.append(dict(ratio=float(out["extreme_ratio"][i]) if st == "ok" else None,
                          m=int(out["extreme_m"][i]) if st == "ok" else None, status=st))
     return rows
+
+
+def section_52(modes=None, *, eta_max: float = math.inf, progress=None) -> dict:
+    """The six rows of Section 5.2 in both conventions (`egjax demo`): `rows`, each with Gv, V, the
+    printed ratio and m_cr, and the extreme CGR (ratio, m, status) of the paper convention and of
+    the consistent model; `max_relative_deviation` of the paper convention from the printed values.
+
+    One compiled program serves both conventions (`_api.canonical_scene`): the column that starts
+    second waits for its build, then the rows of both columns run on the threads, one point per core."""
+    modes = MODES if modes is None else modes
+    settings = SolverSettings(eta_max=eta_max)
+    method, search = settings.impedance_method(), settings.growth_search()
+
+    def column(conv):  # the six rows of one convention: one program, rows on the thread pool
+        scenes = [_SECTION_52.scene(Gv=Gv, V=V, convention=conv) for Gv, V, _, _ in PAPER_TABLE]
+        return solve_points(scenes, modes, method=method, search=search, progress=progress)
+
+    with ThreadPoolExecutor(2) as pool:
+        paper, consistent = pool.map(column, ("paper", "consistent"))
+    rows, worst = [], 0.0
+    for i, (Gv, V, cgr, mcr) in enumerate(PAPER_TABLE):
+        (rp, mp, sp), (rc, mc, sc) = [(float(c["extreme_ratio"][i]), int(c["extreme_m"][i]),
+                                       status_name(c["extreme_result"][i])) for c in (paper, consistent)]
+        worst = max(worst, abs(rp - cgr) / cgr)
+        rows.append({"Gv": Gv, "V": V, "printed": cgr, "printed_m": mcr,
+                     "paper": {"ratio": number(rp), "m": mp, "status": sp},
+                     "consistent": {"ratio": number(rc), "m": mc if sc == "ok" else None, "status": sc}})
+    return dict(rows=rows, max_relative_deviation=worst)
 
 
 def _pushforward_gap(gamma: float, eta: float, lam_i: float) -> float:

@@ -29,13 +29,19 @@ __all__ = ["DEFAULT_SCENE", "PAPER_TABLE", "ReferenceScene", "SCENES", "SECTION_
 @dataclasses.dataclass(frozen=True)
 class ReferenceScene:
     """A named scene: flat `make_scene` parameters (`params`), a `description`, the modes searched
-    by default (`modes`, an inclusive range) and the critical mode where known (`m_cr`)."""
+    by default (`modes`, an inclusive range), the critical mode where known (`m_cr`), the growth
+    (gamma, eta) of a base state or a limit-point trace by default (`growth`: the ungrown shell),
+    and the default axes of maps around the scene (`grids`: START:STOP:N or a list, as on the
+    command line; `map_modes` the modes searched there)."""
 
     name: str
     params: Mapping[str, Any]
     description: str
     modes: tuple[int, int]
     m_cr: int | None = None
+    growth: tuple[float, float] = (1.0, 1.0)
+    grids: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    map_modes: tuple[int, int] = (2, 12)
 
     def scene(self, **overrides):
         """The `Scene` (`make_scene(**params, **overrides)`)."""
@@ -54,6 +60,8 @@ DEFAULT_SCENE = ReferenceScene(
     "voltage (Vbar = 0.1, beta = 0.5), consistent convention: it wrinkles at m = 8",
     modes=(2, 20),
     m_cr=8,
+    # below the pull-in voltage 0.48419; Ro around the default 2; the (beta, J_m) sensitivity map
+    grids=dict(V="0:0.4:5", Ro="1.5,2,3", beta="0.05:0.3:6", Jm="5:50:6"),
 )
 
 # Section 5.2, after Eq. 64: (Gv, Vbar, printed CGR, printed m_cr); Vbar = 0.9 for Gv = 0.9 (the
@@ -69,11 +77,13 @@ PAPER_TABLE = (
 
 SECTION_52 = ReferenceScene(
     "section52",
-    dict(Ro=1.1, P=-0.001, Jm=20.0, alpha=0.0, beta=0.1, convention="paper"),
+    dict(Ro=1.1, P=-0.001, V=PAPER_TABLE[0][1], Gv=PAPER_TABLE[0][0], Jm=20.0, alpha=0.0, beta=0.1,
+         convention="paper"),
     "the paper's Section 5.2: Ro = 1.1 (not stated in the paper; the value that reproduces it), Pbar = "
-    "-0.001, Gent J_m = 20, beta = 0.1, alpha = 0, the paper convention; the six (Gv, Vbar) rows of "
-    "PAPER_TABLE",
+    "-0.001, Gent J_m = 20, beta = 0.1, alpha = 0, the paper convention; Gv and Vbar of its first row "
+    "(0.5, 0.8), the six rows in PAPER_TABLE",
     modes=(2, 12),
+    m_cr=PAPER_TABLE[0][3],
 )
 
 SCENES: dict[str, ReferenceScene] = {s.name: s for s in (DEFAULT_SCENE, SECTION_52)}

@@ -14,14 +14,9 @@ import dataclasses
 import math
 from typing import Any
 
-from . import _methods
-from ._methods import METHOD_NAMES, AbstractImpedanceMethod
-from ._search import GrowthSearch
-
 __all__ = ["RTOL", "SolverSettings", "refine_rtol", "replace"]
 
 RTOL = 1e-10  # the default Riccati tolerance (errors of the default method <= ~3e-11 in the atlas)
-_SEARCH_DEFAULTS = {f.name: f.default for f in dataclasses.fields(GrowthSearch)}
 
 
 def refine_rtol(rtol: float) -> float:
@@ -57,15 +52,23 @@ class SolverSettings:
     - `n_scan`: grid points of the scan along the growth path.
     """
 
+    # eta_max and n_scan are `GrowthSearch`'s defaults (tests/test_registry.py checks it); written
+    # out so that the command line reads its defaults without importing the solvers
     method: str = "outer_riccati"
     rtol: float = RTOL
-    eta_max: float = _SEARCH_DEFAULTS["eta_max"]
-    n_scan: int = _SEARCH_DEFAULTS["n_scan"]
+    eta_max: float = math.inf
+    n_scan: int = 48
 
-    def impedance_method(self) -> AbstractImpedanceMethod:
-        return getattr(_methods, METHOD_NAMES[self.method])(rtol=self.rtol)
+    def impedance_method(self):
+        """The `AbstractImpedanceMethod` named `method`, at `rtol`."""
+        from . import _methods
 
-    def growth_search(self) -> GrowthSearch:
+        return getattr(_methods, _methods.METHOD_NAMES[self.method])(rtol=self.rtol)
+
+    def growth_search(self):
+        """The `GrowthSearch` of these settings, the root refined to `refine_rtol(rtol)`."""
+        from ._search import GrowthSearch
+
         return GrowthSearch(n_scan=self.n_scan, eta_max=self.eta_max, rtol=refine_rtol(self.rtol))
 
     def to_dict(self) -> dict[str, Any]:

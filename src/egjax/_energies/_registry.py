@@ -134,11 +134,11 @@ MATERIALS: dict[str, Energy] = {e.name: e for e in (
                       "neo-Hookean material)", ok=lambda x: (x > 0) & np.isfinite(x), example=20.0),),
            note="the paper's material (Section 3.2)"),
     Energy("mooney-rivlin", MooneyRivlin, "Mooney-Rivlin", "((1 - c2)(I1 - 3) + c2 (I2 - 3))/2",
-           (Parameter("c2", "I2 share of the shear modulus", example=0.2),)),
+           (Parameter("c2", "the weight c2 of I2", example=0.2),)),
     Energy("gent-gent", GentGent, "Gent-Gent", "-(1 - c2)(J_m/2) ln(1 - (I1 - 3)/J_m) + (3 c2/2) ln(I2/3)",
            (Parameter("Jm", "limiting chain extensibility J_m", 20.0, allowed="a finite number > 0",
                       ok=lambda x: (x > 0) & np.isfinite(x), example=20.0),
-            Parameter("c2", "I2 share of the shear modulus", example=0.2)),
+            Parameter("c2", "the weight c2 of I2", example=0.2)),
            note="Pucci-Saccomandi; c2 = 0 is Gent"),
     Energy("ogden", Ogden, "Ogden", "sum_p mu_p/alpha_p (l1^alpha_p + l2^alpha_p + l3^alpha_p - 3)",
            (Parameter("ogden_mu", "term moduli mu_p (sum_p mu_p alpha_p = 2)", field="mu", terms=True,
@@ -159,7 +159,7 @@ DIELECTRICS: dict[str, Energy] = {e.name: e for e in (
     Energy("saturating", SaturatingDielectric, "saturating dielectric", "(beta/2) K5 (1 + K5/(2 d_sat^2))",
            (Parameter("beta", "electric coupling beta (Eq. 30)", 0.1, allowed="a number > 0", ok=lambda x: x > 0,
                       example=0.5),
-            Parameter("d_sat", "saturation displacement d_sat", example=0.5)),
+            Parameter("d_sat", "the displacement d_sat", example=0.5)),
            note="E not linear in D; no K4 term (no alpha)"),
 )}
 

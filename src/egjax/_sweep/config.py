@@ -45,13 +45,7 @@ SCENE_KEYS = (*NUMBERS, "convention")
 CONVENTIONS = tuple(_SCENE_CONVENTIONS)  # the one registry of names (`egjax.CONVENTIONS`)
 DEFAULT_SCENE = dict(_DEFAULT.params)
 DEFAULT_SOLVER = dict(dataclasses.asdict(SolverSettings()), chunk=8)
-SOLVER_KEYS = {
-    "method": "a method name",
-    "rtol": "a number in (0, 1e-3]",
-    "eta_max": "a number > 1 or \"inf\" (to within 1 % of the eta/gamma asymptote)",
-    "n_scan": "an integer >= 4",
-    "chunk": "an integer >= 1 (points per chunk)",
-}
+SOLVER_KEYS = {"method": "a method name", **{k: RANGES[k][0] for k in ("rtol", "eta_max", "n_scan", "chunk")}}
 EXECUTOR_KEYS = {
     "workers": "an integer >= 1 (worker processes of an embedded dask cluster)",
     "scheduler": "a scheduler address such as \"tcp://host:8786\"",
@@ -150,20 +144,17 @@ def _solver(d: Mapping) -> dict:
         if k == "method":
             if not isinstance(v, str) or v not in METHOD_NAMES:
                 raise ConfigError(f"solver.method must be one of {sorted(METHOD_NAMES)}; got {v!r}")
-        elif k in ("n_scan", "chunk"):
-            lo = 4 if k == "n_scan" else 1
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
-        else:
-            if k == "eta_max" and isinstance(v, str) and v.strip().lower() in ("inf", "infinity"):
-                v = math.inf
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
-            bad = not (0 < v <= 1e-3) if k == "rtol" else not (v > 1 and not math.isnan(v))
-            if bad:
-                raise ConfigError(f"solver.{k} must be {SOLVER_KEYS[k]}; got {v!r}")
-            v = float(v)
-        out[k] = v
+            out[k] = v
+            continue
+        allowed, ok = RANGES[k]
+        integer = k in ("n_scan", "chunk")
+        if k == "eta_max" and isinstance(v, str) and v.strip().lower() in ("inf", "infinity"):
+            v = math.inf
+        if isinstance(v, bool) or not isinstance(v, int if integer else (int, float)):
+            raise ConfigError(f"solver.{k} must be {allowed}; got {v!r}")
+        if math.isnan(v) or (math.isinf(v) and k != "eta_max") or not ok(v):
+            raise ConfigError(f"solver.{k} must be {allowed}; got {v!r}")
+        out[k] = v if integer else float(v)
     return out
 
 
