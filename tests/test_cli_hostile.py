@@ -1,0 +1,113 @@
+"""Bad input and hostile environments at the command line: each ends with exit code 2, exactly one
+line on stderr that names the flag, config key or path, nothing on stdout, and no traceback.
+
+Each case runs `python -m egjax.cli` in its own process (as a user would), a few at a time. The
+cases cover bad values and names, reversed ranges, conflicting flags, flags an energy does not
+take, a directory / binary / missing / invalid file as a sweep config, outputs that cannot be
+written (a missing or unwritable folder, a folder in place of the file, a wrong suffix, an
+existing file without --force), an unusable program cache, and a reader that closes the pipe.
+(The machine's tests run as root, so "unwritable" means /proc or a file in place of a folder,
+not a permission bit.)
+"""
+
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("hostile")
+    (d / "folder.toml").mkdir()
+    (d / "binary.toml").write_bytes(b"\xff\xfe\x00\x81 not text")
+    (d / "broken.toml").write_text("[scene\nGv = ")
+    (d / "taken.png").write_bytes(b"a user's picture")
+    (d / "picture.png").mkdir()
+    (d / "afile").write_text("a file where a folder should be")
+    (d / "good.toml").write_text('[grid]\nm = [8]\n[output]\npath = "good.nc"\n')
+    (d / "notastore.nc").write_text("a user's text, not a netCDF store")
+    (d / "clobber.toml").write_text('[grid]\nm = [8]\n[output]\npath = "notastore.nc"\n')
+    return d
+
+
+def cases(d):
+    """(argv, words the one line must contain, extra environment)."""
+    return [
+        (["base", "--Ro", "1"], ["--Ro", "> 1"], {}),
+        (["cgr", "--modes", "5-2"], ["--modes", "5-2", "2-5"], {}),
+        (["sensitivity", "--m", "1"], ["--m", ">= 2"], {}),
+        (["cgr", "--V", "0.1,x"], ["--V"], {}),
+        (["base", "--Jm", "inf", "--material", "gent"], ["--Jm", "neo-hookean"], {}),
+        (["cgr", "--c2", "0.2"], ["--c2", "does not apply", "--material gent"], {}),
+        (["base", "--material", "mooney-rivlin"], ["--c2", "mooney-rivlin"], {}),
+        (["cgr", "--dielectric", "k6", "--gamma6", "0.1", "--convention", "paper"], ["--dielectric k6", "paper"], {}),
+        (["events", "--V-grid", "0.4:0:3"], ["--V-grid", "0:0.4:3"], {}),
+        (["events", "--Ro-grid", "1.5,2", "--Gv-grid", "0.2,0.3"], ["--Ro-grid", "--Gv-grid"], {}),
+        (["base", "--lambda-i", "1.1", "--V", "0.2"], ["--lambda-i", "--V"], {}),
+        (["limits", "--along", "V", "--V", "0.3"], ["--V", "--along V"], {}),
+        (["sensitivity", "--map", "--m", "4"], ["--m", "--map"], {}),
+        (["sweep", str(d / "good.toml"), "--workers", "2", "--scheduler", "tcp://localhost:1"],
+         ["--workers", "--scheduler"], {}),
+        (["base", "--bogus", "1"], ["--bogus"], {}),
+        ([], ["SUBCOMMAND"], {}),
+        (["sweep", str(d / "folder.toml")], ["folder.toml", "directory"], {}),
+        (["sweep", str(d / "binary.toml")], ["binary.toml", "not a text file"], {}),
+        (["sweep", str(d / "missing.toml")], ["missing.toml", "no such file"], {}),
+        (["sweep", str(d / "broken.toml")], ["broken.toml", "TOML"], {}),
+        (["sweep", str(d / "clobber.toml")], ["notastore.nc", "--force"], {}),
+        (["cgr", "--plot", "/proc/egjax-cgr.png"], ["--plot", "/proc"], {}),
+        (["cgr", "--plot", str(d / "nowhere" / "x.png")], ["--plot", "does not exist"], {}),
+        (["cgr", "--plot", str(d / "taken.png")], ["--plot", "taken.png", "--force"], {}),
+        (["cgr", "--plot", str(d / "picture.png")], ["--plot", "folder"], {}),
+        (["cgr", "--plot", str(d / "x.pdf")], ["--plot", ".png"], {}),
+        (["report", "--out", "/proc/egjax-report.md"], ["--out", "/proc"], {}),
+        (["figures", "--out", str(d / "afile")], ["--out", "afile"], {}),
+        (["sweep", str(d / "good.toml"), "--export", str(d / "taken.png")], ["--export", ".nc"], {}),
+        (["base", "-q"], ["EGJAX_CACHE", "afile"], {"EGJAX_CACHE": str(d / "afile")}),
+        (["cgr", "-q"], ["EGJAX_CACHE", "/proc"], {"EGJAX_CACHE": "/proc/egjax-cache"}),
+    ]
+
+
+def _run(argv, env, close_stdout=False):
+    full = dict(os.environ, **env)
+    p = subprocess.Popen([sys.executable, "-m", "egjax.cli", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         env=full)
+    if close_stdout:  # the reader goes away before anything is written (`egjax base | head -c 0`)
+        p.stdout.close()
+        err = p.stderr.read().decode()
+        p.wait(timeout=900)
+        return p.returncode, "", err
+    out, err = p.communicate(timeout=900)
+    return p.returncode, out.decode(), err.decode()
+
+
+def _check(argv, words, rc, out, err):
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert rc == 2, (argv, rc, err[-2000:])
+    assert "Traceback" not in err, (argv, err[-2000:])
+    assert len(lines) == 1, (argv, lines)
+    assert out == "", (argv, out[:500])
+    assert all(w in lines[0] for w in words), (argv, lines[0], words)
+
+
+def test_bad_input_and_hostile_environments_end_in_one_line_and_exit_2(files):
+    todo = cases(files)
+    assert len(todo) >= 20
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda c: _run(c[0], c[2]), todo))
+    for (argv, words, _), (rc, out, err) in zip(todo, results, strict=True):
+        _check(argv, words, rc, out, err)
+    # refused before anything was written
+    assert not (files / "good.nc").exists() and (files / "taken.png").read_bytes() == b"a user's picture"
+    assert (files / "notastore.nc").read_text().startswith("a user's text")
+
+
+def test_a_closed_pipe_is_one_line_and_exit_2():
+    """`egjax base --json | head -c 0`: the computation runs, the write to the closed pipe fails,
+    and egjax says so in one line (no BrokenPipeError traceback, no noise at exit)."""
+    rc, _, err = _run(["base", "--json", "-q", "--Ro", "1.5"], {}, close_stdout=True)
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert rc == 2 and "Traceback" not in err and len(lines) == 1 and "stdout" in lines[0], err[-2000:]

@@ -1,0 +1,131 @@
+"""The energy registry is the one place that names an energy: every registered material and
+dielectric, built from the Python API (`make_scene(material=name, ...)`), from the command line's
+flags and from a sweep's TOML tables, gives bitwise the same critical ratio at one scene; and the
+policy the command line and sweeps take from the library (the default scene, the solver defaults)
+is what the library does.
+
+The scene: the thick shell of the reproduction report (Ro = 2, Gv = 0.2, no pressure; Vbar = 0 for
+the materials, whose mechanics differ, Vbar = 0.05 with the Gent material for the dielectrics),
+mode 8, rtol 1e-8. Each route builds the same scene through the registry, so it runs the same
+compiled program with the same numbers: the results must be equal to the last bit, and different
+energies must give different numbers (a route that dropped a parameter would not).
+"""
+
+import argparse
+import json
+
+import jax
+import numpy as np
+import pytest
+
+import egjax
+from egjax import cli
+
+COMMON = dict(Ro=2.0, P=0.0, Gv=0.2)
+MODE, RTOL = 8, 1e-8
+CASES = [("material", name, 0.0) for name in egjax.MATERIALS] + [("dielectric", name, 0.05)
+                                                                  for name in egjax.DIELECTRICS]
+
+
+def _examples(entry) -> dict:
+    return {p.key: p.example for p in entry.params}
+
+
+def _api(kind, name, V):
+    entry = (egjax.MATERIALS if kind == "material" else egjax.DIELECTRICS)[name]
+    sc = egjax.make_scene(**COMMON, V=V, **{kind: name}, **_examples(entry))
+    s = egjax.SolverSettings(rtol=RTOL)
+    sol = egjax.critical_ratios(sc, [MODE], method=s.impedance_method(), search=s.growth_search())
+    return float(sol.critical.ratio[0, 0]), egjax.status_name(sol.critical.result[0, 0])
+
+
+def _flags(kind, name, V):
+    entry = (egjax.MATERIALS if kind == "material" else egjax.DIELECTRICS)[name]
+    argv = ["cgr", "--Ro", "2", "--P", "0", "--Gv", "0.2", "--V", repr(V), "--modes", str(MODE), "--rtol", repr(RTOL),
+            f"--{kind}", name, "--json", "-q"]
+    terms = [p for p in entry.params if p.terms]
+    for p in entry.params:
+        if not p.terms:
+            argv += [p.flag, repr(p.example)]
+    if terms:  # one flag for all term lists: --ogden MU1:ALPHA1,MU2:ALPHA2
+        groups = [":".join(repr(p.example[i]) for p in terms) for i in range(len(terms[0].example))]
+        argv += [f"--{name}", ",".join(groups)]
+    return argv
+
+
+def _toml(kind, name, V, path):
+    entry = (egjax.MATERIALS if kind == "material" else egjax.DIELECTRICS)[name]
+    table = "\n".join(f"{p.field} = {json.dumps(p.example)}" for p in entry.params)
+    path.write_text(f"[scene]\nRo = 2.0\nP = 0.0\nGv = 0.2\nV = {V!r}\n[grid]\nm = [{MODE}]\n[{kind}]\n"
+                    f'name = "{name}"\n{table}\n[output]\npath = "{name}.nc"\n[solver]\nrtol = {RTOL!r}\n')
+    return path
+
+
+@pytest.mark.parametrize("kind,name,V", CASES)
+def test_api_flags_and_sweep_give_bitwise_equal_results(kind, name, V, tmp_path, capsys):
+    ratio, status = _api(kind, name, V)
+    assert status == "ok", (kind, name, status)
+    assert cli.main(_flags(kind, name, V)) == 0
+    out = json.loads(capsys.readouterr().out)
+    by_flags = out["results"][0]["modes"][0]["ratio"]
+    assert out["scene"][kind]["name"] == name  # the record says which energy it was
+    ds = egjax.sweep(_toml(kind, name, V, tmp_path / "s.toml"), devices=jax.devices()[:1], progress=False)
+    by_toml = float(ds["ratio"].values.ravel()[0])
+    assert by_flags == ratio and by_toml == ratio, (kind, name, ratio, by_flags, by_toml)
+    _SEEN[(kind, name)] = ratio
+
+
+_SEEN: dict = {}
+
+
+def test_every_energy_changes_the_answer():
+    """The registered materials give different critical ratios (so do the dielectrics): a route
+    that dropped an energy's parameters, or the energy, would show up as two equal numbers."""
+    if len(_SEEN) < len(CASES):
+        pytest.skip("needs the parametrised cases of this file first")
+    mats = [v for (k, _), v in _SEEN.items() if k == "material"]
+    diels = [v for (k, _), v in _SEEN.items() if k == "dielectric"]
+    assert len(set(mats)) == len(mats) and len(set(diels)) == len(diels)
+
+
+def test_every_flag_and_key_of_the_registry_is_offered():
+    """Each scalar parameter is a flag of the scene's subcommands and a [scene]/[grid] key of a
+    sweep; each energy with term lists has its own flag (`--ogden`); the docs' table lists every
+    entry."""
+    from egjax._energies._registry import table_markdown
+    from egjax._sweep.config import SCENE_KEYS
+
+    sub = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    cgr = sub.choices["cgr"].format_help()
+    for entry in (*egjax.MATERIALS.values(), *egjax.DIELECTRICS.values()):
+        assert f"`{entry.name}`" in table_markdown()
+        for p in entry.params:
+            if p.terms:
+                assert f"--{entry.name}" in cgr
+            else:
+                assert p.flag in cgr and p.key in SCENE_KEYS
+
+
+def test_solver_defaults_are_the_solvers_own():
+    """`SolverSettings()` (the command line's and sweeps' defaults) builds the default method and
+    the default search but for the root tolerance, which follows `refine_rtol`."""
+    s = egjax.SolverSettings()
+    search, default = s.growth_search(), egjax.GrowthSearch()
+    assert s.impedance_method().rtol == egjax.OuterRiccati().rtol == egjax._settings.RTOL
+    assert type(s.impedance_method()) is egjax.OuterRiccati
+    assert (search.n_scan, search.eta_max) == (default.n_scan, default.eta_max)
+    assert search.rtol == egjax.refine_rtol(s.rtol) == min(s.rtol, 1e-9) / 10
+    assert egjax.refine_rtol(1e-6) == 1e-10 and egjax.refine_rtol(1e-12) == 1e-13
+
+
+def test_the_default_scene_bifurcates_at_its_documented_mode():
+    """`egjax cgr` without flags computes the default scene: in the default convention every mode
+    2-20 bifurcates, and the extreme is at `DEFAULT_SCENE.m_cr` (the reason it was chosen,
+    `egjax._scenes`). (Its pull-in voltage, 0.48419, is checked against the reference model in
+    `test_atlas.py`: `PULL_IN` there is this shell.)"""
+    sc = egjax.DEFAULT_SCENE.scene()
+    assert sc.convention.name == "consistent" and sc.electric is not None
+    lo, hi = egjax.DEFAULT_SCENE.modes
+    sol = egjax.critical_ratios(sc, list(range(lo, hi + 1)))
+    assert {egjax.status_name(c) for c in np.asarray(sol.critical.result[0])} == {"ok"}
+    assert int(sol.extreme.m[0]) == egjax.DEFAULT_SCENE.m_cr and float(sol.extreme.gap[0]) > 1e-4
