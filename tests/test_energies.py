@@ -321,9 +321,9 @@ def test_one_table_of_parameter_ranges():
 
     R = egjax.RANGES
     for k in ("Ro", "P", "V", "Gv", "alpha", "beta", "Jm", "c2", "gamma6"):
-        assert cli._NUM[k] is R[k]
-    assert cli._NUM["d-sat"] is R["d_sat"]
-    assert all(config.NUMBERS[k] is R[k] for k in config.NUMBERS)
+        assert cli._allowed(k) is R[k]
+    assert cli._allowed("d-sat") is R["d_sat"]
+    assert all(config.numbers()[k] is R[k] for k in config.numbers())
     for make, name in ((lambda: egjax.make_scene(Ro=0.9), "Ro"), (lambda: egjax.MooneyRivlin(1.5), "c2"),
                        (lambda: egjax.ElectricK6(0.1, 0.1, -1.0), "gamma6"),
                        (lambda: egjax.SaturatingDielectric(0.1, 0.0), "d_sat")):
@@ -338,7 +338,7 @@ def test_one_registry_of_names():
     import argparse
 
     from egjax import cli
-    from egjax._sweep.config import CONVENTIONS, ENERGY_KEYS
+    from egjax._sweep.config import CONVENTIONS, energy_keys
 
     sub = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     for name in ("base", "limits", "events", "cgr", "sensitivity"):
@@ -349,7 +349,7 @@ def test_one_registry_of_names():
         keys = {p.key for e in (*egjax.MATERIALS.values(), *egjax.DIELECTRICS.values()) for p in e.params
                 if not p.terms}
         assert keys <= set(acts) and {e.name for e in egjax.MATERIALS.values() if e.terms} <= set(acts)
-    assert set(CONVENTIONS) == set(egjax.CONVENTIONS) and set(ENERGY_KEYS) == keys
+    assert set(CONVENTIONS) == set(egjax.CONVENTIONS) and set(energy_keys()) == keys
 
 
 def test_a_mooney_rivlin_sweep_and_a_users_energy_by_name_equal_direct_calls(tmp_path):

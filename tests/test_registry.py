@@ -93,7 +93,7 @@ def test_every_flag_and_key_of_the_registry_is_offered():
     sweep; each energy with term lists has its own flag (`--ogden`); the docs' table lists every
     entry."""
     from egjax._energies._registry import table_markdown
-    from egjax._sweep.config import SCENE_KEYS
+    from egjax._sweep.config import scene_keys
 
     sub = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     cgr = sub.choices["cgr"].format_help()
@@ -103,7 +103,7 @@ def test_every_flag_and_key_of_the_registry_is_offered():
             if p.terms:
                 assert f"--{entry.name}" in cgr
             else:
-                assert p.flag in cgr and p.key in SCENE_KEYS
+                assert p.flag in cgr and p.key in scene_keys()
 
 
 def test_solver_defaults_are_the_solvers_own():
@@ -129,3 +129,45 @@ def test_the_default_scene_bifurcates_at_its_documented_mode():
     sol = egjax.critical_ratios(sc, list(range(lo, hi + 1)))
     assert {egjax.status_name(c) for c in np.asarray(sol.critical.result[0])} == {"ok"}
     assert int(sol.extreme.m[0]) == egjax.DEFAULT_SCENE.m_cr and float(sol.extreme.gap[0]) > 1e-4
+
+
+def test_a_new_energy_is_one_class_and_one_registry_entry(monkeypatch, tmp_path, capsys):
+    """The recipe of docs/energies.md: a Yeoh material (a class) and its entry in `MATERIALS` are
+    all it takes for `make_scene`, the command line (`--material yeoh --yeoh-c`) and sweep configs
+    (`[material] name = "yeoh"`, `yeoh_c` in [grid]) to know it. At c = 0 its energy is the
+    neo-Hookean one: the base state from the command line equals the neo-Hookean one to 1e-12."""
+    import equinox as eqx
+    import jax.numpy as jnp
+    from jaxtyping import Array, Float
+
+    from egjax._energies import Energy, Parameter
+    from egjax._sweep.points import point_scene
+
+    class Yeoh(egjax.AbstractMaterial):
+        c: Float[Array, ""] = eqx.field(converter=jnp.asarray)
+
+        def strain_energy(self, I1):
+            return 0.5 * (I1 - 3.0) + self.c * (I1 - 3.0) ** 2
+
+    entry = Energy("yeoh", Yeoh, "Yeoh", "(I1 - 3)/2 + c (I1 - 3)^2",
+                   (Parameter("yeoh_c", "the quartic coefficient c", field="c", allowed="a number >= 0",
+                              ok=lambda x: x >= 0, example=0.05),))
+    monkeypatch.setitem(egjax.MATERIALS, "yeoh", entry)
+    sc = egjax.make_scene(Ro=1.5, material="yeoh", yeoh_c=0.05)
+    assert isinstance(sc.material, Yeoh) and float(sc.material.c) == 0.05
+    assert cli.main(["base", "--material", "yeoh", "--yeoh-c", "-1"]) == 2
+    assert "--yeoh-c must be a number >= 0" in capsys.readouterr().err
+    assert cli.main(["base", "--material", "yeoh"]) == 2 and "needs --yeoh-c" in capsys.readouterr().err
+    common = ["base", "--Ro", "1.5", "--P", "0.05", "--V", "0", "--gamma", "1.2", "--eta", "1.1", "--json", "-q"]
+    assert cli.main([*common, "--material", "yeoh", "--yeoh-c", "0"]) == 0
+    yeoh = json.loads(capsys.readouterr().out)
+    assert cli.main([*common, "--material", "neo-hookean"]) == 0
+    nh = json.loads(capsys.readouterr().out)
+    assert yeoh["scene"]["material"] == {"name": "yeoh", "yeoh_c": 0.0}
+    assert abs(yeoh["lambda_i"] - nh["lambda_i"]) <= 1e-12 * nh["lambda_i"]
+    cfg = egjax.load_sweep_config(dict(grid=dict(m=[8], yeoh_c=[0.0, 0.05]), material=dict(name="yeoh"),
+                                       output=dict(path=str(tmp_path / "y.nc"))))
+    assert [float(point_scene(p).material.c) for p in cfg.points()] == [0.0, 0.05]
+    with pytest.raises(egjax.ConfigError, match="grid.yeoh_c must be a number >= 0"):
+        egjax.load_sweep_config(dict(grid=dict(m=[8], yeoh_c=[-1.0]), material=dict(name="yeoh"),
+                                     output=dict(path=str(tmp_path / "y.nc"))))

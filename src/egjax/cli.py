@@ -36,16 +36,31 @@ from . import (
 
 _SCENE = DEFAULT_SCENE.params  # the defaults shown in --help (`--scene NAME` starts from another scene)
 _SOLVER = SolverSettings()
-_KEYS: dict = {}  # the energies' scalar parameters by key, each once (a flag --key)
-for _e in (*MATERIALS.values(), *DIELECTRICS.values()):
-    for _p in _e.params:
-        if not _p.terms:
-            _KEYS.setdefault(_p.key, _p)
-_TERMS = {e.name: e for e in MATERIALS.values() if e.terms}  # energies whose term lists make one flag
-_MATERIAL_KEYS = {p.key for e in MATERIALS.values() for p in e.params}
-# --flag (without the dashes) -> (allowed, predicate): the one table `egjax.RANGES`
-_NUM = {k.replace("_", "-"): RANGES[k] for k in (*("Ro", "P", "V", "Gv"), *_KEYS, "gamma", "eta", "lambda_i", "rtol",
-                                                  "eta_max", "m", "points", "dpi")}
+# The registry is read when the flags are made and parsed (not when this module is imported), so a
+# new entry in `egjax.MATERIALS` / `egjax.DIELECTRICS` is a new --material / --dielectric with its flags.
+def _keys() -> dict:
+    """The energies' scalar parameters by key, each once (a flag --key)."""
+    out: dict = {}
+    for e in (*MATERIALS.values(), *DIELECTRICS.values()):
+        for prm in e.params:
+            if not prm.terms:
+                out.setdefault(prm.key, prm)
+    return out
+
+
+def _terms_energies() -> dict:
+    """The energies whose term lists make one flag (`--ogden MU1:ALPHA1,...`)."""
+    return {e.name: e for e in MATERIALS.values() if e.terms}
+
+
+def _allowed(flag: str) -> tuple:
+    """--flag (without the dashes) -> (allowed, predicate): the one table `egjax.RANGES`, or an
+    energy parameter's own range where RANGES has none."""
+    key = flag.replace("-", "_")
+    if key in RANGES:
+        return RANGES[key]
+    prm = _keys()[key]
+    return prm.allowed, prm.ok
 
 
 class InputError(Exception):
@@ -65,7 +80,7 @@ class _Parser(argparse.ArgumentParser):
 # ------------------------------------------------------------------------------------- parsing
 def _num(flag: str, text, *, inf: bool = False) -> float:
     """A number of a flag, within its `RANGES` entry (`inf` where infinity is allowed)."""
-    allowed, ok = _NUM[flag.lstrip("-")]
+    allowed, ok = _allowed(flag.lstrip("-"))
     try:
         x = float(text)
     except (TypeError, ValueError):
@@ -168,7 +183,7 @@ def _terms(flag: str, entry, text: str) -> dict:
 
 
 def _flag_of(key: str) -> str:
-    for name, entry in _TERMS.items():
+    for name, entry in _terms_energies().items():
         if key in entry.keys:
             return f"--{name}"
     return "--" + key.replace("_", "-")
@@ -187,11 +202,13 @@ def _energies(args) -> tuple[str, str, dict]:
                          "(or use --material neo-hookean)")
     dname = args.dielectric or "paper"
     mat, diel = MATERIALS[name], DIELECTRICS[dname]
-    for key in (*_KEYS, *_TERMS):
+    terms = _terms_energies()
+    material_keys = {prm.key for e in MATERIALS.values() for prm in e.params}
+    for key in (*_keys(), *terms):
         if getattr(args, key, None) is None or (key == "Jm" and selects):
             continue
-        if key in _TERMS or key in _MATERIAL_KEYS:
-            kind, entry, applies = "material", mat, key == name if key in _TERMS else key in mat.keys
+        if key in terms or key in material_keys:
+            kind, entry, applies = "material", mat, key == name if key in terms else key in mat.keys
         else:
             kind, entry, applies = "dielectric", diel, key in diel.keys
         if not applies:
@@ -793,12 +810,12 @@ def _scene_flags(p, *, V: bool = True, Gv: bool = True, voltages: bool = False) 
     p.add_argument("--material", default=None, choices=list(MATERIALS),
                    help="strain energy (default: gent, or neo-hookean with --Jm inf); each takes the flags below "
                         "that name it")
-    for key, prm in _KEYS.items():
+    for key, prm in _keys().items():
         users = [e.name for e in (*MATERIALS.values(), *DIELECTRICS.values()) if key in e.keys]
         default = _SCENE.get(key, prm.default)
-        _opt(p, prm.flag, f"{prm.text}: {RANGES[key][0]}; for {', '.join(users)}",
+        _opt(p, prm.flag, f"{prm.text}: {_allowed(key)[0]}; for {', '.join(users)}",
              default=default if default is not None else "required by " + ", ".join(users))
-    for name, entry in _TERMS.items():
+    for name, entry in _terms_energies().items():
         shape = ":".join(q.field.upper() + "1" for q in entry.terms)
         _opt(p, f"--{name}", f"the {entry.label} terms, {'; '.join(q.text for q in entry.terms)} (--material {name})",
              metavar=f"{shape},...", default=f"required by {name}")

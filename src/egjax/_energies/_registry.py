@@ -163,12 +163,9 @@ DIELECTRICS: dict[str, Energy] = {e.name: e for e in (
            note="E not linear in D; no K4 term (no alpha)"),
 )}
 
-_BY_CLASS = {e.cls: e for e in (*MATERIALS.values(), *DIELECTRICS.values())}
-
-
 def energy_of(obj) -> Energy | None:
     """The registry entry of an energy object (None for a user's own class or function)."""
-    return _BY_CLASS.get(type(obj))
+    return next((e for e in (*MATERIALS.values(), *DIELECTRICS.values()) if e.cls is type(obj)), None)
 
 
 def _leaves(obj, prefix: str = "") -> dict[str, Any]:

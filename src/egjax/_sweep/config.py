@@ -37,11 +37,26 @@ else:  # pragma: no cover
 
 __all__ = ["ConfigError", "SweepConfig", "load_sweep_config"]
 
-# the scalar parameters of the registered energies, by key (Ogden's term lists go in [material])
-ENERGY_KEYS = tuple(dict.fromkeys(p.key for e in (*MATERIALS.values(), *DIELECTRICS.values()) for p in e.params
-                                  if not p.terms))
-NUMBERS: dict[str, tuple] = {k: RANGES[k] for k in ("Gv", "P", "V", "Ro", *ENERGY_KEYS)}
-SCENE_KEYS = (*NUMBERS, "convention")
+
+
+# The registry is read when a config is loaded (not when this module is imported), so that a new
+# entry in MATERIALS / DIELECTRICS is a new [material] / [dielectric] name with its keys.
+def energy_keys() -> tuple[str, ...]:
+    """The scalar parameters of the registered energies, by key (Ogden's term lists go in [material])."""
+    return tuple(dict.fromkeys(p.key for e in (*MATERIALS.values(), *DIELECTRICS.values()) for p in e.params
+                               if not p.terms))
+
+
+def numbers() -> dict[str, tuple]:
+    """[scene] / [grid] number keys -> (allowed, predicate): `RANGES`, or an energy parameter's own
+    range where RANGES has none."""
+    own = {p.key: (p.allowed, p.ok) for e in (*MATERIALS.values(), *DIELECTRICS.values()) for p in e.params}
+    return {k: RANGES[k] if k in RANGES else own[k] for k in ("Gv", "P", "V", "Ro", *energy_keys())}
+
+
+def scene_keys() -> tuple[str, ...]:
+    return (*numbers(), "convention")
+
 CONVENTIONS = tuple(_SCENE_CONVENTIONS)  # the one registry of names (`egjax.CONVENTIONS`)
 DEFAULT_SCENE = dict(_DEFAULT.params)
 DEFAULT_SOLVER = dict(dataclasses.asdict(SolverSettings()), chunk=8)
@@ -119,7 +134,7 @@ def _json_default(x):
 
 
 def _number(where: str, key: str, x) -> float:
-    allowed, ok = NUMBERS[key]
+    allowed, ok = numbers()[key]
     if key == "Jm" and isinstance(x, str) and x.strip().lower() in ("inf", "infinity"):
         x = math.inf
     if isinstance(x, bool) or not isinstance(x, (int, float)):
@@ -201,14 +216,14 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
     scene = dict(DEFAULT_SCENE)
     given = {}  # key -> where the user gave it ("scene" or "grid"); defaults are not given
     for k, v in raw.get("scene", {}).items():
-        if k not in SCENE_KEYS:
-            raise ConfigError(f"unknown key scene.{k}; allowed: {list(SCENE_KEYS)}")
+        if k not in scene_keys():
+            raise ConfigError(f"unknown key scene.{k}; allowed: {list(scene_keys())}")
         scene[k] = _convention("scene", v) if k == "convention" else _number("scene", k, v)
         given[k] = "scene"
     grid: dict[str, list] = {}
     for k, vs in raw.get("grid", {}).items():
-        if k not in (*SCENE_KEYS, "m"):
-            raise ConfigError(f"unknown key grid.{k}; allowed: {[*SCENE_KEYS, 'm']}")
+        if k not in (*scene_keys(), "m"):
+            raise ConfigError(f"unknown key grid.{k}; allowed: {[*scene_keys(), 'm']}")
         if not isinstance(vs, list) or not vs:
             raise ConfigError(f"grid.{k} must be a non-empty list; got {vs!r}")
         if k == "m":
@@ -328,7 +343,7 @@ def _check_energies(scene: Mapping, grid: Mapping, given: Mapping, material: Map
     takes = set(diel.keys) | ({"Jm"} if implicit else set() if mat is None else set(mat.keys))
     what = (f"[material] {material.get('name') or material.get('energy')!r}" if material else "the Gent material")
     for k, where in given.items():
-        if k in ENERGY_KEYS and k not in takes and not (k == "alpha" and diel.name == "saturating"):
+        if k in energy_keys() and k not in takes and not (k == "alpha" and diel.name == "saturating"):
             raise ConfigError(f"{where}.{k} does not apply to {what} and [dielectric] {diel.name!r}")
     for section, table, entry in (("material", material, mat), ("dielectric", dielectric, diel)):
         for p in entry.params if entry is not None else ():
