@@ -1,7 +1,10 @@
 """mkdocs hooks: pages generated from the code, so that they cannot drift from it.
 
 - `cli.md`: the marker `<!-- cli-reference -->` becomes the `--help` text of `egjax` and of
-  every subcommand, taken from `egjax.cli.build_parser()`.
+  every subcommand, taken from `egjax.cli.build_parser()`;
+- `energies.md`: the marker `<!-- energy-registry -->` becomes the table of every registered
+  material and dielectric (`egjax.MATERIALS`, `egjax.DIELECTRICS`: name, class, energy,
+  parameters with their defaults and ranges).
 - the benchmark charts (`benchmarks/results/*.png`) are served as `figures/<name>.png`.
 """
 
@@ -14,6 +17,7 @@ from mkdocs.structure.files import File
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 MARKER = "<!-- cli-reference -->"
+ENERGIES = "<!-- energy-registry -->"
 
 
 def cli_reference() -> str:
@@ -30,9 +34,18 @@ def cli_reference() -> str:
     return "\n".join(out)
 
 
+def energy_table() -> str:
+    """The registry's Markdown table (`egjax._energies._registry.table_markdown`)."""
+    from egjax._energies._registry import table_markdown
+
+    return table_markdown()
+
+
 def on_page_markdown(markdown: str, page, config, files) -> str:
     if page.file.src_uri == "cli.md" and MARKER in markdown:
         return markdown.replace(MARKER, cli_reference())
+    if page.file.src_uri == "energies.md" and ENERGIES in markdown:
+        return markdown.replace(ENERGIES, energy_table())
     return markdown
 
 

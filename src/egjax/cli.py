@@ -303,6 +303,10 @@ def _head(title: str, scene=None, *, solver: dict | None = None, without=(), **s
         print(f"  solver: {records.describe_solver(solver)}")
 
 
+def _listed(xs) -> str:
+    return ", ".join(f"{x:g}" for x in xs)
+
+
 def _fmt(v, w=12, p=8):
     return f"{'-':>{w}}" if v is None else f"{v:{w}.{p}f}"
 
@@ -413,7 +417,7 @@ def cmd_events(args) -> int:
     pts = [{"V": float(V), ev["x_name"]: float(x), "event": EVENTS[int(ev["event"][i, j])], "eta": n(ev["eta"][i, j]),
             "m_cr": int(ev["m_cr"][i, j]) if ev["m_cr"][i, j] >= 0 else None, "ratio": n(ev["ratio"][i, j])}
            for i, V in enumerate(ev["V"]) for j, x in enumerate(ev["x"])]
-    axes = {"V": "V-grid", ev["x_name"]: f"{ev['x_name']}-grid"}
+    axes = {"V": _listed(Vs), ev["x_name"]: _listed(xs)}
     if png:
         from . import plot
 
@@ -567,7 +571,6 @@ def _sensitivity_map(args, material: str, dielectric: str) -> int:
             "dratio_dbeta": n(smap.dratio_dbeta[i, j]), "dratio_dJm": n(smap.dratio_dJm[i, j])}
            for i, b in enumerate(betas) for j, J in enumerate(Jms)]
     solver = records.solver_record(method=OuterRiccati(), search=GrowthSearch())
-    axes = dict(beta="beta-grid", Jm="Jm-grid")
     if png:
         from . import plot
 
@@ -578,7 +581,8 @@ def _sensitivity_map(args, material: str, dielectric: str) -> int:
                                      modes=modes, map=pts, png=png, seconds=seconds, convention=args.convention))
     else:
         _head(f"extreme CGR over modes {modes[0]}-{modes[-1]} and its derivatives on a (beta, J_m) grid", scene,
-              solver=solver, **axes)
+              solver=solver)
+        print(f"  grid:   beta = {_listed(betas)}; Jm = {_listed(Jms)} (in place of the scene's)")
         print(f"  {'beta':>8} {'Jm':>8} {'status':<14} {'m_cr':>4} {'CGR':>12} {'dCGR/dbeta':>12} {'dCGR/dJm':>12}")
         for p in pts:
             g = lambda v: f"{'-':>12}" if v is None else f"{v:12.6g}"  # noqa: E731

@@ -365,7 +365,8 @@ def _check_energies(scene: Mapping, grid: Mapping, given: Mapping, material: Map
         raise ConfigError("[dielectric] saturating has no K4 term: scene.alpha must be 0 and alpha not swept")
     # one point of each energy built now: what involves several parameters (Ogden's sum of mu alpha)
     probe = dict(scene, **{k: v[0] for k, v in grid.items() if k != "m"})
-    probe["V"] = 1.0  # with the field, so that the dielectric is built too
+    if any(v != 0.0 for v in grid.get("V", [scene.get("V", 0.0)])):
+        probe["V"] = 1.0  # a point with a field: the dielectric is built too
     if material:
         probe["material"] = material_spec(material)
     if dielectric:
