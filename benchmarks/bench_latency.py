@@ -53,14 +53,15 @@ rtol = 1e-10
 
 JOBS = {
     "demo": (["demo", "--json", "-q"], "demo"),
-    "cgr": (["cgr", "--Gv", "0.5", "--V", "0.8", "--modes", "2-12", "--convention", "paper", "--json", "-q"], "cgr"),
-    "map": (["cgr", "--Gv", "0.5", "--V", MAP_V, "--modes", "2-20", "--rtol", "1e-8", "--convention", "paper",
+    # the paper's Section 5.2 scene (`--scene section52`: Ro 1.1, Pbar -0.001, J_m 20, beta 0.1, paper convention)
+    "cgr": (["cgr", "--scene", "section52", "--Gv", "0.5", "--V", "0.8", "--modes", "2-12", "--json", "-q"], "cgr"),
+    "map": (["cgr", "--scene", "section52", "--Gv", "0.5", "--V", MAP_V, "--modes", "2-20", "--rtol", "1e-8",
              "--json", "-q"], "map"),
-    "sensitivity": (["sensitivity", "--m", "4", "--Gv", "0.5", "--V", "0.8", "--convention", "paper", "--json", "-q"],
+    "sensitivity": (["sensitivity", "--scene", "section52", "--m", "4", "--Gv", "0.5", "--V", "0.8", "--json", "-q"],
                     "sensitivity"),
     "sweep": (["sweep", "{config}", "--json", "--no-progress", "--force"], "sweep"),
-    "base": (["base", "--gamma", "1.2", "--eta", "1.1", "--Ro", "1.5", "--P", "0.05", "--V", "0.05", "--json", "-q"],
-             "base"),
+    "base": (["base", "--gamma", "1.2", "--eta", "1.1", "--Ro", "1.5", "--P", "0.05", "--V", "0.05", "--beta", "0.1",
+              "--json", "-q"], "base"),
 }
 
 
