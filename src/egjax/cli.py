@@ -831,6 +831,19 @@ def _scene_flags(p, *, V: bool = True, Gv: bool = True, voltages: bool = False) 
                         f"{_SCENE['convention']})")
 
 
+def _scene_command(p, func, **scene_flags) -> None:
+    """The flags every scene subcommand shares (the scene's, --json, -q) and its function."""
+    _scene_flags(p, **scene_flags)
+    _common(p)
+    p.set_defaults(func=func)
+
+
+def _picture(p, flag: str, what: str) -> None:
+    """A PNG output flag and the --force that lets it overwrite a file."""
+    _opt(p, flag, f"{what} into this PNG (its numbers in FILE.png.json)", metavar="FILE.png")
+    p.add_argument("--force", action="store_true", help=f"overwrite an existing {flag}")
+
+
 def _common(p, *, json_help: str = "machine-readable output (one JSON document on stdout)") -> None:
     p.add_argument("--json", action="store_true", help=json_help)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
@@ -852,9 +865,7 @@ def build_parser() -> argparse.ArgumentParser:
     _opt(b, "--lambda-i", "prescribe the inner stretch; the output gives the Vbar that holds it at --P "
          "(excludes --V)")
     _opt(b, "--points", "radii through the thickness in the profile (an integer >= 2)", default=_points_default())
-    _scene_flags(b, Gv=False)
-    _common(b)
-    b.set_defaults(func=cmd_base)
+    _scene_command(b, cmd_base, Gv=False)
 
     lp = sub.add_parser("limits", help="limit points (folds) of the base state along V, P or the growth path",
                         description="Trace the branch from the unloaded state by pseudo-arclength continuation and "
@@ -863,9 +874,7 @@ def build_parser() -> argparse.ArgumentParser:
     lp.add_argument("--along", choices=["V", "P", "growth"], default="V", help="the traced parameter (default: V)")
     _opt(lp, "--gamma", "radial growth gamma (> 0; along V or P)", default=_GROWTH["gamma"])
     _opt(lp, "--eta", "hoop growth eta (> 0; along V or P)", default=_GROWTH["eta"])
-    _scene_flags(lp)
-    _common(lp)
-    lp.set_defaults(func=cmd_limits)
+    _scene_command(lp, cmd_limits)
 
     ev = sub.add_parser("events", help="which comes first along the growth path: wrinkling, a fold (pull-in), "
                         "Gent locking, or nothing - a map over Vbar and Ro or Gv")
@@ -873,11 +882,8 @@ def build_parser() -> argparse.ArgumentParser:
     _opt(ev, "--Ro-grid", "the second axis, Ro values (excludes --Gv-grid)", default=_GRIDS["Ro"], dest="Ro_grid")
     _opt(ev, "--Gv-grid", "the second axis, Gv values instead of Ro", dest="Gv_grid")
     _opt(ev, "--modes", "modes searched", default=_MAP_MODES)
-    _opt(ev, "--out", "also draw the map into this PNG (its numbers in FILE.png.json)", metavar="FILE.png")
-    ev.add_argument("--force", action="store_true", help="overwrite an existing --out")
-    _scene_flags(ev, V=False)
-    _common(ev)
-    ev.set_defaults(func=cmd_events)
+    _picture(ev, "--out", "also draw the map")
+    _scene_command(ev, cmd_events, V=False)
 
     c = sub.add_parser("cgr", help="critical growth ratio per mode and the extreme CGR (Eq. 59, 63)")
     _opt(c, "--modes", "modes, e.g. 2-20 or 2,4,8 (each >= 2)", default=_range(DEFAULT_SCENE.modes))
@@ -885,12 +891,8 @@ def build_parser() -> argparse.ArgumentParser:
          default=_SOLVER.rtol)
     _opt(c, "--eta-max", "end of the growth path (eta); inf: where eta/gamma is within 1 %% of Gv",
          default=_SOLVER.eta_max, dest="eta_max")
-    _opt(c, "--plot", "also draw the ratio per mode, m_cr starred (its numbers in FILE.png.json)",
-         metavar="FILE.png")
-    c.add_argument("--force", action="store_true", help="overwrite an existing --plot")
-    _scene_flags(c, voltages=True)
-    _common(c)
-    c.set_defaults(func=cmd_cgr)
+    _picture(c, "--plot", "also draw the ratio per mode, m_cr starred")
+    _scene_command(c, cmd_cgr, voltages=True)
 
     s = sub.add_parser("sensitivity", help="critical ratio of one mode and its derivatives (implicit differentiation)")
     _opt(s, "--m", "mode number (>= 2; the default scene's m_cr)", default=DEFAULT_SCENE.m_cr)
@@ -900,11 +902,8 @@ def build_parser() -> argparse.ArgumentParser:
     _opt(s, "--beta-grid", "map: START:STOP:N or a list", default=_GRIDS["beta"], dest="beta_grid")
     _opt(s, "--Jm-grid", "map: START:STOP:N or a list", default=_GRIDS["Jm"], dest="Jm_grid")
     _opt(s, "--modes", "map: modes searched for the extreme", default=_MAP_MODES)
-    _opt(s, "--out", "map: also draw it into this PNG (its numbers in FILE.png.json)", metavar="FILE.png")
-    s.add_argument("--force", action="store_true", help="overwrite an existing --out")
-    _scene_flags(s)
-    _common(s)
-    s.set_defaults(func=cmd_sensitivity)
+    _picture(s, "--out", "map: also draw it")
+    _scene_command(s, cmd_sensitivity)
 
     w = sub.add_parser("sweep", help="grid sweep from a TOML config to an xarray netCDF store (resumable)",
                        description="Run the grid of CONFIG.toml ([scene], [grid] with m, [output] path, optional "
