@@ -66,7 +66,8 @@ def describe_scene(scene, *, without: tuple[str, ...] = (), **override) -> str:
     shown = ", ".join(f"{k} = {v if isinstance(v, str) else _g(v)}" for k, v in nums.items()
                       if k not in without and {"Vbar": "V", "Pbar": "P"}.get(k, k) not in without)
     electric = "no field" if scene.electric is None else describe_energy(scene.electric)
-    return f"{shown}; {describe_energy(scene.material)}; {electric}; {scene.convention.name} convention"
+    out = f"{shown}; {describe_energy(scene.material)}; {electric}"
+    return out if "convention" in without else f"{out}; {scene.convention.name} convention"
 
 
 def solver_record(settings: SolverSettings | None = None, *, method=None, search=None) -> dict[str, Any]:

@@ -238,12 +238,13 @@ def _energies(args) -> tuple[str, str, dict]:
     return name, dname, values
 
 
-def _scene(args, *, V: float, Gv: float | None = None, electric=None):
-    """The scene of the flags (`make_scene` by the registry's names), at voltage V."""
+def _scene(args, *, V: float = 0.0, Gv: float | None = None, electric=None):
+    """The scene of the flags (`make_scene` by the registry's names) at voltage V; `electric=True`
+    keeps the field where the command sets the voltage itself (a trace, a map, a batch)."""
     from . import make_scene
 
     material, dielectric, values = _energies(args)
-    if dielectric != "paper" and V == 0.0:
+    if electric is None and dielectric != "paper" and V == 0.0:
         electric = False  # no field: the scene carries no electric unknowns
     try:
         return make_scene(Ro=_value(args, "--Ro"), P=_value(args, "--P"), V=V,
@@ -320,7 +321,7 @@ def cmd_base(args) -> int:
             raise InputError("--lambda-i and --V exclude each other: with --lambda-i the voltage that holds the "
                              "stretch is solved for")
         lam_i = _num("--lambda-i", args.lambda_i)
-        scene = _scene(args, V=1.0, electric=True)  # electric; the voltage is solved for
+        scene = _scene(args, electric=True)  # electric; the voltage is solved for
     else:
         lam_i = None
         scene = _scene(args, V=_value(args, "--V"))
@@ -370,7 +371,7 @@ def cmd_limits(args) -> int:
             raise InputError(f"{flag} does not apply with --along {along} ({why})")
     gamma, eta = _value(args, "--gamma"), _value(args, "--eta")
     # along V the trace sets the voltage itself; the scene's V only makes it electric
-    scene = _scene(args, V=1.0 if along == "V" else _value(args, "--V"))
+    scene = _scene(args, electric=True) if along == "V" else _scene(args, V=_value(args, "--V"))
     _start()
     from . import limit_points
 
@@ -407,7 +408,7 @@ def cmd_events(args) -> int:
           _grid("--Ro-grid", "Ro", args.Ro_grid or _grid_text(args, "Ro")))
     modes = _modes("--modes", args.modes or _range(args.ref.map_modes))
     png = _output(args, "--out", args.out)
-    scene = _scene(args, V=1.0)
+    scene = _scene(args, electric=True)  # the map sets the voltage
     _start()
     from . import EVENTS, first_events
 
@@ -449,7 +450,7 @@ def cmd_cgr(args) -> int:
     settings = SolverSettings(rtol=_num("--rtol", args.rtol) if args.rtol is not None else _SOLVER.rtol,
                               eta_max=_num("--eta-max", args.eta_max, inf=True) if args.eta_max is not None else
                               _SOLVER.eta_max)
-    scene = _scene(args, V=Vs[0] if len(Vs) == 1 else 0.5, Gv=Gv)
+    scene = _scene(args, V=Vs[0], Gv=Gv, electric=True if len(Vs) > 1 else None)
     _start()
     from . import METHOD_FAILURES, critical_ratios
 
@@ -672,8 +673,8 @@ def cmd_demo(args) -> int:
     scene = dict(SECTION_52.params, rows="PAPER_TABLE: (Gv, Vbar) = " + ", ".join(
         f"({g:g}, {v:g})" for g, v, _, _ in report.PAPER_TABLE))
     say(f"egjax {__version__}: the paper's Section 5.2 table in both conventions, modes {modes[0]}-{modes[-1]}")
-    say("  scene:  Ro = 1.1, Pbar = -0.001, Gent (Jm = 20), the paper's coupling (alpha = 0, beta = 0.1); each row "
-        "its (Gv, Vbar)")
+    say(f"  scene:  {records.describe_scene(SECTION_52.scene(), without=('V', 'Gv', 'convention'))}; each row its "
+        "(Gv, Vbar); both conventions")
     say(f"  solver: {records.describe_solver(solver)}")
     say(f"  {'Gv':>5} {'Vbar':>5} {'printed':>9} {'m':>3} | {'paper convention':>16} {'m':>3} | consistent model")
     table = report.section_52(modes, eta_max=eta_max, progress=_progress(args))
@@ -854,7 +855,7 @@ def build_parser() -> argparse.ArgumentParser:
                 "(JMPS 2024 model; see README).\n\nEvery subcommand starts from one scene, the default scene "
                 f"(egjax.DEFAULT_SCENE):\n  {DEFAULT_SCENE.description};\n  its flags change single parameters, "
                 "and every result states its full scene and the egjax version.")
-    p.add_argument("--version", action="version", version=f"egjax {__version__}")
+    p.add_argument("--version", action="version", version=f"egjax {__version__}", help="print the egjax version")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser, metavar="SUBCOMMAND")
 
     b = sub.add_parser("base", help="spherically symmetric base state (Eq. 16-34)",
