@@ -17,11 +17,14 @@ from typing import Any
 import numpy as np
 
 from ._energies import describe as describe_energy, record as energy_record
+from ._render import describe_record
 from ._results import status_name
 from ._settings import SolverSettings
 
-__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "check_output", "cgr_results", "describe_scene", "describe_solver",
-           "envelope", "number", "scene_record", "solver_record"]
+__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output", "demo_record",
+           "describe_scene", "envelope", "events_record", "figures_record", "limits_record", "number",
+           "report_record", "scene_record", "sensitivity_map_record", "sensitivity_record", "solver_record",
+           "sweep_record", "warmup_record"]
 
 # how the solvers without settings find their answer (stated with every such result)
 BASE_SOLVER = {"method": "continuation from the unloaded shell: load ramp, then the growth; tangent predictor, "
@@ -53,21 +56,10 @@ def scene_record(scene, **override) -> dict[str, Any]:
     return out
 
 
-def _g(x) -> str:
-    return f"{float(x):g}"
-
-
 def describe_scene(scene, *, without: tuple[str, ...] = (), **override) -> str:
-    """One line: `Ro = 2, Pbar = 0, Vbar = 0.1, Gv = 0.2; Gent (Jm = 20); the paper's coupling
-    (alpha = 0, beta = 0.5); consistent convention` (entries in `without` left out; `override`
-    shows other values, e.g. `V="0.6, 0.8"`)."""
-    nums = dict(Ro=scene.Ro, Pbar=scene.P, Vbar=scene.V, Gv=scene.Gv)
-    nums.update({("Vbar" if k == "V" else "Pbar" if k == "P" else k): v for k, v in override.items()})
-    shown = ", ".join(f"{k} = {v if isinstance(v, str) else _g(v)}" for k, v in nums.items()
-                      if k not in without and {"Vbar": "V", "Pbar": "P"}.get(k, k) not in without)
-    electric = "no field" if scene.electric is None else describe_energy(scene.electric)
-    out = f"{shown}; {describe_energy(scene.material)}; {electric}"
-    return out if "convention" in without else f"{out}; {scene.convention.name} convention"
+    """One line (`_render.describe_record` of `scene_record`): `Ro = 2, Pbar = 0, Vbar = 0.1,
+    Gv = 0.2; Gent (Jm = 20); the paper's coupling (alpha = 0, beta = 0.5); consistent convention`."""
+    return describe_record(scene_record(scene, **override), without=without)
 
 
 def solver_record(settings: SolverSettings | None = None, *, method=None, search=None) -> dict[str, Any]:
@@ -79,15 +71,6 @@ def solver_record(settings: SolverSettings | None = None, *, method=None, search
     names = {cls: key for key, cls in METHOD_NAMES.items()}
     return dict(method=names.get(type(method).__name__, type(method).__name__), rtol=float(method.rtol),
                 root_rtol=float(search.rtol), eta_max=_json_number(search.eta_max), n_scan=int(search.n_scan))
-
-
-def describe_solver(rec: dict[str, Any]) -> str:
-    """One line from a `solver_record`."""
-    if "rtol" not in rec:
-        return rec["method"]
-    end = "the eta/gamma asymptote" if rec["eta_max"] == "inf" else f"eta = {_g(rec['eta_max'])}"
-    return (f"{rec['method']}, rtol {_g(rec['rtol'])} (root to {_g(rec['root_rtol'])}), growth path to {end}, "
-            f"{rec['n_scan']} scan points")
 
 
 def envelope(kind: str, scene=None, *, solver: dict | None = None, scene_fields: dict | None = None,
@@ -131,6 +114,114 @@ def cgr_results(sol, Gv: float) -> list[dict[str, Any]]:
                                                              "m": int(e["m"][i]) if ok else None,
                                                              "status": status_name(e["result"][i])}})
     return res
+
+
+def base_record(scene, out: dict, *, gamma: float, eta: float, lambda_i: float | None = None,
+                seconds: float | None = None) -> dict[str, Any]:
+    """The record of `base_profile`'s result (`egjax base`)."""
+    status = status_name(out["result"])
+    prof = None if status != "ok" else {k: [float(v) for v in out[k]] for k in ("R", "lambda", "tau_rr", "tau_tt",
+                                                                                "D_R")}
+    V = number(out["V"])
+    shown_V = V if lambda_i is not None else float(scene.V)  # with a prescribed stretch, the solved voltage
+    return envelope("base", scene, solver=BASE_SOLVER, scene_fields=dict(V=shown_V),
+                    prescribed_lambda_i=lambda_i, lambda_i=number(out["lam_i"]), lambda_o=number(out["lam_o"]),
+                    Pbar=float(scene.P), Vbar=V, gamma=gamma, eta=eta, status=status,
+                    convention=scene.convention.name, material=describe_energy(scene.material), profile=prof,
+                    seconds=seconds)
+
+
+def limits_record(scene, along: str, gamma: float, eta: float, points: list, seconds: float | None = None) -> dict:
+    """The record of `limit_points` (`egjax limits`): the traced parameter is marked in the scene."""
+    growth = dict(gamma=gamma, eta=eta) if along != "growth" else {}
+    traced = {"V": dict(V="traced"), "P": dict(P="traced"), "growth": {}}[along]
+    return envelope("limits", scene, solver=TRACE_SOLVER, scene_fields=traced, along=along, **growth, points=points,
+                    convention=scene.convention.name, seconds=seconds)
+
+
+def events_record(scene, ev: dict, modes, *, png: str | None = None, seconds: float | None = None) -> dict:
+    """The record of `first_events` (`egjax events`): one entry per (Vbar, Ro or Gv)."""
+    from ._events import EVENTS
+
+    x = ev["x_name"]
+    pts = [{"V": float(V), x: float(xv), "event": EVENTS[int(ev["event"][i, j])], "eta": number(ev["eta"][i, j]),
+            "m_cr": int(ev["m_cr"][i, j]) if ev["m_cr"][i, j] >= 0 else None, "ratio": number(ev["ratio"][i, j])}
+           for i, V in enumerate(ev["V"]) for j, xv in enumerate(ev["x"])]
+    fields = {"V": [float(v) for v in ev["V"]], x: [float(v) for v in ev["x"]]}
+    return envelope("events", scene, scene_fields=fields, modes=list(modes), points=pts, png=png, seconds=seconds,
+                    convention=scene.convention.name)
+
+
+def cgr_record(scene, sol, settings: SolverSettings, *, stats: dict, png: str | None = None) -> dict:
+    """The record of `critical_ratios` (`egjax cgr`): per voltage, per mode."""
+    Gv = float(scene.Gv)
+    return envelope("cgr", scene, solver=settings.to_dict(), scene_fields=dict(V=[float(v) for v in sol.voltages]),
+                    modes=[int(m) for m in sol.modes], results=cgr_results(sol, Gv), stats=stats,
+                    convention=scene.convention.name, Gv=Gv, png=png)
+
+
+def sensitivity_record(scene, out: dict, m: int, method, search, seconds: float | None = None) -> dict:
+    """The record of `egjax.sensitivity` (`egjax sensitivity`): the ratio and its derivatives."""
+    return envelope("sensitivity", scene, solver=solver_record(method=method, search=search),
+                    ratio=number(out["ratio"]), status=status_name(out["result"]), m=m,
+                    grad={k: number(v) for k, v in out["grad"].items()}, convention=scene.convention.name,
+                    seconds=seconds)
+
+
+def sensitivity_map_record(scene, smap, modes, method, search, *, png: str | None = None,
+                           seconds: float | None = None) -> dict:
+    """The record of `sensitivity_map` (`egjax sensitivity --map`): the (beta, J_m) grid replaces the
+    scene's beta and J_m."""
+    betas, Jms = [float(b) for b in np.asarray(smap.beta)], [float(j) for j in np.asarray(smap.Jm)]
+    pts = [{"beta": b, "Jm": J, "ratio": number(smap.ratio[i, j]), "m_cr": int(smap.m[i, j]),
+            "status": status_name(smap.result[i, j]), "near_tie": bool(smap.near_tie[i, j]),
+            "dratio_dbeta": number(smap.dratio_dbeta[i, j]), "dratio_dJm": number(smap.dratio_dJm[i, j])}
+           for i, b in enumerate(betas) for j, J in enumerate(Jms)]
+    return envelope("sensitivity_map", scene, solver=solver_record(method=method, search=search),
+                    scene_fields=dict(beta=betas, Jm=Jms), modes=list(modes), map=pts, png=png, seconds=seconds,
+                    convention=scene.convention.name)
+
+
+def sweep_record(ds, path: str, config: str, *, already_complete: bool, devices: int, export: str | None = None,
+                 png: str | None = None, seconds: float | None = None) -> dict:
+    """The summary of the sweep store at `path` (`egjax sweep`); the store's attributes hold its
+    configuration (given as the record's scene)."""
+    import json
+
+    st = np.asarray(ds["extreme_status"].values).ravel()
+    return envelope("sweep", scene_fields=json.loads(ds.attrs["config"]), path=path,
+                    config=os.path.abspath(config), config_hash=ds.attrs.get("config_hash"),
+                    dims={d: int(ds.sizes[d]) for d in ds["ratio"].dims},
+                    points_ok=int((ds["status"].values == 0).sum()), points=int(ds["status"].size),
+                    extreme_ok=int((st == 0).sum()), extreme_points=int(st.size), seconds=seconds, devices=devices,
+                    already_complete=already_complete, tasks_run=ds.attrs.get("tasks_run"), export=export, png=png)
+
+
+def demo_record(table: dict, modes, settings: SolverSettings, seconds: float | None = None) -> dict:
+    """The record of `report.section_52` (`egjax demo`)."""
+    from ._scenes import PAPER_TABLE, SECTION_52
+
+    scene = scene_record(SECTION_52.scene())
+    scene.update(V=[row[1] for row in PAPER_TABLE], Gv=[row[0] for row in PAPER_TABLE], convention="paper, consistent")
+    return envelope("demo", scene_fields=scene, solver=settings.to_dict(), modes=list(modes), table=table["rows"],
+                    max_relative_deviation=table["max_relative_deviation"], seconds=seconds)
+
+
+def report_record(data: dict, markdown: str, out: str | None, seconds: float | None = None) -> dict:
+    """The record of the reproduction report (`egjax report`)."""
+    return envelope("report", report=data, markdown=markdown, out=out, seconds=seconds)
+
+
+def warmup_record(kinds: list, modes, *, cache: str, compiled: int, padded_modes: int,
+                  seconds: float | None = None) -> dict:
+    """The record of `programs.warmup` (`egjax warmup`)."""
+    return envelope("warmup", cache=cache, kinds=kinds, compiled=compiled, modes=list(modes),
+                    padded_modes=padded_modes, seconds=seconds)
+
+
+def figures_record(files: list, only: str, seconds: float | None = None) -> dict:
+    """The record of `egjax figures`: the files written."""
+    return envelope("figures", files=files, only=only, seconds=seconds)
 
 
 def check_output(path: str, *, flag: str, suffix: str | None = None, force: bool = False,

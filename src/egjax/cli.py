@@ -291,25 +291,12 @@ def _json_safe(x):
     return x
 
 
-def _print_json(doc) -> None:
-    print(json.dumps(_json_safe(doc), allow_nan=False))
-
-
-def _head(title: str, scene=None, *, solver: dict | None = None, without=(), **shown) -> None:
-    """The text header of a result: the version and what was computed, the full scene, the solver."""
-    print(f"egjax {__version__}: {title}")
-    if scene is not None:
-        print(f"  scene:  {records.describe_scene(scene, without=without, **shown)}")
-    if solver is not None:
-        print(f"  solver: {records.describe_solver(solver)}")
-
-
-def _listed(xs) -> str:
-    return ", ".join(f"{x:g}" for x in xs)
-
-
-def _fmt(v, w=12, p=8):
-    return f"{'-':>{w}}" if v is None else f"{v:{w}.{p}f}"
+def _emit(args, rec: dict) -> None:
+    """Print a record: one JSON document with --json, else its text (`egjax.records.render`)."""
+    if args.json:
+        print(json.dumps(_json_safe(rec), allow_nan=False))
+    else:
+        print(records.render(rec))
 
 
 # ---------------------------------------------------------------------------------------- base
@@ -326,38 +313,13 @@ def cmd_base(args) -> int:
         lam_i = None
         scene = _scene(args, V=_value(args, "--V"))
     _start()
-    from . import base_profile, status_name
+    from . import base_profile
 
     t0 = time.perf_counter()
     out = base_profile(scene, gamma, eta, lambda_i=lam_i, points=points, progress=_progress(args))
-    status = status_name(out["result"])
-    ok = status == "ok"
-    n = records.number
-    res = {"lambda_i": n(out["lam_i"]), "lambda_o": n(out["lam_o"]), "Pbar": float(scene.P), "Vbar": n(out["V"]),
-           "gamma": gamma, "eta": eta, "status": status, "convention": args.convention,
-           "material": records.describe_energy(scene.material),
-           "profile": None if not ok else {k: [float(v) for v in out[k]] for k in ("R", "lambda", "tau_rr", "tau_tt",
-                                                                                     "D_R")},
-           "seconds": time.perf_counter() - t0}
-    if args.json:
-        V = res["Vbar"] if lam_i is not None else float(scene.V)
-        _print_json(records.envelope("base", scene, solver=records.BASE_SOLVER, scene_fields=dict(V=V),
-                                     prescribed_lambda_i=lam_i, **res))
-        return 0 if ok else 1
-    shown = dict(V="solved" if lam_i is not None else float(scene.V))
-    _head(f"base state at gamma = {gamma:g}, eta = {eta:g}" + (f", lambda_i = {lam_i:g}" if lam_i else ""), scene,
-          solver=records.BASE_SOLVER, without=("Gv",), **shown)
-    print(f"  status    {status}")
-    for k in ("lambda_i", "lambda_o", "Pbar", "Vbar"):
-        v = res[k]
-        print(f"  {k:<9} {'nan' if v is None else f'{v:.10g}'}")
-    if ok:
-        print(f"  {'R':>8} {'lambda':>12} {'tau_rr':>13} {'tau_tt':>13} {'D_R':>12}")
-        P_ = res["profile"]
-        for i in range(len(P_["R"])):
-            print(f"  {P_['R'][i]:8.4f} {P_['lambda'][i]:12.8f} {P_['tau_rr'][i]:13.6e} {P_['tau_tt'][i]:13.6e} "
-                  f"{P_['D_R'][i]:12.6e}")
-    return 0 if ok else 1
+    rec = records.base_record(scene, out, gamma=gamma, eta=eta, lambda_i=lam_i, seconds=time.perf_counter() - t0)
+    _emit(args, rec)
+    return 0 if rec["status"] == "ok" else 1
 
 
 # -------------------------------------------------------------------------------------- limits
@@ -377,24 +339,7 @@ def cmd_limits(args) -> int:
 
     t0 = time.perf_counter()
     pts = limit_points(scene, along, gamma, eta, progress=_progress(args))
-    res = {"along": along, "points": pts, "convention": args.convention, "seconds": time.perf_counter() - t0}
-    traced = {"V": dict(V="traced"), "P": dict(P="traced"), "growth": {}}[along]
-    if args.json:
-        fields = {k: "traced" for k in traced}
-        growth = dict(gamma=gamma, eta=eta) if along != "growth" else {}
-        _print_json(records.envelope("limits", scene, solver=records.TRACE_SOLVER, scene_fields=fields, **growth,
-                                     **res))
-        return 0
-    what = {"V": f"the voltage at fixed Pbar, gamma = {gamma:g}, eta = {eta:g}",
-            "P": f"the pressure at fixed Vbar, gamma = {gamma:g}, eta = {eta:g}",
-            "growth": "the growth path at fixed loads"}
-    _head(f"limit points along {what[along]}, from the unloaded shell", scene, solver=records.TRACE_SOLVER,
-          without=("Gv",) if along != "growth" else (), **traced)
-    if not pts:
-        print("  none within the traced range")
-    for i, p in enumerate(pts):
-        print(f"  {i + 1}. {p['kind']:<5} Vbar = {p['V']:.10g}  Pbar = {p['P']:.10g}  lambda_i = {p['lambda_i']:.8f}  "
-              f"lambda_o = {p['lambda_o']:.8f}  gamma = {p['gamma']:.6g}  eta = {p['eta']:.6g}  [{p['status']}]")
+    _emit(args, records.limits_record(scene, along, gamma, eta, pts, seconds=time.perf_counter() - t0))
     return 0
 
 
@@ -410,34 +355,17 @@ def cmd_events(args) -> int:
     png = _output(args, "--out", args.out)
     scene = _scene(args, electric=True)  # the map sets the voltage
     _start()
-    from . import EVENTS, first_events
+    from . import first_events
 
     t0 = time.perf_counter()
     ev = first_events(scene, modes, V=Vs, progress=_progress(args), **({"Gv": xs} if by_Gv else {"Ro": xs}))
-    n = records.number
-    pts = [{"V": float(V), ev["x_name"]: float(x), "event": EVENTS[int(ev["event"][i, j])], "eta": n(ev["eta"][i, j]),
-            "m_cr": int(ev["m_cr"][i, j]) if ev["m_cr"][i, j] >= 0 else None, "ratio": n(ev["ratio"][i, j])}
-           for i, V in enumerate(ev["V"]) for j, x in enumerate(ev["x"])]
-    axes = {"V": _listed(Vs), ev["x_name"]: _listed(xs)}
+    rec = records.events_record(scene, ev, modes, png=png, seconds=time.perf_counter() - t0)
     if png:
         from . import plot
 
         plot.events_figure(ev, png, f"egjax {__version__}: first event along the growth path; "
-                           + records.describe_scene(scene, **{k: v for k, v in axes.items()}) + f"; modes "
-                           f"{modes[0]}-{modes[-1]}")
-    modes_text = f"{modes[0]}-{modes[-1]}"
-    if args.json:
-        _print_json(records.envelope("events", scene, scene_fields={"V": Vs, ev["x_name"]: xs}, modes=modes,
-                                     points=pts, png=png, seconds=time.perf_counter() - t0,
-                                     convention=args.convention))
-        return 0
-    _head(f"the first event along the growth path, modes {modes_text}", scene, **axes)
-    for p in pts:
-        extra = f" m_cr = {p['m_cr']}, eta/gamma = {p['ratio']:.6f}" if p["event"] == "wrinkling" else ""
-        xn = ev["x_name"]
-        print(f"  Vbar = {p['V']:<8g} {xn} = {p[xn]:<8g} {p['event']:<15} eta = {p['eta']}{extra}")
-    if png:
-        print(f"  wrote {png} (its numbers in {png}.json)")
+                           + records.describe_scene(scene, **rec["scene"]) + f"; modes {modes[0]}-{modes[-1]}")
+    _emit(args, rec)
     return 0
 
 
@@ -463,42 +391,16 @@ def cmd_cgr(args) -> int:
                   "trace_s": build.get("trace_s", 0.0), "compiled_from": build.get("source", ""),
                   "seconds": time.perf_counter() - t0, "device": _device()})
     stats["run_s"] = stats["seconds"] - stats["compile_s"]
-    results = records.cgr_results(sol, Gv)
-    solver = settings.to_dict()
-    voltages = ", ".join(f"{v:g}" for v in Vs)
+    rec = records.cgr_record(scene, sol, settings, stats=stats, png=png)
     if png is not None:
         from . import plot
 
-        plot.cgr_figure(results, png, f"egjax {__version__}: " + records.describe_scene(scene, V=voltages)
-                        + f"; {solver['method']} rtol {solver['rtol']:g}")
-    if args.json:
-        _print_json(records.envelope("cgr", scene, solver=solver, scene_fields=dict(V=Vs), modes=modes,
-                                     results=results, stats=stats, convention=args.convention, Gv=Gv, png=png))
-    else:
-        _head(f"critical growth ratios along the growth path, modes {modes[0]}-{modes[-1]}", scene, solver=solver,
-              V=voltages)
-        for r in results:
-            print(f"  Vbar = {r['V']:g}")
-            print(f"  {'m':>3} {'status':<16} {'eta/gamma':>12} {'eta':>12} {'lambda_i':>10} {'lambda_o':>10}")
-            for mm in r["modes"]:
-                tail = ("" if mm["status"] == "ok" or mm["eta_end"] is None
-                        else f"   (searched to eta = {mm['eta_end']:.6g})")
-                if r["extreme"]["status"] == "ok" and mm["m"] == r["extreme"]["m"]:
-                    tail += "   <- m_cr"
-                print(f"  {mm['m']:>3} {mm['status']:<16} {_fmt(mm['ratio'])} {_fmt(mm['eta'])} "
-                      f"{_fmt(mm['lambda_i'], 10, 5)} {_fmt(mm['lambda_o'], 10, 5)}{tail}")
-            ex = r["extreme"]
-            ext = f"{ex['ratio']:.10f} at m = {ex['m']}" if ex["status"] == "ok" else ex["status"]
-            print(f"  extreme CGR: {ext}")
-        how = ("loaded from the cache" if stats["compiled_from"] == "disk" else
-               "already in memory" if stats["compiled_from"] == "memory" else "compiled")
-        print(f"  {stats['seconds']:.2f} s (the solver {how}: {stats['compile_s']:.1f} s), {stats['riccati_solves']} "
-              f"Riccati solves ({stats['mode_solves']} mode evaluations)")
-        if png:
-            print(f"  wrote {png} (its numbers in {png}.json)")
+        plot.cgr_figure(rec["results"], png, f"egjax {__version__}: " + records.describe_scene(scene, V=Vs)
+                        + f"; {settings.method} rtol {settings.rtol:g}")
+    _emit(args, rec)
     # Physics outcomes (no_bifurcation, no_equilibrium, gent_locking) are results; a method failure
     # (a pole, a failed refinement, ...) means the computation did not answer: exit 1.
-    failed = sorted({r["extreme"]["status"] for r in results} & set(METHOD_FAILURES))
+    failed = sorted({r["extreme"]["status"] for r in rec["results"]} & set(METHOD_FAILURES))
     if failed:
         sys.stderr.write(f"egjax: the computation failed for some voltages: {', '.join(failed)}\n")
         return 1
@@ -528,25 +430,14 @@ def cmd_sensitivity(args) -> int:
     # electric even at V = 0, so that the coupling's derivatives exist (none without a field)
     scene = _scene(args, V=V, electric=True)
     _start()
-    from . import GrowthSearch, OuterRiccati, sensitivity, status_name
+    from . import GrowthSearch, OuterRiccati, sensitivity
 
     t0 = time.perf_counter()
     method, search = OuterRiccati(), GrowthSearch()  # sensitivity's own defaults
     out = sensitivity(m[0], scene=scene, method=method, search=search, progress=_progress(args))
-    status = status_name(out["result"])
-    grad = {k: records.number(v) for k, v in out["grad"].items()}
-    solver = records.solver_record(method=method, search=search)
-    res = {"ratio": records.number(out["ratio"]), "status": status, "m": m[0], "grad": grad,
-           "convention": args.convention, "seconds": time.perf_counter() - t0}
-    if args.json:
-        _print_json(records.envelope("sensitivity", scene, solver=solver, **res))
-    else:
-        _head(f"critical ratio of mode {m[0]} and its derivatives (implicit differentiation)", scene, solver=solver)
-        print(f"  status    {status}")
-        print(f"  eta/gamma = {res['ratio']}")
-        for k, v in grad.items():
-            print(f"  d(ratio)/d{k:<5} = {v}")
-    return 0 if status == "ok" else 1
+    rec = records.sensitivity_record(scene, out, m[0], method, search, seconds=time.perf_counter() - t0)
+    _emit(args, rec)
+    return 0 if rec["status"] == "ok" else 1
 
 
 def _sensitivity_map(args, material: str, dielectric: str) -> int:
@@ -561,38 +452,19 @@ def _sensitivity_map(args, material: str, dielectric: str) -> int:
     png = _output(args, "--out", args.out)
     scene = _scene(args, V=_value(args, "--V"), electric=True)
     _start()
-    from . import GrowthSearch, OuterRiccati, sensitivity_map, status_name
+    from . import GrowthSearch, OuterRiccati, sensitivity_map
 
     t0 = time.perf_counter()
     smap = sensitivity_map(scene, modes, betas, Jms, progress=_progress(args))
-    seconds = time.perf_counter() - t0
-    n = records.number
-    pts = [{"beta": b, "Jm": J, "ratio": n(smap.ratio[i, j]), "m_cr": int(smap.m[i, j]),
-            "status": status_name(smap.result[i, j]), "near_tie": bool(smap.near_tie[i, j]),
-            "dratio_dbeta": n(smap.dratio_dbeta[i, j]), "dratio_dJm": n(smap.dratio_dJm[i, j])}
-           for i, b in enumerate(betas) for j, J in enumerate(Jms)]
-    solver = records.solver_record(method=OuterRiccati(), search=GrowthSearch())
+    rec = records.sensitivity_map_record(scene, smap, modes, OuterRiccati(), GrowthSearch(), png=png,
+                                         seconds=time.perf_counter() - t0)
     if png:
         from . import plot
 
         plot.sensitivity_map_figure(smap, png, f"egjax {__version__}: " + records.describe_scene(scene)
                                     + f" (beta, J_m varied); modes {modes[0]}-{modes[-1]}")
-    if args.json:
-        _print_json(records.envelope("sensitivity_map", scene, solver=solver, scene_fields=dict(beta=betas, Jm=Jms),
-                                     modes=modes, map=pts, png=png, seconds=seconds, convention=args.convention))
-    else:
-        _head(f"extreme CGR over modes {modes[0]}-{modes[-1]} and its derivatives on a (beta, J_m) grid", scene,
-              solver=solver)
-        print(f"  grid:   beta = {_listed(betas)}; Jm = {_listed(Jms)} (in place of the scene's)")
-        print(f"  {'beta':>8} {'Jm':>8} {'status':<14} {'m_cr':>4} {'CGR':>12} {'dCGR/dbeta':>12} {'dCGR/dJm':>12}")
-        for p in pts:
-            g = lambda v: f"{'-':>12}" if v is None else f"{v:12.6g}"  # noqa: E731
-            tie = "  (near-tie)" if p["near_tie"] else ""
-            print(f"  {p['beta']:8.4g} {p['Jm']:8.4g} {p['status']:<14} {p['m_cr']:4d} {g(p['ratio'])} "
-                  f"{g(p['dratio_dbeta'])} {g(p['dratio_dJm'])}{tie}")
-        if png:
-            print(f"  wrote {png} (its numbers in {png}.json)")
-    return 0 if all(p["status"] == "ok" for p in pts) else 1
+    _emit(args, rec)
+    return 0 if all(p["status"] == "ok" for p in rec["map"]) else 1
 
 
 # --------------------------------------------------------------------------------------- sweep
@@ -636,27 +508,12 @@ def cmd_sweep(args) -> int:
         existed = ds.attrs.get("tasks_run") == 0
     if export is not None:
         export_netcdf(cfg.path, export)
-    st = ds["extreme_status"].values.ravel()
-    summary = {"path": cfg.path, "config": os.path.abspath(args.config), "config_hash": ds.attrs.get("config_hash"),
-               "dims": {d: int(ds.sizes[d]) for d in ds["ratio"].dims},
-               "points_ok": int((ds["status"].values == 0).sum()), "points": int(ds["status"].size),
-               "extreme_ok": int((st == 0).sum()), "seconds": time.perf_counter() - t0,
-               "devices": len(jax.devices()), "already_complete": existed,
-               "tasks_run": ds.attrs.get("tasks_run"), "export": export}
     if png is not None:
         from . import plot
 
         plot.sweep_figure(ds, png)
-    if args.json:
-        _print_json(records.envelope("sweep", scene_fields=json.loads(ds.attrs["config"]), **summary, png=png))
-    else:
-        print(f"egjax {__version__}: sweep {args.config} (configuration hash {summary['config_hash']}; the store's "
-              "attributes hold the configuration and the solver)")
-        print(f"  {'already complete' if existed else 'wrote'} {cfg.path}: dims {summary['dims']}, "
-              f"{summary['points_ok']}/{summary['points']} (point, mode) pairs ok, extreme CGR ok at "
-              f"{summary['extreme_ok']}/{st.size} points, {summary['seconds']:.1f} s on {summary['devices']} device(s)")
-        if png:
-            print(f"  wrote {png} (its numbers in {png}.json)")
+    _emit(args, records.sweep_record(ds, cfg.path, args.config, already_complete=existed, devices=len(jax.devices()),
+                                     export=export, png=png, seconds=time.perf_counter() - t0))
     return 0
 
 
@@ -668,28 +525,8 @@ def cmd_demo(args) -> int:
     from . import report
 
     t0 = time.perf_counter()
-    say = (lambda *a, **k: None) if args.json else print
-    solver = SolverSettings(eta_max=eta_max).to_dict()
-    scene = dict(SECTION_52.params, rows="PAPER_TABLE: (Gv, Vbar) = " + ", ".join(
-        f"({g:g}, {v:g})" for g, v, _, _ in report.PAPER_TABLE))
-    say(f"egjax {__version__}: the paper's Section 5.2 table in both conventions, modes {modes[0]}-{modes[-1]}")
-    say(f"  scene:  {records.describe_scene(SECTION_52.scene(), without=('V', 'Gv', 'convention'))}; each row its "
-        "(Gv, Vbar); both conventions")
-    say(f"  solver: {records.describe_solver(solver)}")
-    say(f"  {'Gv':>5} {'Vbar':>5} {'printed':>9} {'m':>3} | {'paper convention':>16} {'m':>3} | consistent model")
     table = report.section_52(modes, eta_max=eta_max, progress=_progress(args))
-    for row in table["rows"]:
-        p, c = row["paper"], row["consistent"]
-        cons = f"{c['ratio']:.10f} (m = {c['m']})" if c["status"] == "ok" else c["status"]
-        rp = "nan" if p["ratio"] is None else f"{p['ratio']:16.10f}"
-        say(f"  {row['Gv']:5.1f} {row['V']:5.1f} {row['printed']:9.5f} {row['printed_m']:3d} | {rp:>16} "
-            f"{p['m']:3d} | {cons}")
-    total = time.perf_counter() - t0
-    say(f"  max relative deviation from the printed values: {table['max_relative_deviation']:.2e} (printed to 5 "
-        f"digits); {total:.1f} s")
-    if args.json:
-        _print_json(records.envelope("demo", scene_fields=scene, solver=solver, modes=modes, table=table["rows"],
-                                     max_relative_deviation=table["max_relative_deviation"], seconds=total))
+    _emit(args, records.demo_record(table, modes, SolverSettings(eta_max=eta_max), seconds=time.perf_counter() - t0))
     return 0
 
 
@@ -708,12 +545,7 @@ def cmd_report(args) -> int:
                 f.write(text)
         except OSError as e:
             raise InputError(f"--out: cannot write {out} ({e.strerror or e})") from None
-    if args.json:
-        _print_json(records.envelope("report", report=data, seconds=time.perf_counter() - t0, out=out))
-    elif out is None:
-        print(text)
-    else:
-        print(f"egjax {__version__}: wrote the reproduction report {out} in {time.perf_counter() - t0:.1f} s")
+    _emit(args, records.report_record(data, text, out, seconds=time.perf_counter() - t0))
     return 0
 
 
@@ -726,15 +558,8 @@ def cmd_warmup(args) -> int:
     _start()
     t0 = time.perf_counter()
     kinds = programs.warmup(modes, progress=_progress(args))
-    out = {"cache": str(programs.cache_dir()), "kinds": kinds, "compiled": len(programs.stats("critical")),
-           "modes": modes, "seconds": time.perf_counter() - t0}
-    if args.json:
-        _print_json(records.envelope("warmup", **out))
-    else:
-        size = programs.mode_bucket(len(modes))
-        print(f"egjax {__version__}: prepared the critical-ratio solvers of {len(kinds)} kinds of scene "
-              f"({', '.join(kinds)}) for up to {size} modes (here {modes[0]}-{modes[-1]}) in {out['seconds']:.1f} s; "
-              f"cache {out['cache']}")
+    _emit(args, records.warmup_record(kinds, modes, cache=str(programs.cache_dir()), compiled=len(kinds),
+                                      padded_modes=programs.mode_bucket(len(modes)), seconds=time.perf_counter() - t0))
     return 0
 
 
@@ -768,13 +593,7 @@ def cmd_figures(args) -> int:
     if args.only in ("all", "consistent"):
         files.append(plot.consistent_figure(os.path.join(args.out, "fig_consistent_set.png"), quick=args.quick,
                                             progress=progress))
-    if args.json:
-        _print_json(records.envelope("figures", files=files, seconds=time.perf_counter() - t0))
-    else:
-        print(f"egjax {__version__}: the paper's figures ({args.only}), each PNG with its numbers in .png.json")
-        for f in files:
-            print(f"  {f}")
-        print(f"  {len(files)} figures in {time.perf_counter() - t0:.0f} s")
+    _emit(args, records.figures_record(files, args.only, seconds=time.perf_counter() - t0))
     return 0
 
 

@@ -1,7 +1,11 @@
 """Results as records, public (see `egjax._records`): JSON-safe dicts and one-line descriptions
 that state the full scene, the solver and the egjax version.
 
-- `envelope(kind, scene, solver=..., **results)`: the JSON document of a result;
+- `envelope(kind, scene, solver=..., **results)`: the JSON document of a result, and one builder per
+  kind of result (`base_record`, `limits_record`, `events_record`, `cgr_record`,
+  `sensitivity_record`, `sensitivity_map_record`, `sweep_record`, `demo_record`, `report_record`,
+  `warmup_record`, `figures_record`);
+- `render(record)`: its text, the human-readable output of the command line;
 - `scene_record(scene)`, `describe_scene(scene)`, `describe_energy(energy)`: the scene as data and as text;
 - `solver_record(settings or method=, search=)`, `describe_solver(record)`: the solver;
 - `cgr_results(solution, Gv)`: the per-voltage, per-mode results of `critical_ratios`;
@@ -13,15 +17,28 @@ from ._energies import describe as describe_energy
 from ._records import (
     BASE_SOLVER,
     TRACE_SOLVER,
+    base_record,
+    cgr_record,
     cgr_results,
     check_output,
+    demo_record,
     describe_scene,
-    describe_solver,
     envelope,
+    events_record,
+    figures_record,
+    limits_record,
     number,
+    report_record,
     scene_record,
+    sensitivity_map_record,
+    sensitivity_record,
     solver_record,
+    sweep_record,
+    warmup_record,
 )
+from ._render import describe_record, describe_solver, render
 
-__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "cgr_results", "check_output", "describe_energy", "describe_scene",
-           "describe_solver", "envelope", "number", "scene_record", "solver_record"]
+__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output", "demo_record",
+           "describe_energy", "describe_record", "describe_scene", "describe_solver", "envelope", "events_record",
+           "figures_record", "limits_record", "number", "render", "report_record", "scene_record",
+           "sensitivity_map_record", "sensitivity_record", "solver_record", "sweep_record", "warmup_record"]
