@@ -98,7 +98,7 @@ def _nums(flag: str, text: str) -> list[float]:
 def _modes(flag: str, text: str) -> list[int]:
     """`2-20`, `2,4,8` or a mix: integers >= 2, a range written low-high."""
     out: list[int] = []
-    allowed = RANGES["m"][0]
+    allowed, ok = RANGES["m"]
     for part in str(text).split(","):
         try:
             if "-" in part.strip()[1:]:
@@ -110,7 +110,7 @@ def _modes(flag: str, text: str) -> list[int]:
                 out.append(int(part))
         except ValueError:
             raise InputError(f"{flag} must be {allowed}, like 2-20 or 2,4,8; got {text!r}") from None
-    if not out or min(out) < 2:
+    if not out or not all(ok(m) for m in out):
         raise InputError(f"{flag} must be {allowed}; got {text!r}")
     return sorted(set(out))
 

@@ -104,7 +104,7 @@ class SweepConfig:
             d["material"] = self.material
         if self.dielectric:
             d["dielectric"] = self.dielectric
-        return json.dumps(d, sort_keys=True, default=_json_default)
+        return json.dumps(d, sort_keys=True, default=json_default)
 
     def points(self) -> list[dict]:
         """Every point of the grid (C order over the swept names), each a dict of scene values
@@ -127,7 +127,7 @@ class SweepConfig:
         return hashlib.sha256((self.to_json() + __version__).encode()).hexdigest()[:16]
 
 
-def _json_default(x):
+def json_default(x):
     if isinstance(x, float) and math.isinf(x):
         return "inf"
     raise TypeError(x)

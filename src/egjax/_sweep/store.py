@@ -20,7 +20,7 @@ import numpy as np
 
 from .._results import STATUS_NAMES
 from .._settings import refine_rtol
-from .config import ConfigError, SweepConfig, _json_default
+from .config import ConfigError, SweepConfig, json_default
 from .points import EXTREME, FIELDS
 
 __all__ = ["Lock", "Manifest", "assemble", "atomic_save", "dataset_attrs", "preflight", "sha256", "variable_attrs"]
@@ -182,7 +182,7 @@ def dataset_attrs(cfg: SweepConfig, digest: str, method=None) -> dict:
     method = cfg.settings.impedance_method() if method is None else method
     return dict(config=cfg.to_json(), config_hash=digest, egjax_version=__version__, method=repr(method),
                 newton_rtol=refine_rtol(cfg.solver["rtol"]), jax_version=jax.__version__,
-                fixed=json.dumps({k: v for k, v in cfg.scene.items()}, default=_json_default))
+                fixed=json.dumps({k: v for k, v in cfg.scene.items()}, default=json_default))
 
 
 def assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, method):
