@@ -21,16 +21,34 @@ from ._render import describe_record
 from ._results import status_name
 from ._settings import SolverSettings
 
-__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output", "demo_record",
-           "describe_scene", "envelope", "events_record", "figures_record", "limits_record", "number",
-           "report_record", "scene_record", "sensitivity_map_record", "sensitivity_record", "solver_record",
-           "sweep_record", "warmup_record"]
+__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output",
+           "demo_record", "describe_scene", "envelope", "events_record", "figures_record", "limits_record",
+           "number", "report_record", "scene_record", "sensitivity_map_record", "sensitivity_record",
+           "solver_record", "sweep_record", "to_json", "warmup_record"]
 
 # how the solvers without settings find their answer (stated with every such result)
 BASE_SOLVER = {"method": "continuation from the unloaded shell: load ramp, then the growth; tangent predictor, "
                          "Newton corrector to round-off (egjax.base_state)"}
 TRACE_SOLVER = {"method": "pseudo-arclength continuation of the branch, folds by Newton on F = F_lambda = 0 "
                           "(egjax.limit_points)"}
+
+
+def _json_safe(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    return x
+
+
+def to_json(rec: dict[str, Any]) -> str:
+    """A record as strict JSON: an infinite number as "inf" / "-inf" (a J_m, an eta_max), NaN as
+    null."""
+    import json
+
+    return json.dumps(_json_safe(rec), allow_nan=False)
 
 
 def number(x) -> float | None:

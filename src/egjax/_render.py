@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from ._energies import DIELECTRICS, MATERIALS
+from ._savefig import data_path
 
 __all__ = ["describe_record", "render"]
 
@@ -67,7 +68,7 @@ def _fmt(v, w=12, p=8) -> str:
 
 def _wrote(rec: dict) -> list[str]:
     png = rec.get("png")
-    return [f"  wrote {png} (its numbers in {png}.json)"] if png else []
+    return [f"  wrote {png} (its numbers in {data_path(png)})"] if png else []
 
 
 def _base(rec):

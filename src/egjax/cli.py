@@ -13,7 +13,6 @@ an extreme is a method failure (`no_bifurcation`, `no_equilibrium` and `gent_loc
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -36,10 +35,12 @@ from . import (
 
 _SCENE = DEFAULT_SCENE.params  # the defaults shown in --help (`--scene NAME` starts from another scene)
 _SOLVER = SolverSettings()
-# The registry is read when the flags are made and parsed (not when this module is imported), so a
-# new entry in `egjax.MATERIALS` / `egjax.DIELECTRICS` is a new --material / --dielectric with its flags.
+
+
 def _keys() -> dict:
-    """The energies' scalar parameters by key, each once (a flag --key)."""
+    """The energies' scalar parameters by key, each once (a flag --key). The registry is read when
+    the flags are made and parsed, not when this module is imported: a new entry in
+    `egjax.MATERIALS` / `egjax.DIELECTRICS` is a new --material / --dielectric with its flags."""
     out: dict = {}
     for e in (*MATERIALS.values(), *DIELECTRICS.values()):
         for prm in e.params:
@@ -272,7 +273,7 @@ def _output(args, flag: str, path: str | None, *, suffix: str | None = ".png", p
     `.png.json` beside it."""
     if path is None:
         return None
-    companions = (path + ".json",) if plot else ()
+    companions = (records.data_path(path),) if plot else ()
     try:
         return records.check_output(path, flag=flag, suffix=suffix, force=getattr(args, "force", False),
                                     companions=companions)
@@ -280,21 +281,10 @@ def _output(args, flag: str, path: str | None, *, suffix: str | None = ".png", p
         raise InputError(str(e)) from None
 
 
-def _json_safe(x):
-    """Strict JSON: an infinite number as "inf" / "-inf" (a J_m, an eta_max), NaN as null."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    return x
-
-
 def _emit(args, rec: dict) -> None:
     """Print a record: one JSON document with --json, else its text (`egjax.records.render`)."""
     if args.json:
-        print(json.dumps(_json_safe(rec), allow_nan=False))
+        print(records.to_json(rec))
     else:
         print(records.render(rec))
 

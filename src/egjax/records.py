@@ -9,7 +9,9 @@ that state the full scene, the solver and the egjax version.
 - `scene_record(scene)`, `describe_scene(scene)`, `describe_energy(energy)`: the scene as data and as text;
 - `solver_record(settings or method=, search=)`, `describe_solver(record)`: the solver;
 - `cgr_results(solution, Gv)`: the per-voltage, per-mode results of `critical_ratios`;
-- `check_output(path, flag=...)`: refuse an output file before computing;
+- `check_output(path, flag=...)`: refuse an output file before computing; `data_path(png)`: where
+  the numbers of a figure go (`FILE.png.json`);
+- `to_json(record)`: strict JSON (inf as "inf", NaN as null);
 - `number(x)`: a finite float, or None.
 """
 
@@ -34,11 +36,14 @@ from ._records import (
     sensitivity_record,
     solver_record,
     sweep_record,
+    to_json,
     warmup_record,
 )
 from ._render import describe_record, describe_solver, render
+from ._savefig import data_path
 
-__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output", "demo_record",
-           "describe_energy", "describe_record", "describe_scene", "describe_solver", "envelope", "events_record",
-           "figures_record", "limits_record", "number", "render", "report_record", "scene_record",
-           "sensitivity_map_record", "sensitivity_record", "solver_record", "sweep_record", "warmup_record"]
+__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output", "data_path",
+           "demo_record", "describe_energy", "describe_record", "describe_scene", "describe_solver", "envelope",
+           "events_record", "figures_record", "limits_record", "number", "render", "report_record", "scene_record",
+           "sensitivity_map_record", "sensitivity_record", "solver_record", "sweep_record", "to_json",
+           "warmup_record"]
