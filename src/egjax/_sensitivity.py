@@ -286,7 +286,8 @@ def sensitivity_map(
         raise ValueError("sensitivity_map needs an electric scene (beta is varied): give V > 0 or electric=True")
     entry = energy_of(scene.material)
     if entry is None or "Jm" not in entry.keys:
-        raise ValueError("sensitivity_map varies J_m: it needs a material with a J_m (gent, gent-gent)")
+        name = type(scene.material).__name__ if entry is None else entry.name
+        raise ValueError(f"sensitivity_map varies J_m: it needs a Gent material (gent or gent-gent); got {name}")
     betas = np.atleast_1d(np.asarray(betas, np.float64))
     Jms = np.atleast_1d(np.asarray(Jms, np.float64))
     if not bool(np.all(betas >= 0)):
