@@ -13,8 +13,10 @@ report: Ro = 2, Gv = 0.2 (area growth), the Gent material with J_m = 20, the pap
 alpha = 0, beta = 0.5, no pressure, Vbar = 0.1. Measured (modes 2-20, default solver): every mode
 bifurcates, the extreme CGR is 0.410284 at m = 8 (0.00044 above m = 7), and Vbar = 0.1 is about a
 fifth of the shell's pull-in voltage 0.48419 (lambda_i = 1.7508, `egjax limits`), so the field
-matters (the unloaded shell gives 0.409679) without being near a fold. `tests/test_registry.py`
-recomputes these numbers.
+matters (the unloaded shell gives 0.409679) without being near a fold. The ratios at Vbar = 0 and
+0.1 are rows of docs/reproduction.md (recomputed by `tests/test_docs.py`), the pull-in voltage is
+checked against the reference model in `tests/test_atlas.py`, and `tests/test_registry.py` checks
+that every mode 2-20 bifurcates with the extreme at `m_cr`.
 """
 
 from __future__ import annotations
