@@ -254,16 +254,20 @@ def test_only_the_constitutive_layer_differentiates_the_energy():
 
 
 def test_the_cli_imports_only_public_names():
-    """cli.py imports egjax's public names (`egjax.__all__`) and public modules (`egjax.programs`,
-    `egjax.report`, `egjax.plot`) only: no `._private` module, no `_name`."""
+    """cli.py imports egjax's public names (`egjax.__all__`, `__version__`) and public modules
+    (`egjax.programs`, `egjax.report`, `egjax.plot`, `egjax.records`) only: no `._private` module,
+    no `_name`."""
     tree = ast.parse((SRC / "cli.py").read_text())
     bad = []
+    public_modules = ("programs", "report", "plot", "records")
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.level >= 1:
             if node.module and node.module.split(".")[0].startswith("_"):
                 bad.append(f"from .{node.module} import ...")
             for a in node.names:
-                if node.module is None and a.name not in egjax.__all__ and a.name not in ("programs", "report", "plot"):
+                if a.name == "__version__":
+                    continue
+                if node.module is None and a.name not in egjax.__all__ and a.name not in public_modules:
                     bad.append(f"from . import {a.name}")
                 if a.name.startswith("_"):
                     bad.append(f"import of {a.name}")
@@ -274,12 +278,20 @@ def test_the_cli_imports_only_public_names():
 
 
 def test_status_codes_are_the_results_items():
-    """`CODES.name` is the value of `RESULTS.name` for every outcome, `status_name` inverts it, and no
-    module reads the enumeration's private `_value`."""
-    for code, name in egjax._results.STATUS_NAMES.items():
-        assert getattr(egjax.CODES, name) == code and egjax.status_name(code) == name
-        assert int(getattr(egjax.RESULTS, name)._value) == code  # the test may look inside
-    assert not [p.name for p in SRC.rglob("*.py") if "._value" in p.read_text()]
+    """Every status code is the position of its `RESULTS` item: `status_code` and `status_name`
+    invert each other and `CODES` is derived from them; the first ten codes, stored in sweep files
+    and JSON since the first release, never move; no module but `_results.py` reads the
+    enumeration's internals."""
+    names = egjax._results.STATUS_NAMES
+    for i, name in enumerate(names):
+        item = getattr(egjax.RESULTS, name)
+        assert int(item._value) == i  # the test may look inside
+        assert int(egjax.status_code(item)) == i and egjax.status_name(i) == name and getattr(egjax.CODES, name) == i
+    assert names[:10] == ("ok", "no_equilibrium", "gent_locking", "no_bifurcation", "riccati_blowup", "root_failed",
+                          "no_differential_growth", "singular_coordinate", "precision_loss", "ode_failed")
+    readers = [p.name for p in SRC.rglob("*.py") if p.name != "_results.py"
+               and ("._value" in p.read_text() or "_name_to_item" in p.read_text())]
+    assert readers == []
 
 
 def test_the_program_key_covers_every_source_file(monkeypatch):
@@ -304,13 +316,14 @@ def test_the_program_key_covers_every_source_file(monkeypatch):
 def test_one_table_of_parameter_ranges():
     """`egjax.RANGES` is the table `Scene`, the energies, the CLI and sweep configs check against:
     the same entries, and the same words in every refusal."""
-    from egjax import _sweep, cli
+    from egjax import cli
+    from egjax._sweep import config
 
     R = egjax.RANGES
     for k in ("Ro", "P", "V", "Gv", "alpha", "beta", "Jm", "c2", "gamma6"):
-        assert cli._NUM[k] is R[k]
-    assert cli._NUM["d-sat"] is R["d_sat"]
-    assert all(_sweep.NUMBERS[k] is R[k] for k in _sweep.NUMBERS)
+        assert cli._allowed(k) is R[k]
+    assert cli._allowed("d-sat") is R["d_sat"]
+    assert all(config.numbers()[k] is R[k] for k in config.numbers())
     for make, name in ((lambda: egjax.make_scene(Ro=0.9), "Ro"), (lambda: egjax.MooneyRivlin(1.5), "c2"),
                        (lambda: egjax.ElectricK6(0.1, 0.1, -1.0), "gamma6"),
                        (lambda: egjax.SaturatingDielectric(0.1, 0.0), "d_sat")):
@@ -319,13 +332,24 @@ def test_one_table_of_parameter_ranges():
 
 
 def test_one_registry_of_names():
+    """The command line's --material, --dielectric and --convention choices and every energy flag
+    are the registry's (`egjax.MATERIALS`, `egjax.DIELECTRICS`, `egjax.CONVENTIONS`), and so are
+    the sweep's names."""
+    import argparse
+
     from egjax import cli
+    from egjax._sweep.config import CONVENTIONS, energy_keys
 
-    assert set(cli.CONVENTION_NAMES) == set(egjax.CONVENTIONS)
-    assert set(cli.MATERIAL_FLAGS) == set(egjax.MATERIALS)
-    from egjax._sweep import CONVENTIONS
-
-    assert set(CONVENTIONS) == set(egjax.CONVENTIONS)
+    sub = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for name in ("base", "limits", "events", "cgr", "sensitivity"):
+        acts = {a.dest: a for a in sub.choices[name]._actions}
+        assert acts["material"].choices == list(egjax.MATERIALS)
+        assert acts["dielectric"].choices == list(egjax.DIELECTRICS)
+        assert acts["convention"].choices == list(egjax.CONVENTIONS)
+        keys = {p.key for e in (*egjax.MATERIALS.values(), *egjax.DIELECTRICS.values()) for p in e.params
+                if not p.terms}
+        assert keys <= set(acts) and {e.name for e in egjax.MATERIALS.values() if e.terms} <= set(acts)
+    assert set(CONVENTIONS) == set(egjax.CONVENTIONS) and set(energy_keys()) == keys
 
 
 def test_a_mooney_rivlin_sweep_and_a_users_energy_by_name_equal_direct_calls(tmp_path):
@@ -357,14 +381,14 @@ def test_a_dielectric_table_builds_the_scenes_it_names(tmp_path):
     and the table's parameter (V = 0 points no field), and the table is refused where it cannot
     apply. (The solve of such scenes is the API's; `test_a_dielectric_sweep_equals_direct_calls`,
     slow, compares the stored numbers.)"""
-    from egjax._sweep import _scene_of, _structure, _template
+    from egjax._sweep.points import point_scene
 
     out = dict(path=str(tmp_path / "b.nc"))
     base = dict(scene=dict(Gv=0.2, Ro=2.0, P=0.0, beta=0.4), grid=dict(V=[0.0, 0.1], alpha=[0.0, 0.3], m=[8]),
                 output=out)
     cfg = egjax.load_sweep_config(dict(base, dielectric=dict(name="k6", gamma6=0.25)))
     for p in cfg.points():
-        sc = _scene_of(_template(_structure(p)), p)
+        sc = point_scene(p)
         if p["V"] == 0.0:
             assert sc.electric is None
         else:

@@ -27,7 +27,7 @@ _EXPORTS = {
     "CGRSolution": "_api",
     "critical_ratios": "_api",
     "BaseState": "_base_state",
-    "base_state": "_base_state",
+    "base_state": "_continuation",
     "base_state_at": "_base_state",
     "base_state_for_stretch": "_base_state",
     "pressure_voltage": "_base_state",
@@ -38,8 +38,8 @@ _EXPORTS = {
     "GrowthSearch": "_critical",
     "critical_modes": "_critical",
     "extreme": "_critical",
-    "path_eta": "_critical",
-    "path_gamma": "_critical",
+    "path_eta": "_kinematics",
+    "path_gamma": "_kinematics",
     "omega": "_constitutive",
     "omega_elastic": "_constitutive",
     "AbstractImpedanceMethod": "_methods",
@@ -70,13 +70,14 @@ _EXPORTS = {
     "worker_env": "_distributed",
     "export_netcdf": "_distributed",
     "SweepIncomplete": "_distributed",
-    "ConfigError": "_sweep",
-    "SweepConfig": "_sweep",
-    "load_sweep_config": "_sweep",
-    "sweep": "_sweep",
+    "ConfigError": "_sweep.config",
+    "SweepConfig": "_sweep.config",
+    "load_sweep_config": "_sweep.config",
+    "sweep": "_sweep.driver",
     "Chandrupatla": "_rootfind",
     "RESULTS": "_results",
     "status_name": "_results",
+    "status_code": "_results",
     "AbstractConvention": "_scene",
     "AbstractMaterial": "_energies",
     "AbstractDielectric": "_energies",
@@ -90,12 +91,21 @@ _EXPORTS = {
     "NeoHookean": "_energies",
     "Ogden": "_energies",
     "energy_from_function": "_energies",
-    "MATERIALS": "_scene",
-    "DIELECTRICS": "_scene",
+    "MATERIALS": "_energies",
+    "DIELECTRICS": "_energies",
     "CONVENTIONS": "_scene",
     "Paper": "_scene",
     "Scene": "_scene",
     "make_scene": "_scene",
+    "DEFAULT_SCENE": "_scenes",
+    "SECTION_52": "_scenes",
+    "SCENES": "_scenes",
+    "ReferenceScene": "_scenes",
+    "SolverSettings": "_settings",
+    "refine_rtol": "_settings",
+    "replace": "_settings",
+    "ParameterError": "_checks",
+    "base_profile": "_profiles",
 }
 __all__ = sorted(_EXPORTS)
 
@@ -126,14 +136,13 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     )
     from ._base_state import (
         BaseState as BaseState,
-        base_state as base_state,
         base_state_at as base_state_at,
         base_state_for_stretch as base_state_for_stretch,
         pressure_voltage as pressure_voltage,
         profile as profile,
         voltage_for_stretch as voltage_for_stretch,
     )
-    from ._checks import RANGES as RANGES
+    from ._checks import RANGES as RANGES, ParameterError as ParameterError
     from ._constitutive import (
         elastic_moduli as elastic_moduli,
         electroelastic_moduli as electroelastic_moduli,
@@ -142,14 +151,13 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         omega_elastic as omega_elastic,
         principal_components as principal_components,
     )
+    from ._continuation import base_state as base_state
     from ._critical import (
         Critical as Critical,
         Extreme as Extreme,
         GrowthSearch as GrowthSearch,
         critical_modes as critical_modes,
         extreme as extreme,
-        path_eta as path_eta,
-        path_gamma as path_gamma,
     )
     from ._distributed import (
         SweepIncomplete as SweepIncomplete,
@@ -158,6 +166,8 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         worker_env as worker_env,
     )
     from ._energies import (
+        DIELECTRICS as DIELECTRICS,
+        MATERIALS as MATERIALS,
         AbstractDielectric as AbstractDielectric,
         AbstractMaterial as AbstractMaterial,
         Electric as Electric,
@@ -172,6 +182,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     )
     from ._events import EVENTS as EVENTS, first_events as first_events
     from ._impedance import inner_impedance as inner_impedance, stroh_matrix as stroh_matrix
+    from ._kinematics import path_eta as path_eta, path_gamma as path_gamma
     from ._limits import branch as branch, fold_value as fold_value, limit_points as limit_points
     from ._methods import (
         METHOD_NAMES as METHOD_NAMES,
@@ -185,22 +196,28 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         TabulatedRiccati as TabulatedRiccati,
     )
     from ._modes import ModeShape as ModeShape, mode_shape as mode_shape
+    from ._profiles import base_profile as base_profile
     from ._results import (
         CODES as CODES,
         METHOD_FAILURES as METHOD_FAILURES,
         RESULTS as RESULTS,
+        status_code as status_code,
         status_name as status_name,
     )
     from ._rootfind import Chandrupatla as Chandrupatla
     from ._scene import (
         CONVENTIONS as CONVENTIONS,
-        DIELECTRICS as DIELECTRICS,
-        MATERIALS as MATERIALS,
         AbstractConvention as AbstractConvention,
         Consistent as Consistent,
         Paper as Paper,
         Scene as Scene,
         make_scene as make_scene,
+    )
+    from ._scenes import (
+        DEFAULT_SCENE as DEFAULT_SCENE,
+        SCENES as SCENES,
+        SECTION_52 as SECTION_52,
+        ReferenceScene as ReferenceScene,
     )
     from ._sensitivity import (
         ExtremeSensitivity as ExtremeSensitivity,
@@ -211,12 +228,13 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         sensitivity as sensitivity,
         sensitivity_map as sensitivity_map,
     )
-    from ._sweep import (
+    from ._settings import SolverSettings as SolverSettings, refine_rtol as refine_rtol, replace as replace
+    from ._sweep.config import (
         ConfigError as ConfigError,
         SweepConfig as SweepConfig,
         load_sweep_config as load_sweep_config,
-        sweep as sweep,
     )
+    from ._sweep.driver import sweep as sweep
 
 try:
     __version__ = _version("egjax")

@@ -38,6 +38,8 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._energies import AbstractDielectric, AbstractMaterial, invariants
+from ._kinematics import growth_jacobian, stretches
+from ._quadrature import TanhSinh, integrate
 
 __all__ = [
     "invariants",
@@ -298,12 +300,9 @@ def consistent_field_constant(scene, lam_i, gamma, eta, rule=None):
     field, Eq. 13) equals the scene's V (Eq. 31: V = Vbar (Ro - 1) in units of R_i). With E linear in
     D this is V / int e dr, e = E_r(c = 1); otherwise Newton from that quotient (the derivative by
     forward-mode autodiff), 30 steps at most."""
-    from ._base_state import _kinematics
-    from ._quadrature import TanhSinh, integrate
-
     if scene.electric is None:
         return jnp.zeros_like(lam_i)
-    Jg = gamma * eta**2
+    Jg = growth_jacobian(gamma, eta)
     V = scene.V * (scene.Ro - 1.0)
 
     def potential(c):
@@ -311,7 +310,7 @@ def consistent_field_constant(scene, lam_i, gamma, eta, rule=None):
             R, w = rule.shell(scene.Ro, lam_i, Jg)
 
             def e_r(Rk):  # E_r r (dr = r d ln r)
-                r, lam = _kinematics(Rk, lam_i, Jg)
+                r, lam = stretches(Rk, lam_i, Jg)
                 a = lam / eta
                 return stress_parts(scene.material, scene.electric, jnp.stack([a**-2, a, a]),
                                     jnp.stack([c / r**2, 0.0 * r, 0.0 * r]))[2] * r
@@ -320,7 +319,7 @@ def consistent_field_constant(scene, lam_i, gamma, eta, rule=None):
 
         def e_dr(t):  # E_r dr/dt
             def one(Rk):
-                r, lam = _kinematics(Rk, lam_i, Jg)
+                r, lam = stretches(Rk, lam_i, Jg)
                 a = lam / eta
                 return stress_parts(scene.material, scene.electric, jnp.stack([a**-2, a, a]),
                                     jnp.stack([c / r**2, 0.0 * r, 0.0 * r]))[2] * r * Jg / lam**3

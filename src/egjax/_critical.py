@@ -13,10 +13,12 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
+from ._kinematics import path_eta, path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
-from ._results import CODES, METHOD_FAILURE_CODES
+from ._results import METHOD_FAILURE_CODES, RESULTS, status_code
 from ._scene import Scene
-from ._search import GrowthSearch, path_eta, path_gamma, search_modes
+from ._search import GrowthSearch, search_modes
+from ._settings import replace
 
 __all__ = ["Critical", "Extreme", "GrowthSearch", "critical_modes", "extreme", "path_gamma", "path_eta"]
 
@@ -74,9 +76,7 @@ def critical_modes(
     **Returns:** a `Critical` with fields shaped like `modes`; `stats` holds the number of
     Riccati solves, mode-evaluations and Diffrax steps.
     """
-    search = GrowthSearch() if search is None else search
-    if settings:  # e.g. eta_max=100.0: a copy of the search with those fields replaced
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     modes = jnp.asarray(modes)
     m = modes.reshape(-1).astype(jnp.float64)
     act = jnp.ones(m.shape, bool) if active is None else jnp.asarray(active).reshape(-1)
@@ -97,7 +97,7 @@ def extreme(scene: Scene, crit: Critical, modes, axis: int = -1, active=None) ->
     `active` (bool, broadcastable to the ratios) excludes padding modes."""
     modes = jnp.broadcast_to(jnp.asarray(modes), crit.ratio.shape)
     act = jnp.ones(crit.ratio.shape, bool) if active is None else jnp.broadcast_to(active, crit.ratio.shape)
-    ok = (crit.result == CODES.ok) & act
+    ok = (crit.result == status_code(RESULTS.ok)) & act
     sign = jnp.where(scene.Gv < 1.0, 1.0, -1.0)
     key = jnp.where(ok, sign * crit.ratio, -jnp.inf)
     i = jnp.argmax(key, axis=axis)
@@ -109,11 +109,14 @@ def extreme(scene: Scene, crit: Critical, modes, axis: int = -1, active=None) ->
     first_code = jnp.take_along_axis(crit.result, first, axis).squeeze(axis)
     # A mode that failed (blow-up, refinement failure) might hold the extreme: then there is none.
     failed = jnp.isin(crit.result, jnp.asarray(METHOD_FAILURE_CODES)) & act
+    # the highest code among the modes that failed (a deterministic pick of one of them; codes >= 0)
     fail_code = jnp.max(jnp.where(failed, crit.result, 0), axis=axis)
-    code = jnp.where(any_ok, CODES.ok, first_code)
+    # elementwise over the other axes (codes chosen by jnp.where, named from the enumeration)
+    ok_code = status_code(RESULTS.ok)
+    code = jnp.where(any_ok, ok_code, first_code)
     code = jnp.where(jnp.any(failed, axis=axis), fail_code, code)
-    code = jnp.where(scene.Gv == 1.0, CODES.no_differential_growth, code)
-    good = code == CODES.ok
+    code = jnp.where(scene.Gv == 1.0, status_code(RESULTS.no_differential_growth), code)
+    good = code == ok_code
     m = jnp.take_along_axis(modes, jnp.expand_dims(i, axis), axis).squeeze(axis)
     return Extreme(
         ratio=jnp.where(good, sign * best, jnp.nan),

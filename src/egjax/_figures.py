@@ -15,22 +15,18 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._results import STATUS_NAMES
+from ._results import status_name
+from ._savefig import pyplot, save_figure
+from ._scenes import PAPER_TABLE, SECTION_52
 from ._sweep import solve_points
 
-BASE = dict(Gv=0.5, P=-0.001, V=0.8, beta=0.1, alpha=0.0, Jm=20.0, Ro=1.1)
-GV6 = (0.5, 0.7, 0.9, 1.1, 1.3, 1.5)
-# Section 5.2 (0.9 for Gv = 0.9: docs/conventions.md)
-PAPER_V = {0.5: 0.8, 0.7: 0.9, 0.9: 0.9, 1.1: 0.1, 1.3: 0.2, 1.5: 0.3}
+# the Section 5.2 scene at its first row; each panel varies some of it
+BASE = {k: v for k, v in SECTION_52.params.items() if k != "convention"}
+GV6 = tuple(row[0] for row in PAPER_TABLE)
+PAPER_V = {row[0]: row[1] for row in PAPER_TABLE}  # Section 5.2 (0.9 for Gv = 0.9: docs/conventions.md)
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+_plt = pyplot
 
 
 class _Batch:
@@ -81,7 +77,7 @@ def _map_panel(ax, b: _Batch, head, xs, xlabel, title, logx=False):
 
 def _why(b: _Batch, idx) -> str:
     codes, counts = np.unique(b.ext["extreme_status"][idx].astype(int), return_counts=True)
-    return ", ".join(f"{STATUS_NAMES[int(c)]}: {n}" for c, n in zip(codes, counts, strict=True))
+    return ", ".join(f"{status_name(c)}: {n}" for c, n in zip(codes, counts, strict=True))
 
 
 def _curve(ax, b: _Batch, head, xs, label, field="extreme_ratio", transform=None, marker="o-"):
@@ -110,8 +106,6 @@ def _critical_stretch_ratio(b: _Batch, idx):
 
 
 def _finish(fig, path, title):
-    from .plot import save_figure
-
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return save_figure(fig, path, dpi=100)
@@ -192,7 +186,7 @@ def perturbation_figures(out: str, *, quick: bool = False, conventions: Sequence
             i_star = idx[int(np.argmin(np.abs(Vs - PAPER_V[Gv])))]
             e = b.ext["extreme_ratio"][i_star]
             star = f"; at Vbar={PAPER_V[Gv]}: " + (f"{e:.5f} (m={int(b.ext['m_cr'][i_star])})" if np.isfinite(e) else
-                                                    STATUS_NAMES[int(b.ext["extreme_status"][i_star])])
+                                                    status_name(b.ext["extreme_status"][i_star]))
             _map_panel(ax.flat[j], b, ("P1", Gv), Vs, "Vbar", f"({'abcdef'[j]}) Gv={Gv}{star}")
         for V in (0.2, 0.5, 0.8):
             _curve(ax[2, 0], b, ("P1g", V), Gvs, f"Vbar={V}")
@@ -332,7 +326,7 @@ def mode_shape_figure(path: str, b: _Batch, *, quick: bool = False) -> str:
         i = idx[int(np.argmin(np.abs(Vs - PAPER_V[Gv])))]
         ax = fig.add_subplot(2, 3, j + 1, projection="3d")
         if b.ext["extreme_status"][i] != 0:
-            ax.text2D(0.5, 0.5, f"Gv={Gv}: {STATUS_NAMES[int(b.ext['extreme_status'][i])]}", ha="center",
+            ax.text2D(0.5, 0.5, f"Gv={Gv}: {status_name(b.ext['extreme_status'][i])}", ha="center",
                       transform=ax.transAxes)
             ax.set_axis_off()
             continue

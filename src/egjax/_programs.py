@@ -17,8 +17,8 @@ it off the critical path:
    a later process loads instead of compiling.
 
 On a CPU every program is compiled with `CPU_COMPILER_OPTIONS` (XLA's classic emitter and LLVM
-optimisation level 1: about half the compilation of XLA's defaults for the same run time). `prepare` builds a program without
-running it, so a job can compile two programs side by side (`egjax.sensitivity`).
+optimisation level 1: about half the compilation of XLA's defaults for the same run time).
+`prepare` builds a program without running it, so a job can compile two programs side by side (`egjax.sensitivity`).
 
 The cache directory is `$EGJAX_CACHE`, default `~/.cache/egjax`; `EGJAX_CACHE=""` switches
 layers 2 and 3 off. Keys include the egjax, JAX and jaxlib versions, a hash of egjax's source

@@ -8,40 +8,67 @@ the numbers with the committed page, so the page cannot drift from the code.
 
 from __future__ import annotations
 
+import math
+from concurrent.futures import ThreadPoolExecutor
+
 import jax.numpy as jnp
 import numpy as np
 
 from ._api import solve_points
-from ._base_state import base_state
 from ._constitutive import elastic_moduli
-from ._critical import GrowthSearch
+from ._continuation import base_state
 from ._limits import limit_points
-from ._methods import OuterRiccati
+from ._records import number
 from ._results import status_name
 from ._scene import make_scene
+from ._scenes import PAPER_TABLE, SECTION_52 as _SECTION_52
+from ._settings import SolverSettings
 
-# Section 5.2, after Eq. 64: (Gv, Vbar, printed CGR, printed m_cr); Vbar = 0.9 for Gv = 0.9 (see MISPRINTS).
-PAPER_TABLE = (
-    (0.5, 0.8, 0.57396, 4),
-    (0.7, 0.9, 0.81605, 5),
-    (0.9, 0.9, 0.95574, 5),
-    (1.1, 0.1, 1.09105, 6),
-    (1.3, 0.2, 1.22764, 6),
-    (1.5, 0.3, 1.29414, 6),
-)
-SECTION_52 = dict(Ro=1.1, P=-0.001, Jm=20.0, beta=0.1, alpha=0.0)
-MODES = np.arange(2, 13)
-METHOD, SEARCH = OuterRiccati(rtol=1e-10), GrowthSearch(rtol=1e-11)
+# the Section 5.2 scene without its convention (each row below names one)
+SECTION_52 = {k: v for k, v in _SECTION_52.params.items() if k not in ("convention", "Gv", "V")}
+MODES = np.arange(_SECTION_52.modes[0], _SECTION_52.modes[1] + 1)
+SEARCH = SolverSettings().growth_search()
 
 
 def _solve(points: list[dict], progress=None) -> list[dict]:
-    out = solve_points([make_scene(**p) for p in points], MODES, method=METHOD, search=SEARCH, progress=progress)
+    scenes = [make_scene(**p) for p in points]
+    method = SolverSettings().impedance_method(scenes)
+    out = solve_points(scenes, MODES, method=method, search=SEARCH, progress=progress)
     rows = []
     for i in range(len(points)):
         st = status_name(out["extreme_result"][i])
         rows.append(dict(ratio=float(out["extreme_ratio"][i]) if st == "ok" else None,
                          m=int(out["extreme_m"][i]) if st == "ok" else None, status=st))
     return rows
+
+
+def section_52(modes=None, *, eta_max: float = math.inf, progress=None) -> dict:
+    """The six rows of Section 5.2 in both conventions (`egjax demo`): `rows`, each with Gv, V, the
+    printed ratio and m_cr, and the extreme CGR (ratio, m, status) of the paper convention and of
+    the consistent model; `max_relative_deviation` of the paper convention from the printed values.
+
+    One compiled program serves both conventions (`_api.canonical_scene`): the column that starts
+    second waits for its build, then the rows of both columns run on the threads, one point per core."""
+    modes = MODES if modes is None else modes
+    settings = SolverSettings(eta_max=eta_max)
+    search = settings.growth_search()
+
+    def column(conv):  # the six rows of one convention: one program, rows on the thread pool
+        scenes = [_SECTION_52.scene(Gv=Gv, V=V, convention=conv) for Gv, V, _, _ in PAPER_TABLE]
+        method = settings.impedance_method(scenes)
+        return solve_points(scenes, modes, method=method, search=search, progress=progress)
+
+    with ThreadPoolExecutor(2) as pool:
+        paper, consistent = pool.map(column, ("paper", "consistent"))
+    rows, worst = [], 0.0
+    for i, (Gv, V, cgr, mcr) in enumerate(PAPER_TABLE):
+        (rp, mp, sp), (rc, mc, sc) = [(float(c["extreme_ratio"][i]), int(c["extreme_m"][i]),
+                                       status_name(c["extreme_result"][i])) for c in (paper, consistent)]
+        worst = max(worst, abs(rp - cgr) / cgr)
+        rows.append({"Gv": Gv, "V": V, "printed": cgr, "printed_m": mcr,
+                     "paper": {"ratio": number(rp), "m": mp, "status": sp},
+                     "consistent": {"ratio": number(rc), "m": mc if sc == "ok" else None, "status": sc}})
+    return dict(rows=rows, max_relative_deviation=worst)
 
 
 def _pushforward_gap(gamma: float, eta: float, lam_i: float) -> float:
@@ -93,7 +120,8 @@ def compute(progress=None) -> dict:
     # along V the trace sets the voltage itself; the scene's V only makes it electric
     pull_in = limit_points(make_scene(**SECTION_52, V=0.1, Gv=0.5, convention="consistent"), along="V")
     crit = paper[0]  # Gv = 0.5 at its critical state, for the push-forward comparison
-    out_gv05 = solve_points([make_scene(**paper_pts[0])], [crit["m"]], method=METHOD, search=SEARCH)
+    gv05 = [make_scene(**paper_pts[0])]
+    out_gv05 = solve_points(gv05, [crit["m"]], method=SolverSettings().impedance_method(gv05), search=SEARCH)
     eta_c, gamma_c, lam_c = (float(out_gv05[k][0, 0]) for k in ("eta", "gamma", "lam_i"))
     misprints = dict(
         gv09_at_printed_V=paper[n], Ro_variants=[dict(Ro=Ro, **paper[n + 1 + k]) for k, Ro in enumerate((1.05, 1.2))],
@@ -120,7 +148,7 @@ def render(d: dict) -> str:
     """The report as Markdown (the page `docs/reproduction.md`)."""
     m0, m1 = d["modes"]
     L = ["# Reproduction report", "",
-         "<!-- generated by `egjax report --out docs/reproduction.md`; do not edit by hand -->", "",
+         "<!-- generated by `egjax report --out docs/reproduction.md --force`; do not edit by hand -->", "",
          "Every number on this page is computed by egjax (`egjax report`, module `egjax._report`); "
          "`tests/test_docs.py` recomputes them and compares them with this page. Settings: modes "
          f"{m0}-{m1}, `OuterRiccati(rtol=1e-10)`, roots refined to 1e-11, growth paths to within 1 % of "

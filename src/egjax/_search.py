@@ -45,22 +45,13 @@ from jaxtyping import Array, Bool, Float, Int
 
 from ._base_state import BaseState
 from ._continuation import Path, Tracker, advance, start
+from ._kinematics import path_eta, path_gamma
 from ._methods import AbstractImpedanceMethod
 from ._results import CODES
 from ._scene import Scene
 
 __all__ = ["GrowthSearch", "accept_root", "path_gamma", "path_eta", "scan_brackets", "scan_rule", "search_modes",
            "search_points"]
-
-
-def path_gamma(scene: Scene, eta):
-    """gamma on the growth path (Section 5.1)."""
-    return (eta - 1.0) / scene.Gv + 1.0
-
-
-def path_eta(scene: Scene, rho):
-    """eta at which eta/gamma = rho on the path."""
-    return rho * (1.0 - scene.Gv) / (rho - scene.Gv)
 
 
 class GrowthSearch(eqx.Module):

@@ -19,7 +19,6 @@ jumps where m_cr changes (`Extreme.gap` small).
 
 from __future__ import annotations
 
-import dataclasses
 from concurrent.futures import ThreadPoolExecutor
 
 import equinox as eqx
@@ -31,11 +30,14 @@ from jaxtyping import Array, Bool, Float, Int
 from ._api import _pad_modes, canonical_scene, check_modes, solve_point
 from ._base_state import base_state_at
 from ._critical import critical_modes, extreme
+from ._energies import energy_of, parameters_of
+from ._kinematics import path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._programs import _configure, prepare, run
-from ._results import CODES
-from ._scene import Gent, Scene, make_scene
-from ._search import GrowthSearch, path_gamma
+from ._results import RESULTS, status_code
+from ._scene import Scene, make_scene
+from ._search import GrowthSearch
+from ._settings import replace
 
 __all__ = [
     "ExtremeSensitivity",
@@ -76,32 +78,14 @@ def _root_jacobian(scene: Scene, m, eta, lam, method):
     return jax.jacfwd(g, argnums=(0, 1))(e0, jax.lax.stop_gradient(scene))
 
 
-def _leaves(module, prefix: str = "") -> dict:
-    """The float parameters of an energy object by field name (array fields as name1, name2, ...;
-    a user function's params by their keys), for derivative reports."""
-    out = {}
-    for f in dataclasses.fields(module):
-        v = getattr(module, f.name)
-        items = v.items() if isinstance(v, dict) else [(f.name, v)]
-        for name, x in items:
-            if not eqx.is_inexact_array(x):
-                continue
-            if x.ndim == 0:
-                out[prefix + name] = x
-            else:
-                out.update({f"{prefix}{name}{i + 1}": x[i] for i in range(x.shape[0])})
-    return out
-
-
 def _named(grad_scene: Scene) -> dict:
-    """Scene-shaped derivatives as a dict over parameter names: Ro, P, V, Gv, the material's
-    parameters (Jm, c2, ...; Ogden's as ogden_mu1, ogden_alpha1, ... so that they do not clash with
-    the electric alpha) and the dielectric's (alpha, beta, gamma6, d_sat)."""
+    """Scene-shaped derivatives as a dict over parameter names: Ro, P, V, Gv, then the material's and
+    the dielectric's parameters by their registry labels (`Jm`, `c2`, `ogden_mu1`, ..., `alpha`,
+    `beta`, `gamma6`, `d_sat`; a user energy's by its own field names)."""
     out = dict(Ro=grad_scene.Ro, P=grad_scene.P, V=grad_scene.V, Gv=grad_scene.Gv)
-    mat = grad_scene.material
-    out.update(_leaves(mat, "ogden_" if type(mat).__name__ == "Ogden" else ""))
+    out.update(parameters_of(grad_scene.material))
     if grad_scene.electric is not None:
-        out.update(_leaves(grad_scene.electric))
+        out.update(parameters_of(grad_scene.electric))
     return out
 
 
@@ -119,7 +103,7 @@ def _eta_cr_jvp(primals, tangents):
     leaves_j = jax.tree.leaves(eqx.filter(g_sc, eqx.is_inexact_array))
     leaves_t = jax.tree.leaves(eqx.filter(dscene, eqx.is_inexact_array))
     dg = sum(jnp.sum(a * b) for a, b in zip(leaves_j, leaves_t, strict=True))
-    deta = jnp.where(code == 0, -dg / g_eta, jnp.nan)
+    deta = jnp.where(code == status_code(RESULTS.ok), -dg / g_eta, jnp.nan)
     return (eta, lam, code), (deta, jnp.zeros_like(lam), jax.custom_derivatives.zero_from_primal(code))
 
 
@@ -128,9 +112,7 @@ def critical_eta(scene: Scene, m, *, method=OuterRiccati(), search: GrowthSearch
 
     Only eta_cr carries derivatives (lambda_i is returned for information). The derivative is the
     implicit-function-theorem rule of the module docstring (forward and reverse mode)."""
-    search = GrowthSearch() if search is None else search
-    if settings:
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     method = jax.tree.map(jax.lax.stop_gradient, method)
     search = jax.tree.map(jax.lax.stop_gradient, search)
     return _eta_cr(scene, jnp.asarray(m, jnp.float64), method, search)
@@ -165,27 +147,29 @@ def _ratio_derivatives(scene: Scene, m, eta, lam, method) -> dict:
 
 
 def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5, convention="consistent",
-                material=None, electric=None, method=OuterRiccati(), search: GrowthSearch | None = None,
-                progress=None, **settings):
+                material=None, electric=None, scene: Scene | None = None, method=OuterRiccati(),
+                search: GrowthSearch | None = None, progress=None, **settings):
     """Critical ratio of mode m and its derivatives with respect to every parameter of the scene.
 
     Two compiled programs, cached like every egjax program (`_programs.py`): the critical-ratio
-    program of `critical_ratios` and the Jacobian at the root, compiled side by side. `material` (an
+    program of `critical_ratios` and the Jacobian at the root, compiled side by side. The scene is
+    `scene` if given (the flat parameters are then not used), else `make_scene` of the flat
+    parameters, electric even at V = 0 so that the coupling's derivatives exist: `material` (an
     `AbstractMaterial`, replacing `Jm`) and `electric` (an `AbstractDielectric`, replacing `alpha`,
     `beta`; False for no field) select another energy, as in `make_scene`.
 
-    **Returns:** dict with `ratio`, `result` (a `CODES` value; `status_name` gives its name) and
+    **Returns:** dict with `ratio`, `result` (a status code, `status_name` gives its name) and
     `grad` (a dict over parameter names:
     `PARAMETERS` for the Gent model with the paper's coupling, the `Jm` entry absent for a
     neo-Hookean material, `Jm=None`; `c2`, `ogden_mu1`, `gamma6`, `d_sat`, ... for other energies).
     Derivatives are at fixed values of the other parameters, in the given convention; NaN where the
     status is not ok.
     """
-    search = GrowthSearch() if search is None else search
-    if settings:
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
-    scene = canonical_scene(make_scene(Jm=Jm, alpha=alpha, beta=beta, V=V, P=P, Ro=Ro, Gv=Gv, convention=convention,
-                                       material=material, electric=True if electric is None else electric))
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
+    if scene is None:
+        scene = make_scene(Jm=Jm, alpha=alpha, beta=beta, V=V, P=P, Ro=Ro, Gv=Gv, convention=convention,
+                           material=material, electric=True if electric is None else electric)
+    scene = canonical_scene(scene)
     if float(m) != int(m):
         raise ValueError(f"m must be an integer >= 2; got {m!r}")
     mp, act = _pad_modes(check_modes([int(m)]))
@@ -199,7 +183,7 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
         crit = solve_point(scene, [int(m)], method=method, search=search, progress=progress)
         jac.result()
     eta, lam, code = crit["eta"][0], crit["lam_i"][0], crit["result"][0]
-    ok = code == CODES.ok
+    ok = code == status_code(RESULTS.ok)
     out = run("ratio_jacobian", _ratio_derivatives, scene, mf, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0), method)
     order = [k for k in PARAMETERS if f"d_{k}" in out] + sorted(k[2:] for k in out if k.startswith("d_")
                                                                 and k[2:] not in PARAMETERS and k != "d_Gv")
@@ -227,7 +211,7 @@ class ExtremeSensitivity(eqx.Module):
 def _extreme_job(scene, modes, active, method, search, tie_rtol) -> dict:
     crit = critical_modes(scene, modes, method=method, search=search, active=active)
     ext = extreme(scene, crit, modes, active=active)
-    ok = ext.result == CODES.ok
+    ok = ext.result == status_code(RESULTS.ok)
     i = jnp.argmax(jnp.where(ok, (modes == ext.m) & active, jnp.arange(modes.shape[0]) == 0))
     eta, lam, m = crit.eta[i], crit.lam_i[i], modes[i].astype(jnp.float64)
     d = _ratio_derivatives(scene, m, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0), method)
@@ -259,9 +243,7 @@ def extreme_sensitivity(
     The critical states of all modes come from `critical_modes`; the derivative is taken at m_cr
     by the implicit function theorem (module docstring). See `ExtremeSensitivity` for `near_tie`.
     """
-    search = GrowthSearch() if search is None else search
-    if settings:
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     out = _extreme(scene, modes, method, search, tie_rtol, progress)
     grad = {k[2:]: out[k] for k in out if k.startswith("d_")}
     return ExtremeSensitivity(ratio=out["ratio"], m=out["m"], result=out["result"], gap=out["gap"],
@@ -302,17 +284,17 @@ def sensitivity_map(
     """
     if scene.electric is None:
         raise ValueError("sensitivity_map needs an electric scene (beta is varied): give V > 0 or electric=True")
-    if not isinstance(scene.material, Gent):
-        raise ValueError("sensitivity_map needs a Gent material (J_m is varied); got a neo-Hookean scene")
+    entry = energy_of(scene.material)
+    if entry is None or "Jm" not in entry.keys:
+        name = type(scene.material).__name__ if entry is None else entry.name
+        raise ValueError(f"sensitivity_map varies J_m: it needs a Gent material (gent or gent-gent); got {name}")
     betas = np.atleast_1d(np.asarray(betas, np.float64))
     Jms = np.atleast_1d(np.asarray(Jms, np.float64))
     if not bool(np.all(betas >= 0)):
         raise ValueError(f"betas must be >= 0; got {betas}")
     if not bool(np.all(Jms > 0)):
         raise ValueError(f"Jms must be > 0; got {Jms}")
-    search = GrowthSearch() if search is None else search
-    if settings:
-        search = eqx.tree_at(lambda s: [getattr(s, k) for k in settings], search, list(settings.values()))
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     rows = []
     for b in betas:
         for J in Jms:
