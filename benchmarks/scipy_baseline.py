@@ -16,12 +16,14 @@ What a careful researcher would write by hand, with the same numerics as egjax:
 - sensitivity: central differences (h = 1e-4 |x|), each perturbed root by brentq in a bracket of
   +-1e-3 around the unperturbed one.
 
-Jobs (the same as `bench_latency.py`'s egjax commands):
+Jobs (the same as `bench_latency.py`'s egjax commands; scenes and grids from `jobs.py`):
 
-    python benchmarks/scipy_baseline.py demo|cgr|map|sensitivity|sweep|base [--mode-by-mode] [--voltages K]
+    python benchmarks/scipy_baseline.py demo|cgr|map|sensitivity|sweep|sweep1000|base [--mode-by-mode]
+        [--voltages K] [--points K]
 
 prints one JSON line (results and seconds). `--voltages K` runs only K of the map's 20 voltages
-(evenly spaced) and reports the time per voltage too, for the slow mode-by-mode variant.
+(evenly spaced) and reports the time per voltage too, for the slow mode-by-mode variant; `--points
+K` likewise runs K evenly spaced points of a sweep (the 1000-point sweep takes ~15 minutes whole).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ import time
 
 T_START = time.perf_counter()
 
+import jobs  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.integrate as si  # noqa: E402
 import scipy.optimize as so  # noqa: E402
@@ -260,11 +263,11 @@ class Shell:
         return r, m
 
 
-PAPER = [(0.5, 0.8), (0.7, 0.9), (0.9, 0.9), (1.1, 0.1), (1.3, 0.2), (1.5, 0.3)]
-MAP_V = np.linspace(0.05, 1.0, 20)
+PAPER = jobs.PAPER
+MAP_V = jobs.MAP["V"]
 
 
-def job(name, joint=True, voltages=None):
+def job(name, joint=True, voltages=None, points=None):
     res = {}
     if name == "demo":
         modes = range(2, 13)
@@ -279,17 +282,17 @@ def job(name, joint=True, voltages=None):
             table.append(row)
         res["table"] = table
     elif name == "cgr":
-        modes = range(2, 13)
-        sh = Shell(Gv=0.5, V=0.8, convention="paper")
-        c = sh.critical(0.8, modes, joint=joint)
+        j = jobs.CGR
+        sh = Shell(Gv=j["Gv"], V=j["V"], convention=j["convention"])
+        c = sh.critical(j["V"], j["modes"], rtol=j["rtol"], joint=joint)
         res.update(ratios=[r for _, r in c], statuses=[s for s, _ in c])
     elif name == "map":
-        modes = range(2, 21)
+        j = jobs.MAP
         idx = range(20) if voltages is None else np.unique(np.round(np.linspace(0, 19, voltages)).astype(int))
         rows = []
         for i in idx:
-            sh = Shell(Gv=0.5, V=MAP_V[i], convention="paper")
-            c = sh.critical(MAP_V[i], modes, rtol=1e-8, joint=joint)
+            sh = Shell(Gv=j["Gv"], V=MAP_V[i], convention=j["convention"])
+            c = sh.critical(MAP_V[i], j["modes"], rtol=j["rtol"], joint=joint)
             rows.append(dict(i=int(i), ratios=[r for _, r in c], statuses=[s for s, _ in c]))
         res["rows"] = rows
     elif name == "sensitivity":
@@ -314,15 +317,18 @@ def job(name, joint=True, voltages=None):
                 vals.append(eta / s2.gamma(eta))
             grad[k] = (vals[0] - vals[1]) / (2 * h)
         res.update(ratio=r0, grad=grad)
-    elif name == "sweep":
-        modes = range(3, 9)
+    elif name in jobs.SWEEPS:
+        j = jobs.SWEEPS[name]
+        grid = jobs.sweep_points(j)
+        idx = range(len(grid)) if points is None else np.unique(np.round(np.linspace(0, len(grid) - 1, points)))
         pts = []
-        for Gv in (0.5, 0.6, 0.7, 0.8):
-            for V in np.linspace(0.55, 1.0, 10):
-                sh = Shell(Gv=Gv, V=V, convention="paper")
-                c = sh.critical(V, modes, rtol=1e-10, joint=joint)
-                pts.append(dict(Gv=Gv, V=float(V), ratios=[r for _, r in c], statuses=[s for s, _ in c]))
+        for i in idx:
+            Gv, V = grid[int(i)]
+            sh = Shell(Gv=Gv, V=V, convention=j["convention"])
+            c = sh.critical(V, j["modes"], rtol=j["rtol"], joint=joint)
+            pts.append(dict(i=int(i), Gv=Gv, V=V, ratios=[r for _, r in c], statuses=[s for s, _ in c]))
         res["points"] = pts
+        res["points_of"] = len(grid)
     elif name == "base":
         sh = Shell(Ro=1.5, P=0.05, V=0.05, Jm=20.0, beta=0.1, convention="consistent")
         li = sh.follow(1.2, 1.1, 0.05)
@@ -339,6 +345,7 @@ if __name__ == "__main__":
     ap.add_argument("job")
     ap.add_argument("--mode-by-mode", action="store_true")
     ap.add_argument("--voltages", type=int, default=None)
+    ap.add_argument("--points", type=int, default=None)
     a = ap.parse_args()
-    out = job(a.job, joint=not a.mode_by_mode, voltages=a.voltages)
+    out = job(a.job, joint=not a.mode_by_mode, voltages=a.voltages, points=a.points)
     print(json.dumps(out, default=lambda x: None if (isinstance(x, float) and math.isnan(x)) else float(x)))
