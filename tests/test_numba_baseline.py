@@ -1,0 +1,78 @@
+"""The Numba peer of the benchmarks (`benchmarks/numba_baseline.py`) against the SciPy one.
+
+Runs only where numba is installed (`pip install -e ".[bench]"`); the default suite does not need
+it. The two scripts are written independently (a hand-written DOP853, Gauss-Legendre quadrature and
+brentq against `solve_ivp`, `quad` and `brentq`), so agreement checks the port, which the
+benchmark's speed ratios rely on.
+"""
+
+import math
+import os
+import sys
+import tempfile
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
+
+import scipy_baseline as sb  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def nb():
+    """The Numba script, or a skip (inside the tests, so that the file still collects its tests and a
+    run without numba exits 0, not pytest's 5 for "nothing collected")."""
+    os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(tempfile.gettempdir(), "egjax-test-numba-cache"))
+    pytest.importorskip("numba")
+    import numba_baseline
+
+    return numba_baseline
+
+
+def test_dop853_tableau_is_scipys(nb):
+    from scipy.integrate._ivp import dop853_coefficients as dc
+
+    n = dc.N_STAGES
+    np.testing.assert_array_equal(nb.DOP_A[:n], dc.A[:n, :n])
+    np.testing.assert_array_equal(nb.DOP_B, dc.B)
+    np.testing.assert_array_equal(nb.DOP_C, dc.C[:n])
+    np.testing.assert_array_equal(nb.DOP_E3, dc.E3)
+    np.testing.assert_array_equal(nb.DOP_E5, dc.E5)
+
+
+@pytest.mark.parametrize("convention, V", [("paper", 0.8), ("consistent", 0.1)])
+def test_base_state_and_residual_match_scipy(nb, convention, V):
+    """The continuation's lambda_i (Gauss-Legendre + Brent against quad + brentq) and the all-mode
+    Riccati residual (the hand-written DOP853 against solve_ivp, same tolerances) at one state
+    (the consistent model holds no state at V = 0.8 there: both scripts say so, NaN)."""
+    Gv, e = 0.5, 3.0
+    sh = sb.Shell(Gv=Gv, V=V, convention=convention)
+    par = nb.make_par(Gv, convention)
+    g = sh.gamma(e)
+    li_sp, li_nb = sh.follow(g, e, V), nb.follow(g, e, V, par)
+    assert math.isfinite(li_sp) and li_nb == pytest.approx(li_sp, rel=1e-12)
+    modes = [2, 4, 8, 12]
+    stats = np.zeros(4, np.int64)
+    r_nb = nb.riccati_residual(li_sp, g, e, V, np.asarray(modes, float), 1e-8, par, stats)
+    r_sp = sh.residual(li_sp, g, e, V, modes, 1e-8)
+    # the same steps of the same method: agreement far below the tolerance
+    np.testing.assert_allclose(r_nb, r_sp, rtol=1e-9)
+    assert stats[nb.N_SOLVES] == 1 and stats[nb.N_STEPS] > 0
+
+
+def test_critical_matches_scipy_one_point(nb):
+    """One point of the search (modes 2 and 4, rtol 1e-8): same statuses, ratios to the root tolerance."""
+    sh = sb.Shell(Gv=0.5, V=0.8, convention="paper")
+    ref = sh.critical(0.8, [2, 4], rtol=1e-8)
+    st, ra = nb.critical(0.8, np.array([2.0, 4.0]), 1e-8, 1e-6, nb.make_par(0.5, "paper"), np.zeros(4, np.int64))
+    assert [nb.STATUS[s] for s in st] == [s for s, _ in ref]
+    for r, (_, r_sp) in zip(ra, ref, strict=True):
+        assert math.isfinite(r) and r == pytest.approx(r_sp, rel=1e-9)
+
+
+def test_no_equilibrium_agrees(nb):
+    """Where the consistent model holds no state (Gv = 0.5, V = 0.8, eta = 3) both scripts say so."""
+    sh = sb.Shell(Gv=0.5, V=0.8, convention="consistent")
+    assert math.isnan(sh.follow(sh.gamma(3.0), 3.0, 0.8))
+    assert math.isnan(nb.follow(sh.gamma(3.0), 3.0, 0.8, nb.make_par(0.5, "consistent")))
