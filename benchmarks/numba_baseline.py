@@ -1,16 +1,18 @@
 """A Numba port of `scipy_baseline.py`'s method: the compiled-code peer of the benchmarks.
 
-What a performance-minded user would write with Numba (`@njit(cache=True)`, one thread), with the
-numerics of `scipy_baseline.py` step for step:
+What a performance-minded user would write with Numba (`@njit(cache=True, error_model="numpy")`,
+one thread; Python drives the jobs' loops over points), with the numerics of `scipy_baseline.py`
+step for step:
 
 - base state: the pressure integral of Eq. 27 in t = ln R by Gauss-Legendre quadrature
   (`N_GAUSS` nodes, see `quadrature_check`), Gent locking at a face (Eq. 57's I_1 - 3 >= J_m) is no
   state; the field constant from Eq. 29 (paper: moduli at D_R = lambda^2 D_r) or from the potential
   difference of E = (alpha b^-1 + beta) D / eps (consistent, Eulerian D); a hand-written brentq
-  (SciPy's algorithm, the same xtol/rtol) inside the same bracket expansion and the same
-  continuation (`follow`: load ramp, then growth, 8 steps each);
+  (SciPy's brentq.c, the same xtol/rtol; written in reverse communication, see `brent_start`) inside
+  the same bracket expansion and the same continuation (`follow`: load ramp, then growth, 8 steps each);
 - moduli: Eq. 57 for the Gent energy in closed form, the Stroh matrix Eq. A1-A2 as
-  C0 + kappa C1 + kappa^2 C2 (the coefficient matrices once per right-hand side, shared by all modes);
+  C0 + kappa C1 + kappa^2 C2 (its distinct entries once per right-hand side, shared by all modes;
+  G written out entry by entry per mode, so that the products skip its zero blocks);
 - impedance: the outer-start Riccati equation in ln R for ALL modes in one state vector (9 entries
   per mode) with tau_rr integrated alongside, Z(r_o) = 0, residual det(Z(r_i) - Z_i); a mode whose
   |Z| passed the pole bound 1e2 (1 + |P|)(1 + kappa^2) is frozen, then invalid;
@@ -25,9 +27,11 @@ Jobs (the scenes and grids of `jobs.py`, shared with `scipy_baseline.py` and `be
     python benchmarks/numba_baseline.py cgr|map|sweep|sweep1000|profile|quadrature [--repeat N] [--no-steady]
         [--convention paper|consistent] [--points K]
 
-prints one JSON line: the results, `import_s` (NumPy, Numba and this module), `first_call_s` (the
-job's first run: JIT compilation, or loading the compiled functions from the cache, and the
-solve), `steady_s` (the best of `--repeat` further runs of the same job in the same process),
+`profile` times one right-hand side (1 / 19 / 24 modes) and one Riccati solve; `quadrature` is the
+convergence check of the Gauss-Legendre rule. The jobs print one JSON line: the results, `import_s`
+(NumPy, Numba and this module), `first_call_s` (the job's first run: JIT compilation, or loading the
+compiled functions from the cache, and the solve), `steady_s` (the best of `--repeat` further runs
+of the same job in the same process), `after_first_s` (what ran after the first answer),
 `seconds_in_process` and `stats` (Riccati solves, right-hand sides, DOP853 steps of one run).
 `--points K` runs K evenly spaced points of a sweep (for estimates). Set `NUMBA_CACHE_DIR` to
 choose where the compiled functions are cached (`cache=True`).
@@ -47,6 +51,9 @@ import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
 T_IMPORT = time.perf_counter() - T_START
+# cached to disk; NumPy's error model: a division by zero gives inf/NaN (then an invalid residual, as in
+# scipy_baseline) instead of raising, and costs no check per division
+jit = njit(cache=True, error_model="numpy")
 
 STATUS = ("ok", "no_equilibrium", "no_bifurcation", "riccati_blowup", "root_failed")
 OK, NO_EQ, NO_BIF, BLOWUP, ROOT_FAILED = range(5)
@@ -120,14 +127,14 @@ N_SOLVES, N_RHS, N_STEPS, N_REJECTED = range(4)
 
 
 # ------------------------------------------------------------------ the Gent shell (Eq. 27-29, 57)
-@njit(cache=True)
+@jit
 def gent(I1, Jm):
     """W_1 and W_11 of the Gent energy W = -J_m/2 ln(1 - (I_1 - 3)/J_m) (mu = 1)."""
     x = 1.0 - (I1 - 3.0) / Jm
     return 0.5 / x, 0.5 / (Jm * x * x)
 
 
-@njit(cache=True)
+@jit
 def kinematics(R, li, g, e):
     """r(R), lambda = r/R and J_g = gamma eta^2 of the grown, incompressible shell (Eq. 20)."""
     Jg = g * e * e
@@ -135,7 +142,7 @@ def kinematics(R, li, g, e):
     return r, r / R, Jg
 
 
-@njit(cache=True)
+@jit
 def field_constant(li, g, e, V, par):
     """c in D_r = c / r^2: Eq. 29 (paper), or V = int E_r dr with E = (alpha b^-1 + beta) D (consistent)."""
     Ro = par[RO]
@@ -153,7 +160,7 @@ def field_constant(li, g, e, V, par):
     return V * (Ro - 1.0) / (0.5 * L * s)
 
 
-@njit(cache=True)
+@jit
 def hoop(R, li, g, e, c, par):
     """tau_thetatheta - tau_rr of the Gent shell and dr/dt / r = J_g / lambda^3 (t = ln R)."""
     r, lam, Jg = kinematics(R, li, g, e)
@@ -163,7 +170,7 @@ def hoop(R, li, g, e, c, par):
     return 2.0 * W1 * (a * a - a**-4) - par[BETA] * D * D, Jg / lam**3
 
 
-@njit(cache=True)
+@jit
 def pressure(li, g, e, V, par):
     """The inner pressure that holds the state (Eq. 27): int 2 (tau_tt - tau_rr) dr/r, NaN if locked."""
     Ro = par[RO]
@@ -187,7 +194,7 @@ BRENT_ROOT, BRENT_SIGN, BRENT_NAN, BRENT_MAXITER, BRENT_EVAL = 0, 1, 2, 3, -1
 BRENT_MAXIT = 100  # SciPy's default maxiter
 
 
-@njit(cache=True)
+@jit
 def brent_start(st, xa, xb, fa, fb, xtol, rtol):
     """Start Brent's method (SciPy's brentq.c) on [xa, xb] given f(xa), f(xb); `st` holds the state
     (10 floats). Returns (x, code): BRENT_EVAL asks for f(x) to be passed to `brent_next`;
@@ -205,7 +212,7 @@ def brent_start(st, xa, xb, fa, fb, xtol, rtol):
     return _brent_body(st)
 
 
-@njit(cache=True)
+@jit
 def brent_next(st, fx):
     """Continue Brent's method with f at the point `brent_start`/`brent_next` asked for."""
     if math.isnan(fx):
@@ -214,7 +221,7 @@ def brent_next(st, fx):
     return _brent_body(st)
 
 
-@njit(cache=True)
+@jit
 def _brent_body(st):
     """One pass of the loop of SciPy's brentq.c, f(xcur) known: converged, or the next point."""
     xpre, xcur, xblk, fpre, fcur, fblk, spre, scur, xtol, rtol = st[0], st[1], st[2], st[3], st[4], st[5], st[6], \
@@ -249,13 +256,13 @@ def _brent_body(st):
 
 
 # ------------------------------------------------------------------ base state and continuation
-@njit(cache=True)
+@jit
 def gamma_of(e, Gv):
     """gamma on the growth path eta/gamma -> Gv (gamma - 1 = (eta - 1) / Gv)."""
     return (e - 1.0) / Gv + 1.0
 
 
-@njit(cache=True)
+@jit
 def base(g, e, V, guess, P_, par):
     """lambda_i near `guess` holding the pressure P_, or NaN (no equilibrium bracketed within 15 %):
     brentq (xtol 1e-14, rtol 1e-13) on pressure(lambda_i) - P_."""
@@ -274,7 +281,7 @@ def base(g, e, V, guess, P_, par):
     return np.nan
 
 
-@njit(cache=True)
+@jit
 def follow(g, e, V, par):
     """Load ramp at gamma = eta = 1, then growth to (g, e), 8 brentq solves each (scipy_baseline)."""
     steps = 8
@@ -294,13 +301,13 @@ def follow(g, e, V, par):
 
 
 # ------------------------------------------------------------------ Stroh matrix and Riccati equation
-@njit(cache=True)
-def stroh(R, li, g, e, c, tau, par, C):
-    """Write C0, C1, C2 of G = C0 + kappa C1 + kappa^2 C2 (Eq. A1-A2 with the Gent moduli of Eq. 57)
-    into C[0..2] (only the nonzero entries: C starts zeroed); return dr/dt / r and tau_tt - tau_rr."""
+@jit
+def stroh_coefficients(R, li, g, e, c, tau, par):
+    """The distinct entries of C0, C1, C2 in G = C0 + kappa C1 + kappa^2 C2 (Eq. A1-A2 with the Gent
+    moduli of Eq. 57) at R, with dr/dt / r = J_g / lambda^3 and tau_tt - tau_rr (the `hoop`)."""
     r, lam, Jg = kinematics(R, li, g, e)
     a = lam / e
-    b0, b1 = a**-4, a * a
+    b0, b1 = a**-4, a * a  # b = (a^-4, a^2, a^2): the principal stretches squared
     W1, W11 = gent(b0 + 2.0 * b1, par[JM])
     D = c / (r * r)
     D1 = D * lam * lam if par[PAPER] != 0.0 else D  # paper: moduli at D_R = lambda^2 D_r
@@ -320,47 +327,43 @@ def stroh(R, li, g, e, c, tau, par, C):
     Lam = 2.0 * A1111 - 4.0 * A1122 + A2222 + A2233 + 3.0 * q
     Dl = 2.0 * A1122 - A1111 - A2222 - 2.0 * q
     Up = A2222 - A2233 + q
-    T = -G111
+    T = -G111  # G221 - G111
     d = (w - tau) ** 2 / w
-    C[0, 0, 0] = -2.0
-    C[0, 1, 1] = (w - tau) / w
-    C[0, 1, 4] = 1.0 / w
-    C[0, 2, 2] = -1.0
-    C[0, 3, 0] = 2.0 * Lam
-    C[0, 3, 2] = 2.0 * T
-    C[0, 3, 3] = 1.0
-    C[0, 4, 1] = -(Up - s + d)
-    C[0, 4, 4] = (tau - 2.0 * w) / w
-    C[0, 5, 0] = -2.0 * T
-    C[0, 5, 2] = -K11
-    C[1, 0, 1] = 1.0
-    C[1, 1, 0] = (tau - w) / w
-    C[1, 1, 5] = rho / w
-    C[1, 2, 1] = tau * rho / w
-    C[1, 2, 4] = -rho / w
-    C[1, 3, 1] = d - s - Lam
-    C[1, 3, 4] = (w - tau) / w
-    C[1, 4, 0] = d - s - Lam
-    C[1, 4, 2] = -T
-    C[1, 4, 3] = -1.0
-    C[1, 4, 5] = tau * rho / w
-    C[1, 5, 1] = T
-    C[2, 2, 0] = -tau * rho / w
-    C[2, 2, 5] = -rho * rho / w - 1.0 / K22
-    C[2, 3, 0] = s - d
-    C[2, 3, 5] = -tau * rho / w
-    C[2, 4, 1] = -Dl
     hoop_diff = 2.0 * W1 * (b1 - b0) - be * D * D  # tau_tt - tau_rr, as `hoop`
-    return Jg / lam**3, hoop_diff
+    return Jg / lam**3, hoop_diff, w, tau, rho, K11, K22, Lam, Dl, Up, T, d, s
 
 
-@njit(cache=True)
-def riccati_rhs(t, y, dy, li, g, e, c, kap, bound, par, work):
-    """dZ/dt = dl (G21 + G22 Z - Z G11 - Z G12 Z) for every mode (9 entries each), then
-    dtau_rr/dt = dl 2 (tau_tt - tau_rr); a mode past its pole bound is frozen."""
-    C, G, W = work
+@jit
+def stroh_matrices(R, li, g, e, c, tau, par):
+    """C0, C1, C2 as 6x6 matrices (the layout of scipy_baseline's `coefficients`; for checks)."""
+    _, _, w, tau, rho, K11, K22, Lam, Dl, Up, T, d, s = stroh_coefficients(R, li, g, e, c, tau, par)
+    C = np.zeros((3, 6, 6))
+    C[0, 0, 0], C[0, 1, 1], C[0, 1, 4], C[0, 2, 2] = -2.0, (w - tau) / w, 1.0 / w, -1.0
+    C[0, 3, 0], C[0, 3, 2], C[0, 3, 3] = 2.0 * Lam, 2.0 * T, 1.0
+    C[0, 4, 1], C[0, 4, 4], C[0, 5, 0], C[0, 5, 2] = -(Up - s + d), (tau - 2.0 * w) / w, -2.0 * T, -K11
+    C[1, 0, 1], C[1, 1, 0], C[1, 1, 5], C[1, 2, 1], C[1, 2, 4] = 1.0, (tau - w) / w, rho / w, tau * rho / w, -rho / w
+    C[1, 3, 1], C[1, 3, 4], C[1, 4, 0], C[1, 4, 2] = d - s - Lam, (w - tau) / w, d - s - Lam, -T
+    C[1, 4, 3], C[1, 4, 5], C[1, 5, 1] = -1.0, tau * rho / w, T
+    C[2, 2, 0], C[2, 2, 5], C[2, 3, 0] = -tau * rho / w, -rho * rho / w - 1.0 / K22, s - d
+    C[2, 3, 5], C[2, 4, 1] = -tau * rho / w, -Dl
+    return C
+
+
+@jit
+def riccati_rhs(t, y, dy, li, g, e, c, kap, bound, par):
+    """dZ/dt = dl (G21 + G22 Z - Z G11 - Z G12 Z) for every mode (9 entries each, row-major), then
+    dtau_rr/dt = dl 2 (tau_tt - tau_rr); a mode past its pole bound is frozen.
+
+    G = C0 + kappa C1 + kappa^2 C2 written out (`stroh_matrices` holds the same entries), with
+    u = (w - tau)/w, v = (tau - 2w)/w, iw = 1/w, rw = rho/w, trw = tau rho/w, q5 = rho^2/w + 1/K22:
+    G11 = [[-2, k, 0], [-k u, u, 0], [-k^2 trw, k trw, -1]],  G12 = [[0, 0, 0], [0, iw, k rw], [0, -k rw, -k^2 q5]],
+    G21 = [[2 Lam + k^2 (s - d), k (d - s - Lam), 2T], [k (d - s - Lam), -(Up - s + d) - k^2 Dl, -k T],
+           [-2T, k T, -K11]],  G22 = [[1, k u, -k^2 trw], [-k, v, k trw], [0, 0, 0]].
+    """
     M = kap.size
-    dl, h = stroh(math.exp(t), li, g, e, c, y[9 * M], par, C)
+    dl, h, w, tau, rho, K11, K22, Lam, Dl, Up, T, d, s = stroh_coefficients(math.exp(t), li, g, e, c, y[9 * M], par)
+    u, v, iw, rw = (w - tau) / w, (tau - 2.0 * w) / w, 1.0 / w, rho / w
+    trw, q5, dsl, upsd = tau * rho / w, rho * rho / w + 1.0 / K22, d - s - Lam, Up - s + d
     for j in range(M):
         o = 9 * j
         zmax = 0.0
@@ -372,29 +375,34 @@ def riccati_rhs(t, y, dy, li, g, e, c, kap, bound, par, work):
             continue
         k = kap[j]
         k2 = k * k
-        for a in range(6):
-            for b in range(6):
-                G[a, b] = C[0, a, b] + k * C[1, a, b] + k2 * C[2, a, b]
-        for a in range(3):  # W0 = G11 + G12 Z, W1 = G21 + G22 Z
-            for b in range(3):
-                m0 = G[a, b]
-                m1 = G[3 + a, b]
-                for q in range(3):
-                    z = y[o + 3 * q + b]
-                    m0 += G[a, 3 + q] * z
-                    m1 += G[3 + a, 3 + q] * z
-                W[0, a, b] = m0
-                W[1, a, b] = m1
-        for a in range(3):  # dZ = W1 - Z W0
-            for b in range(3):
-                v = W[1, a, b]
-                for q in range(3):
-                    v -= y[o + 3 * a + q] * W[0, q, b]
-                dy[o + 3 * a + b] = dl * v
+        z00, z01, z02, z10, z11, z12, z20, z21, z22 = y[o], y[o + 1], y[o + 2], y[o + 3], y[o + 4], y[o + 5], \
+            y[o + 6], y[o + 7], y[o + 8]
+        # X = G11 + G12 Z (its first row is G11's: -2, k, 0)
+        h12, h21, h22 = k * rw, -k * rw, -k2 * q5
+        x10, x11, x12 = -k * u + iw * z10 + h12 * z20, u + iw * z11 + h12 * z21, iw * z12 + h12 * z22
+        x20, x21, x22 = -k2 * trw + h21 * z10 + h22 * z20, k * trw + h21 * z11 + h22 * z21, -1.0 + h21 * z12 + h22 * z22
+        # Y = G21 + G22 Z (its last row is G21's)
+        p01, p02, p12 = k * u, -k2 * trw, k * trw
+        y00 = 2.0 * Lam + k2 * (s - d) + z00 + p01 * z10 + p02 * z20
+        y01 = k * dsl + z01 + p01 * z11 + p02 * z21
+        y02 = 2.0 * T + z02 + p01 * z12 + p02 * z22
+        y10 = k * dsl - k * z00 + v * z10 + p12 * z20
+        y11 = -upsd - k2 * Dl - k * z01 + v * z11 + p12 * z21
+        y12 = -k * T - k * z02 + v * z12 + p12 * z22
+        # dZ = Y - Z X
+        dy[o] = dl * (y00 - (-2.0 * z00 + z01 * x10 + z02 * x20))
+        dy[o + 1] = dl * (y01 - (k * z00 + z01 * x11 + z02 * x21))
+        dy[o + 2] = dl * (y02 - (z01 * x12 + z02 * x22))
+        dy[o + 3] = dl * (y10 - (-2.0 * z10 + z11 * x10 + z12 * x20))
+        dy[o + 4] = dl * (y11 - (k * z10 + z11 * x11 + z12 * x21))
+        dy[o + 5] = dl * (y12 - (z11 * x12 + z12 * x22))
+        dy[o + 6] = dl * (-2.0 * T - (-2.0 * z20 + z21 * x10 + z22 * x20))
+        dy[o + 7] = dl * (k * T - (k * z20 + z21 * x11 + z22 * x21))
+        dy[o + 8] = dl * (-K11 - (z21 * x12 + z22 * x22))
     dy[9 * M] = dl * 2.0 * h
 
 
-@njit(cache=True)
+@jit
 def rms(x, scale):
     s = 0.0
     for i in range(x.size):
@@ -402,17 +410,17 @@ def rms(x, scale):
     return math.sqrt(s / x.size)
 
 
-@njit(cache=True)
+@jit
 def dop853(t0, t1, y0, rtol, atol, li, g, e, c, kap, bound, par, stats):
     """solve_ivp(method="DOP853") from t0 to t1 on `riccati_rhs`: SciPy's tableau, error norm, step
     control and initial step. Returns (y(t1), success); failure = step below 10 ulp of t."""
     n = y0.size
-    work = (np.zeros((3, 6, 6)), np.empty((6, 6)), np.empty((2, 3, 3)))
     direction = 1.0 if t1 > t0 else -1.0
     K = np.empty((N_STAGES + 1, n))
     y, y_new, ys, sc = y0.copy(), np.empty(n), np.empty(n), np.empty(n)
+    err5, err3 = np.empty(n), np.empty(n)
     t = t0
-    riccati_rhs(t, y, K[0], li, g, e, c, kap, bound, par, work)
+    riccati_rhs(t, y, K[0], li, g, e, c, kap, bound, par)
     stats[N_SOLVES] += 1
     stats[N_RHS] += 2
     # initial step (Hairer, Norsett & Wanner II.4, as scipy.integrate._ivp.common.select_initial_step)
@@ -424,7 +432,7 @@ def dop853(t0, t1, y0, rtol, atol, li, g, e, c, kap, bound, par, stats):
     h0 = min(h0, length)
     for i in range(n):
         ys[i] = y[i] + h0 * direction * K[0, i]
-    riccati_rhs(t + h0 * direction, ys, K[1], li, g, e, c, kap, bound, par, work)
+    riccati_rhs(t + h0 * direction, ys, K[1], li, g, e, c, kap, bound, par)
     for i in range(n):
         ys[i] = K[1, i] - K[0, i]
     d2 = rms(ys, sc) / h0
@@ -446,29 +454,32 @@ def dop853(t0, t1, y0, rtol, atol, li, g, e, c, kap, bound, par, stats):
                 t_new = t1
             h = t_new - t
             h_abs = abs(h)
-            for s in range(1, N_STAGES):
+            # stage sums with the state index innermost (contiguous, vectorised), zero weights skipped
+            for s in range(1, N_STAGES + 1):
+                out = ys if s < N_STAGES else y_new
                 for i in range(n):
-                    acc = 0.0
-                    for q in range(s):
-                        acc += DOP_A[s, q] * K[q, i]
-                    ys[i] = y[i] + h * acc
-                riccati_rhs(t + DOP_C[s] * h, ys, K[s], li, g, e, c, kap, bound, par, work)
-            for i in range(n):
-                acc = 0.0
-                for q in range(N_STAGES):
-                    acc += DOP_B[q] * K[q, i]
-                y_new[i] = y[i] + h * acc
-            riccati_rhs(t + h, y_new, K[N_STAGES], li, g, e, c, kap, bound, par, work)
+                    out[i] = 0.0
+                for q in range(s):
+                    a = DOP_A[s, q]  # row N_STAGES holds the weights B
+                    if a != 0.0:
+                        for i in range(n):
+                            out[i] += a * K[q, i]
+                for i in range(n):
+                    out[i] = y[i] + h * out[i]
+                riccati_rhs(t + (DOP_C[s] if s < N_STAGES else 1.0) * h, out, K[s], li, g, e, c, kap, bound, par)
             stats[N_RHS] += N_STAGES
+            for i in range(n):
+                err5[i], err3[i] = 0.0, 0.0
+            for q in range(N_STAGES + 1):
+                a5, a3 = DOP_E5[q], DOP_E3[q]
+                for i in range(n):
+                    err5[i] += a5 * K[q, i]
+                    err3[i] += a3 * K[q, i]
             e5, e3 = 0.0, 0.0
             for i in range(n):
                 scale = atol + max(abs(y[i]), abs(y_new[i])) * rtol
-                a5, a3 = 0.0, 0.0
-                for q in range(N_STAGES + 1):
-                    a5 += DOP_E5[q] * K[q, i]
-                    a3 += DOP_E3[q] * K[q, i]
-                e5 += (a5 / scale) ** 2
-                e3 += (a3 / scale) ** 2
+                e5 += (err5[i] / scale) ** 2
+                e3 += (err3[i] / scale) ** 2
             if e5 == 0.0 and e3 == 0.0:
                 err = 0.0
             else:
@@ -490,7 +501,7 @@ def dop853(t0, t1, y0, rtol, atol, li, g, e, c, kap, bound, par, stats):
     return y, True
 
 
-@njit(cache=True)
+@jit
 def riccati_residual(li, g, e, V, modes, rtol, par, stats):
     """det(Z(r_i) - Z_i) per mode (NaN where Z passed the pole bound or the solve failed)."""
     M = modes.size
@@ -523,7 +534,7 @@ def riccati_residual(li, g, e, V, modes, rtol, par, stats):
 
 
 # ------------------------------------------------------------------ the search
-@njit(cache=True)
+@jit
 def grid(Gv, n=48, c=0.1, margin=0.01):
     """egjax's grid: to within `margin` of the eta/gamma asymptote Gv, uniform in log(x + c),
     x = (eta/gamma - Gv)/(1 - Gv) (scipy_baseline's `grid` with eta_max = inf)."""
@@ -536,7 +547,7 @@ def grid(Gv, n=48, c=0.1, margin=0.01):
     return etas
 
 
-@njit(cache=True)
+@jit
 def refine_gap(x, e0, e1, l0, l1, V, mode, rtol, par, stats):
     """The residual of one mode at eta = x, the base state from the bracket's secant guess."""
     g = gamma_of(x, par[GV])
@@ -544,7 +555,7 @@ def refine_gap(x, e0, e1, l0, l1, V, mode, rtol, par, stats):
     return riccati_residual(lx, g, x, V, mode, rtol, par, stats)[0]
 
 
-@njit(cache=True)
+@jit
 def critical(V, modes, rtol, scan_rtol, par, stats):
     """Per mode: status code (STATUS) and critical eta/gamma, all modes in one scan ODE."""
     M = modes.size
@@ -651,19 +662,18 @@ def run_job(name, convention=None, points=None):
 
 
 # ------------------------------------------------------------------ micro-benchmarks and the quadrature check
-@njit(cache=True)
+@jit
 def time_rhs(n, t, y, li, g, e, c, kap, bound, par):
     """n right-hand sides in a compiled loop (the sum keeps the work from being optimised away)."""
-    work = (np.zeros((3, 6, 6)), np.empty((6, 6)), np.empty((2, 3, 3)))
     dy = np.empty_like(y)
     acc = 0.0
     for _ in range(n):
-        riccati_rhs(t, y, dy, li, g, e, c, kap, bound, par, work)
+        riccati_rhs(t, y, dy, li, g, e, c, kap, bound, par)
         acc += dy[0]
     return acc
 
 
-@njit(cache=True)
+@jit
 def time_solves(n, li, g, e, V, modes, rtol, par, stats):
     """n Riccati solves (the residual of `modes`) in a compiled loop."""
     acc = 0.0

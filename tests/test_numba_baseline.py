@@ -42,6 +42,32 @@ def test_dop853_tableau_is_scipys(nb):
 
 
 @pytest.mark.parametrize("convention, V", [("paper", 0.8), ("consistent", 0.1)])
+def test_stroh_matrix_and_rhs_match_scipy(nb, convention, V):
+    """The Stroh coefficients and the written-out Riccati right-hand side (all modes, tau_rr) against
+    scipy_baseline's matrices and its dense products dZ = G21 + G22 Z - Z G11 - Z G12 Z."""
+    Gv, e, R, tau = 0.5, 3.0, 1.04, -0.02
+    sh = sb.Shell(Gv=Gv, V=V, convention=convention)
+    par = nb.make_par(Gv, convention)
+    g = sh.gamma(e)
+    li = sh.follow(g, e, V)
+    c = sh.c_of(li, g, e, V)
+    C_sp, dl_sp = sh.coefficients(R, li, g, e, c, tau)
+    np.testing.assert_allclose(nb.stroh_matrices(R, li, g, e, c, tau, par), C_sp, rtol=1e-13, atol=1e-13)
+    modes = np.array([2.0, 5.0, 11.0])
+    kap = np.sqrt(modes * (modes + 1))
+    rng = np.random.default_rng(0)
+    Z = rng.normal(size=(3, 3, 3))
+    y = np.append(Z.ravel(), tau)
+    dy = np.empty_like(y)
+    nb.riccati_rhs(np.log(R), y, dy, li, g, e, c, kap, np.full(3, 1e9), par)
+    G = C_sp[0] + kap[:, None, None] * (C_sp[1] + kap[:, None, None] * C_sp[2])
+    G11, G12, G21, G22 = G[:, :3, :3], G[:, :3, 3:], G[:, 3:, :3], G[:, 3:, 3:]
+    ref = dl_sp * (G21 + G22 @ Z - Z @ G11 - Z @ G12 @ Z)
+    np.testing.assert_allclose(dy[:-1].reshape(3, 3, 3), ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+    assert dy[-1] == pytest.approx(dl_sp * 2 * sh.hoop(R, li, g, e, c)[0], rel=1e-13)
+
+
+@pytest.mark.parametrize("convention, V", [("paper", 0.8), ("consistent", 0.1)])
 def test_base_state_and_residual_match_scipy(nb, convention, V):
     """The continuation's lambda_i (Gauss-Legendre + Brent against quad + brentq) and the all-mode
     Riccati residual (the hand-written DOP853 against solve_ivp, same tolerances) at one state
