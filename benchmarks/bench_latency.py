@@ -70,6 +70,7 @@ JOBS = {
 }
 NUMBA_JOBS = ("cgr", "map", "sweep", "sweep1000")
 LONG_JOBS = ("sweep1000",)  # run --repeat-long times
+EGJAX_COUNTS = ("riccati_solves", "mode_solves", "diffrax_steps", "scan_points", "refine_steps")  # kept per job
 # the sweeps warm and after compilation: two sweeps in one process with the warm cache, both timed
 AFTER_COMPILATION = """import json, sys, time
 import jax
@@ -330,6 +331,8 @@ def main():
                 "numba_cached_s": best([r for r in nb if r["kind"] == "cached"]),
                 "numba_steady_s": best(nb, "steady_s"),
                 "numba_stats": nb[0]["stats"] if nb else None,
+                "egjax_stats": {k: v for k, v in last["stats"].items() if k in EGJAX_COUNTS}
+                if isinstance(last, dict) and "stats" in last else None,
                 "scipy_s": best(sp), "scipy_scaled": bool(sp and sp[0]["scaled"]),
                 "scipy_points": len(sp[0]["out"]["points"]) if sp and sp[0]["scaled"] else None,
                 "scipy_mode_by_mode_s": best(mbm) if mbm else None,
