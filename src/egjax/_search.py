@@ -5,29 +5,32 @@ Path: eta > 1, gamma = (eta - 1)/Gv + 1. The ratio rho = eta/gamma runs monotoni
 (eta = 1) towards Gv (eta -> infinity) and inverts as eta = rho (1 - Gv)/(rho - Gv); the scan
 grid (`GrowthSearch.grid`) is fixed per scene.
 
-The search runs in phases, each with its own small state, driven by one loop per phase in the
-style of `optimistix.iterative_solve` (a step function on a state, a termination test):
+Every point of the batch is in one of three phases at a time (`_PATH`, `_REFINE`, `_DONE`), each
+with its own small state (`_Path`: the continuation tracker and the last grid value per mode;
+`_Refine`: the root finder's state and the bracket being refined; `_Found`: the results), driven
+by *one* loop (`search_points`, a `lax.while_loop` in the style of `optimistix.iterative_solve`:
+a step on a state, a termination test). Each iteration does, for every point at once:
 
-1. **path** (`_path_phase`): every point follows its base state along the path by continuation
-   (`_continuation.advance`: the load ramp at gamma = eta = 1, then the growth; tangent predictor,
-   Newton corrector, branch and fold tests) through the next `chunk` grid points, all points in
-   one vmapped step; the states at the grid points are kept;
-2. **scan** (`_scan_phase`): the residual of every open mode at all those grid points of all
-   points in *one* batched evaluation (`AbstractImpedanceMethod.residual_batch`, at the loose
-   `scan_rtol`: only signs are used), then the scan rule grid point by grid point (`scan_rule`):
-   a mode is resolved at its first sign change between two valid points (a bracket) or at its
-   first invalid point (a Riccati blow-up, a failed solve, the end of the base-state branch), so
-   a root is never reported past a point where the method could not look. Path and scan repeat
-   chunk by chunk until every mode of every point is resolved or its path ended (`no_bifurcation`
-   at the end of the grid; the branch's status where it ended; `budget_exhausted` after
-   `max_path` continuation steps);
-3. **refine** (`_refine_phase`): every bracket of every point at once, in lockstep:
-   Chandrupatla's bracketing method (an Optimistix root finder, `_rootfind.py`) at the method's
-   tight `rtol`, each round one base-state solve per bracket (a continuation step from the
-   bracket's left end, predicted by the secant of lambda_i) and one batched residual evaluation.
-   A root is accepted only if |residual| dropped below `pole_factor` times its size at the bracket
-   ends: a sign change through a pole keeps it large (`root_failed`). A failed solve inside the
-   bracket is the method's failure, reported with its own status, never used as a value.
+1. **one base-state step** (`_continuation.advance`, vmapped over the points): a point in the
+   path phase takes a continuation step towards its next grid point (the load ramp at
+   gamma = eta = 1, then the growth; tangent predictor, Newton corrector, branch and fold tests);
+   a point in the refine phase solves the base state at its root finder's trial point, from the
+   bracket's left end with the secant of lambda_i as predictor;
+2. **one batched residual** (`AbstractImpedanceMethod.residual_batch`, one Stroh table per point
+   for `TabulatedRiccati`): at the loose `scan_rtol` for the open modes of every point that
+   reached a grid point, at the tight `rtol` for the mode being refined (skipped by `lax.cond`
+   where no point needs it);
+3. **the phase updates**: `_scan_update` applies the scan rule (`scan_rule`: a mode is resolved
+   at its first sign change between two valid grid points (a bracket) or at its first invalid
+   point (a Riccati blow-up, a failed solve, the end of the base-state branch), so a root is never
+   reported past a point where the method could not look; `no_bifurcation` at the end of the
+   grid); a point whose scan found brackets enters the refine phase, one bracket after another;
+   `_refine_update` takes one Chandrupatla step (an Optimistix root finder, `_rootfind.py`). A root
+   is accepted only if |residual| dropped below `pole_factor` times its size at the bracket ends: a
+   sign change through a pole keeps it large (`root_failed`). A failed solve inside the bracket is
+   the method's failure, reported with its own status, never used as a value. A point that used
+   its step budget (`max_path` continuation steps, `max_refine` per root) before the end of its
+   grid ends `budget_exhausted` with its `eta_end`.
 
 Why batches: every compiled kernel then works on all points, grid points and modes at once
 (the per-kernel cost of XLA on a CPU is paid once per batch, not once per point), which is what
