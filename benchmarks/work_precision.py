@@ -2,7 +2,8 @@
 
     python benchmarks/work_precision.py [--quick | --replot]
 
-For each method (and, for the default outer Riccati, three Diffrax solvers) and rtol from 1e-3
+For each method (the tabulated Riccati method at three table sizes; the outer Riccati with three
+Diffrax solvers) and rtol from 1e-3
 to 1e-12: the error |ratio - ref| / ref of one mode's critical ratio, and the best-of-3 wall time
 of one critical solve (scan + refinement, `critical_modes` for one mode) after compilation.
 Tolerances are JAX arrays, so each (method, solver, scene structure) compiles once.
@@ -12,6 +13,7 @@ Writes benchmarks/results/work_precision.csv and .png.
 """
 
 import csv
+import functools
 import os
 import sys
 import time
@@ -33,8 +35,13 @@ SCENES = {
         egjax.make_scene(Ro=3.0, P=-0.001, V=0.0, Gv=0.2, Jm=20.0), 8),
 }
 VARIANTS = {
+    "TabulatedRiccati/Dopri8, 17 nodes (default, thin)": (functools.partial(egjax.TabulatedRiccati, nodes=17),
+                                                         diffrax.Dopri8()),
+    "TabulatedRiccati/Dopri8, 33 nodes (default, Ro > 1.3)": (functools.partial(egjax.TabulatedRiccati, nodes=33),
+                                                             diffrax.Dopri8()),
+    "TabulatedRiccati/Dopri8, 65 nodes": (functools.partial(egjax.TabulatedRiccati, nodes=65), diffrax.Dopri8()),
     "OuterRiccati/Tsit5": (egjax.OuterRiccati, diffrax.Tsit5()),
-    "OuterRiccati/Dopri8 (default)": (egjax.OuterRiccati, diffrax.Dopri8()),
+    "OuterRiccati/Dopri8 (reference method)": (egjax.OuterRiccati, diffrax.Dopri8()),
     "OuterRiccati/Kvaerno5": (egjax.OuterRiccati, diffrax.Kvaerno5()),
     "InnerRiccati/Tsit5": (egjax.InnerRiccati, diffrax.Tsit5()),
     "LambdaRiccati/Tsit5": (egjax.LambdaRiccati, diffrax.Tsit5()),
@@ -47,7 +54,7 @@ _F = {}
 
 
 def solver_fn(cls, solver):
-    key = (cls, type(solver))
+    key = (cls, type(solver)) if isinstance(cls, type) else (cls.func, tuple(cls.keywords.items()), type(solver))
     if key not in _F:
         def f(scene, m, rtol):
             meth = cls(solver=solver, rtol=rtol, scan_rtol=jnp.maximum(rtol, 1e-6), max_steps=16384)
@@ -105,7 +112,7 @@ def plot(rows):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(18, 5.5))
+    fig, axes = plt.subplots(1, 3, figsize=(18, 6))
     for ax, sname in zip(axes, SCENES, strict=True):
         for k, vname in enumerate(VARIANTS):
             rs = [r for r in rows if r["scene"] == sname and r["variant"] == vname]
@@ -128,7 +135,7 @@ def plot(rows):
     fig.suptitle(f"Work-precision, {jax.devices()[0].platform.upper()} ({os.cpu_count()} cores), "
                  "labels: rtol; reference: LambdaRiccati/Dopri8 at 1e-13")
     fig.tight_layout()
-    fig.savefig(os.path.join(HERE, "results", "work_precision.png"), dpi=110)
+    fig.savefig(os.path.join(HERE, "results", "work_precision.png"), dpi=150)
 
 
 if __name__ == "__main__":

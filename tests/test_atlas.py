@@ -237,3 +237,32 @@ def test_default_near_pull_in_reports_ok_or_no_equilibrium():
             assert status in (OK, NOB)
             if status == OK:
                 assert abs(r - reference(kw, 4, eta, li)) <= 2e-9 * r
+
+
+def _default(scene, m):
+    """(ratio, status) of mode m from the API's default method (`TabulatedRiccati`, finer tables
+    and `OuterRiccati` where a table is coarse)."""
+    out = egjax.solve_point(scene, [m], search=egjax.GrowthSearch(eta_max=20.0))
+    return float(out["ratio"][0]), egjax.status_name(out["result"][0])
+
+
+@pytest.mark.parametrize("regime", [k for k in ATLAS if k != "thin_Ro1.02"] + ["near_pull_in"])
+def test_atlas_default_method_is_the_reference_methods_equal(regime):
+    """The fast default gives the reference method's status in every regime of the atlas, and
+    where that is ok the independent reference's number to 2e-9 (the thin no-bifurcation row is
+    `test_tabulated`'s)."""
+    if regime in ATLAS:
+        kw = _kw(ATLAS[regime][0])
+        m = ATLAS[regime][1]
+    else:
+        kw = dict(dict(Jm=20.0, beta=0.1, alpha=0.0), **ELECTRIC[regime][0])
+        kw["V"] = 0.95 * pull_in_voltage(kw)
+        m = ELECTRIC[regime][1]
+    sc = egjax.make_scene(**kw)
+    r_out, s_out, eta, li = solve(METHODS["outer"], sc, m)
+    r, status = _default(sc, m)
+    assert status == s_out, (regime, status, s_out)
+    if status == OK:
+        assert abs(r - reference(kw, m, eta, li)) <= 2e-9 * abs(r), (regime, r)
+    else:
+        assert np.isnan(r)

@@ -188,7 +188,9 @@ def test_success_paths_agree_with_the_api(tmp_path):
     d = _run_json(["sweep", str(cfg), "--json", "--no-progress"], env)
     assert d["dims"] == {"V": 2, "m": 2} and d["points_ok"] == 4
     with xr.open_dataset(tmp_path / "s.nc", engine="h5netcdf") as ds:
-        np.testing.assert_allclose(ds.ratio.values, np.asarray(sol.critical.ratio), rtol=1e-12)
+        # other batches of points than the API's: the shared step size of a batch moves results at
+        # the solver's tolerance, not bitwise (`TabulatedRiccati`)
+        np.testing.assert_allclose(ds.ratio.values, np.asarray(sol.critical.ratio), rtol=1e-10)
     # base
     d = _run_json(["base", "--gamma", "1.2", "--eta", "1.1", "--Ro", "1.5", "--P", "0.05", "--V", "0.05", "--beta",
                    "0.1", "--json", "-q"], env)

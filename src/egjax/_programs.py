@@ -252,8 +252,18 @@ def run(name: str, fn: Callable, *args, progress: Callable[[str], None] | None =
 
 
 def stats(name: str | None = None) -> dict:
-    """Build information of the programs used in this process (trace/compile seconds, source)."""
-    return {p.name: dict(p.info) for p in _MEMO.values() if name is None or p.name == name}
+    """Build information of the programs used in this process (trace/compile seconds, source):
+    all, or those of one kind (`name`, e.g. "critical": every `critical_x<points>` program)."""
+    return {p.name: dict(p.info) for p in _MEMO.values()
+            if name is None or p.name == name or p.name.startswith(name + "_")}
+
+
+def build_summary(name: str) -> dict:
+    """The programs of one kind together: summed `trace_s` and `compile_s` (XLA's compilation, as
+    `stats` reports it), `source` their origins ("traced", "disk", ..., joined by commas)."""
+    info = stats(name).values()
+    return dict(trace_s=sum(v.get("trace_s", 0.0) for v in info), compile_s=sum(v.get("compile_s", 0.0) for v in info),
+                source=",".join(sorted({v.get("source", "") for v in info})))
 
 
 def say(msg: str) -> None:

@@ -375,7 +375,7 @@ def cmd_cgr(args) -> int:
     t0 = time.perf_counter()
     sol = critical_ratios(scene, modes, Vs, method=settings.impedance_method([scene]), search=settings.growth_search(),
                           progress=_progress(args))
-    build = next(iter(programs.stats("critical").values()), {})
+    build = programs.build_summary("critical")
     stats = dict(sol.stats)
     stats.update({"compile_s": build.get("compile_s", 0.0) + build.get("trace_s", 0.0),
                   "trace_s": build.get("trace_s", 0.0), "compiled_from": build.get("source", ""),

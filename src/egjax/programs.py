@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import os
 
-from ._programs import cache_dir, mode_bucket, prepare, run, say, stats
+from ._programs import build_summary, cache_dir, mode_bucket, prepare, run, say, stats
 
-__all__ = ["cache_dir", "check_cache", "mode_bucket", "prepare", "run", "say", "stats", "warmup"]
+__all__ = ["build_summary", "cache_dir", "check_cache", "mode_bucket", "prepare", "run", "say", "stats", "warmup"]
 
 
 def check_cache() -> None:
