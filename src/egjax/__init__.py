@@ -23,6 +23,7 @@ _EXPORTS = {
     "CODES": "_results",
     "RANGES": "_checks",
     "solve_point": "_api",
+    "default_method": "_methods._choice",
     "solve_points": "_api",
     "CGRSolution": "_api",
     "critical_ratios": "_api",
@@ -184,6 +185,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._impedance import inner_impedance as inner_impedance, stroh_matrix as stroh_matrix
     from ._kinematics import path_eta as path_eta, path_gamma as path_gamma
     from ._limits import branch as branch, fold_value as fold_value, limit_points as limit_points
+    from ._methods._choice import default_method as default_method
     from ._methods import (
         METHOD_NAMES as METHOD_NAMES,
         AbstractImpedanceMethod as AbstractImpedanceMethod,

@@ -31,14 +31,15 @@ import numpy as np
 from jaxtyping import Array, Float, Int
 
 from ._critical import Critical, Extreme, extreme
-from ._methods import AbstractImpedanceMethod, OuterRiccati, TabulatedRiccati
+from ._methods import AbstractImpedanceMethod, TabulatedRiccati
+from ._methods._choice import default_method, fallbacks
 from ._programs import mode_bucket, run
 from ._results import CODES
 from ._scene import Scene
 from ._search import GrowthSearch, path_gamma, search_points
 from ._settings import replace
 
-__all__ = ["CGRSolution", "critical_ratios", "solve_point", "solve_points", "check_modes", "default_method"]
+__all__ = ["CGRSolution", "critical_ratios", "solve_point", "solve_points", "check_modes"]
 
 
 class CGRSolution(eqx.Module):
@@ -123,25 +124,6 @@ def canonical_scene(scene: Scene, share: bool = False) -> Scene:
         scene = eqx.tree_at(lambda s: s.convention, scene, scene.convention.shared(scene))
     return jax.tree.map(lambda x: jnp.asarray(x, jnp.float64) if eqx.is_inexact_array_like(x)
                         and not isinstance(x, bool) else x, scene)
-
-
-def default_method(scenes: list[Scene], **integrator) -> TabulatedRiccati:
-    """The fast method for these scenes: `TabulatedRiccati` with 17 table nodes, 33 where a shell
-    is thick (R_o/R_i > 1.3: its Stroh coefficients vary more through the thickness); `integrator`:
-    `Integrator` fields (`rtol=1e-8`, ...)."""
-    thick = any(float(s.Ro) > 1.3 for s in scenes)
-    return TabulatedRiccati(nodes=33 if thick else 17, **integrator)
-
-
-def _fallbacks(method: TabulatedRiccati):
-    """The methods a point that the table does not resolve is recomputed with, in order."""
-    out = []
-    n = method.nodes
-    while n < 65:
-        n = 2 * n - 1
-        out.append(TabulatedRiccati(method.integrator, nodes=n, table_tol=method.table_tol, blowup=method.blowup))
-    out.append(OuterRiccati(method.integrator, blowup=method.blowup))
-    return out
 
 
 def _run_batch(scenes: list[Scene], m: np.ndarray, method, search, share, progress, devices=None) -> dict:
@@ -240,7 +222,7 @@ def solve_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod 
         return _solve(scenes, m, method, search, share, progress, on_point, batch, devices)
     out = _solve(scenes, m, method, search, share, progress, on_point, batch, devices)
     fallback = []
-    for nxt in _fallbacks(method):
+    for nxt in fallbacks(method):
         coarse = np.flatnonzero(np.any(out["result"] == CODES.coarse_table, axis=1))
         fallback.append(int(coarse.size))
         if coarse.size == 0:
@@ -254,7 +236,7 @@ def solve_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod 
                 out[k] = out[k] + v
             else:
                 out[k][coarse] = v
-    out["stats_fallback"] = np.asarray(fallback + [0] * (len(_fallbacks(method)) - len(fallback)))
+    out["stats_fallback"] = np.asarray(fallback + [0] * (len(fallbacks(method)) - len(fallback)))
     return out
 
 

@@ -69,7 +69,7 @@ class SolverSettings:
         from . import _methods
 
         if self.method == AUTO:
-            from ._api import default_method
+            from ._methods._choice import default_method
 
             return default_method(list(scenes or []), rtol=self.rtol)
         return getattr(_methods, _methods.METHOD_NAMES[self.method])(rtol=self.rtol)
