@@ -185,7 +185,6 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._impedance import inner_impedance as inner_impedance, stroh_matrix as stroh_matrix
     from ._kinematics import path_eta as path_eta, path_gamma as path_gamma
     from ._limits import branch as branch, fold_value as fold_value, limit_points as limit_points
-    from ._methods._choice import default_method as default_method
     from ._methods import (
         METHOD_NAMES as METHOD_NAMES,
         AbstractImpedanceMethod as AbstractImpedanceMethod,
@@ -197,6 +196,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         OuterRiccati as OuterRiccati,
         TabulatedRiccati as TabulatedRiccati,
     )
+    from ._methods._choice import default_method as default_method
     from ._modes import ModeShape as ModeShape, mode_shape as mode_shape
     from ._profiles import base_profile as base_profile
     from ._results import (
