@@ -5,9 +5,11 @@ Every job runs in a fresh process, timed by the wall clock around the whole comm
 - egjax **cold**: an empty cache directory (`EGJAX_CACHE` set to a new folder): import, tracing,
   XLA compilation and the solve;
 - egjax **warm**: the same command again in a new process with the cache the cold run filled;
-- egjax **after compilation**: the solve alone (`stats.run_s` of the warm `cgr` run); for the
-  sweeps the warm run is one process that calls `egjax.sweep` twice with the cache the cold run
-  filled: warm = its wall time to the end of the first call, after compilation = the second call;
+- egjax **after compilation** (like Numba's steady time): for `cgr` and the map the same command
+  three times in one process with the warm cache, the best of the second and third calls
+  (`STEADY`; the first call's `stats.run_s` is kept as `first_run_s`); for the sweeps the warm
+  run is one process that calls `egjax.sweep` twice with the cache the cold run filled: warm =
+  its wall time to the end of the first call, after compilation = the second call;
 - **Numba** (`numba_baseline.py`, the same method compiled with `@njit(cache=True)`, one thread):
   **first call** (a fresh process with an empty `NUMBA_CACHE_DIR`: import, JIT compilation, the
   solve), **cached** (a second process loading the compiled functions from that cache) and
@@ -87,6 +89,21 @@ print(json.dumps({"first_s": t[0], "run_s": t[1]}))
 """
 
 
+# cgr and map after compilation, like Numba's steady time: the same command three times in one
+# process (the warm cache), the best of the second and third calls
+STEADY = """import contextlib, io, json, sys, time
+from egjax.cli import main
+t = []
+for _ in range(3):
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):
+        main(sys.argv[1:])
+    t.append(time.perf_counter() - t0)
+print(json.dumps({"calls_s": t, "steady_s": min(t[1:])}))
+"""
+STEADY_JOBS = ("cgr", "map")
+
+
 def _timed(cmd, env=None):
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -130,6 +147,9 @@ def egjax_runs(name, args, tmp, repeat):
             bucket.append({"wall_s": wall, "inside_s": out.get("seconds", stats.get("seconds")),
                            "compile_s": stats.get("compile_s"), "run_s": stats.get("run_s")})
             last = out
+            if bucket is warm and name in STEADY_JOBS:
+                _, st = _timed([sys.executable, "-c", STEADY, *cmd[3:]], env)
+                warm[-1].update(first_run_s=warm[-1]["run_s"], run_s=st["steady_s"], calls_s=st["calls_s"])
         shutil.rmtree(cache, ignore_errors=True)
     return cold, warm, last, store if name in jobs.SWEEPS else None
 
@@ -219,9 +239,11 @@ def machine():
     import jax
     import numba
 
+    import egjax
+
     return {"machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
                        f"{platform.python_version()}", "jax": jax.__version__, "device": str(jax.devices()[0]),
-            "numba": numba.__version__}
+            "numba": numba.__version__, "egjax": egjax.__version__}
 
 
 # (key in the job's record, legend label, colour): the bars of one job, top to bottom

@@ -59,7 +59,8 @@ def scene_keys() -> tuple[str, ...]:
 
 CONVENTIONS = tuple(_SCENE_CONVENTIONS)  # the one registry of names (`egjax.CONVENTIONS`)
 DEFAULT_SCENE = dict(_DEFAULT.params)
-DEFAULT_SOLVER = dict(dataclasses.asdict(SolverSettings()), chunk=8)
+# chunk: points per saved part; 32 = two batches of `_api.MAX_BATCH` points, one per core
+DEFAULT_SOLVER = dict(dataclasses.asdict(SolverSettings()), chunk=32)
 SOLVER_KEYS = {"method": "a method name", **{k: RANGES[k][0] for k in ("rtol", "eta_max", "n_scan", "chunk")}}
 EXECUTOR_KEYS = {
     "workers": "an integer >= 1 (worker processes of an embedded dask cluster)",

@@ -123,7 +123,7 @@ def solve_points(
     returned.
     """
     solver = dict(solver or {})
-    chunk = solver.pop("chunk", 8)
+    chunk = solver.pop("chunk", 32)
     settings = SolverSettings(**solver)
     scenes = [point_scene(p) for p in points]
     jobs = plan_chunks(scenes, chunk)

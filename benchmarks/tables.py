@@ -1,0 +1,82 @@
+"""The benchmark tables of the docs, rendered from the committed results.
+
+    python benchmarks/tables.py          # rewrite the tables in docs/methods.md
+    python benchmarks/tables.py --check  # exit 1 if the page differs from the results
+
+`latency_table(results)` renders `results/latency.json` (`bench_latency.py`) as the Markdown table
+between the markers `<!-- latency-table -->` and `<!-- /latency-table -->` of docs/methods.md;
+`tests/test_benchmark_docs.py` checks that the committed page holds exactly that table, so a
+number on the page is the number the benchmark measured.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+PAGE = os.path.join(HERE, "..", "docs", "methods.md")
+LATENCY = os.path.join(HERE, "results", "latency.json")
+LABELS = {
+    "demo": "`egjax demo` (Section 5.2, modes 2-12, both conventions)",
+    "cgr": "`egjax cgr`, one point, modes 2-12",
+    "map": "map, 20 voltages x modes 2-20, rtol 1e-8",
+    "sweep": "`egjax sweep`, 40 points, modes 3-8",
+    "sweep1000": "`egjax sweep`, 1000 points, modes 2-20, rtol 1e-8",
+    "sensitivity": "`egjax sensitivity` (six derivatives)",
+    "base": "`egjax base`",
+}
+COLUMNS = [("egjax cold", "egjax_cold_s"), ("egjax warm", "egjax_warm_s"),
+           ("egjax after compilation", "egjax_run_s"), ("Numba first call", "numba_first_call_s"),
+           ("Numba cached", "numba_cached_s"), ("Numba steady", "numba_steady_s"), ("SciPy", "scipy_s")]
+
+
+def _s(v, est=False):
+    if v is None:
+        return ""
+    return (f"{v:.2f} s" if v < 10 else f"{v:.1f} s") + (" (est.)" if est else "")
+
+
+def latency_table(res: dict) -> str:
+    """The latency table (seconds; best of the runs) and the ratios to the Numba peer."""
+    head = "| job | " + " | ".join(c for c, _ in COLUMNS) + " | after compilation: Numba / egjax |"
+    rows = [head, "|" + "---|" * (len(COLUMNS) + 2)]
+    for name, label in LABELS.items():
+        d = res["jobs"].get(name)
+        if d is None:
+            continue
+        cells = [_s(d.get(k), est=(k == "scipy_s" and d.get("scipy_scaled"))) for _, k in COLUMNS]
+        ratio = d.get("after_compilation_vs_numba_steady")
+        rows.append(f"| {label} | " + " | ".join(cells) + f" | {'' if ratio is None else f'{ratio:.2f}'} |")
+    m = res["machine"]
+    rows.append("")
+    rows.append(f"Measured by `python benchmarks/bench_latency.py` on {m['machine']}, JAX {m['jax']}, "
+                f"egjax {m.get('egjax', '?')}; best of {res.get('repeat', 1)} runs per cell "
+                f"(`benchmarks/results/latency.json`).")
+    return "\n".join(rows)
+
+
+def render(page: str, res: dict) -> str:
+    pat = re.compile(r"(<!-- latency-table -->\n).*?(\n<!-- /latency-table -->)", re.S)
+    if not pat.search(page):
+        raise SystemExit("docs/methods.md has no <!-- latency-table --> markers")
+    return pat.sub(lambda mt: mt.group(1) + latency_table(res) + mt.group(2), page)
+
+
+def main() -> int:
+    with open(LATENCY) as f:
+        res = json.load(f)
+    with open(PAGE) as f:
+        page = f.read()
+    new = render(page, res)
+    if "--check" in sys.argv:
+        return 0 if new == page else 1
+    with open(PAGE, "w") as f:
+        f.write(new)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
