@@ -140,7 +140,8 @@ def test_labels_with_unsorted_modes_and_several_structures(tmp_path):
     assert ds.ratio.dims == ("V", "Jm", "m")
     for V in (0.0, 0.05):
         for Jm in (20.0, float("inf")):
-            sc = egjax.make_scene(Ro=2.0, P=-0.001, V=V, Gv=0.2, Jm=None if Jm == float("inf") else Jm, beta=0.5)
+            sc = egjax.make_scene(Ro=2.0, P=-0.001, V=V, Gv=0.2, Jm=None if Jm == float("inf") else Jm, beta=0.5,
+                                  electric=None)  # by the voltage, as the sweep builds its points
             assert (sc.electric is None) == (V == 0.0)
             for m in (5, 3, 4):
                 one = egjax.critical_ratios(sc, [m])

@@ -190,7 +190,7 @@ def run_tasks(cfg, todo: Sequence[int], *, executor=None, zarr_path: str | None 
               progress: bool = True, on_result: Callable[[dict], None] | None = None) -> list[dict]:
     """Run the tasks `todo` (in-process when `executor` is None) and call `on_result` with each
     finished one; return the failures (task, points, error) after `retries` retries each."""
-    from tqdm.auto import tqdm
+    from tqdm import tqdm  # (tqdm.auto warns in a kernel without ipywidgets; the bar goes to stderr anyway)
 
     cfg_json = cfg.to_json()
     tasks = plan_tasks(cfg)

@@ -32,6 +32,7 @@ __all__ = [
     "Scene",
     "convention_of",
     "make_scene",
+    "require_electric",
 ]
 
 
@@ -181,8 +182,19 @@ class Scene(eqx.Module):
         if self.electric is None:
             v = _concrete(self.V)
             if v is not None and v != 0.0:
-                raise ValueError("V must be 0 in a scene without electric coupling (give alpha/beta)")
+                raise ValueError(f"V must be 0 in a scene without electric coupling; got V = {v:g}: {_BUILD}")
         self.convention.check(self)
+
+
+def require_electric(scene: Scene, what: str) -> None:
+    """Refuse an operation that needs the electric coupling on a scene without one (a clear
+    ValueError naming what is missing), rather than solving the mechanical problem instead."""
+    if scene.electric is None:
+        raise ValueError(f"{what} needs the electric coupling, and this scene has none (electric=None): {_BUILD}")
+
+
+_BUILD = ("build the scene with its electric parameters, e.g. make_scene(..., beta=0.1) (or alpha, dielectric=..., "
+          "electric=True)")
 
 
 def make_scene(
@@ -192,10 +204,10 @@ def make_scene(
     V: ArrayLike = 0.0,
     Gv: ArrayLike = 0.5,
     Jm: ArrayLike | None = 20.0,
-    alpha: ArrayLike = 0.0,
-    beta: ArrayLike = 0.1,
+    alpha: ArrayLike | None = None,
+    beta: ArrayLike | None = None,
     convention: str | AbstractConvention = "consistent",
-    electric: bool | AbstractDielectric | None = None,
+    electric: bool | AbstractDielectric | str | None = "auto",
     material: str | AbstractMaterial | None = None,
     dielectric: str | None = None,
     **params,
@@ -211,9 +223,15 @@ def make_scene(
       `Jm=inf` the neo-Hookean material.
     - `dielectric`: a name of `DIELECTRICS` (default `"paper"`, the coupling of Eq. 30 with
       `alpha`, `beta`; `"k6"` adds `gamma6=`, `"saturating"` takes `beta`, `d_sat=` and no alpha).
-    - `electric`: an `AbstractDielectric` (instead of `dielectric`), True/False, or None: then the
-      scene is electric exactly when `V` is not the concrete scalar 0 (a batched or traced `V`
-      keeps the coupling).
+    - `electric`: an `AbstractDielectric` (instead of `dielectric`), True/False, `"auto"` (the
+      default) or None. `"auto"` keeps the physics the call asks for: the scene is electric when
+      `V` is not the concrete scalar 0 (a batched or traced `V` keeps the coupling) or when any
+      electric parameter is given (`alpha`, `beta`, `dielectric` or one of its keywords), so that
+      `make_scene(V=0, beta=0.5)` is the dielectric shell at zero voltage, ready for
+      `branch(..., along="V")`; with no electric parameter and V = 0 the scene is mechanical
+      (4x4 Stroh system). None decides by the voltage alone: for callers that fill every
+      parameter from defaults (the command line, sweeps), whose V = 0 points carry no field.
+      `alpha`, `beta` default to 0 and 0.1 where the scene is electric.
 
     These keyword defaults are an API call's (no loads); the command line and sweep configs start
     from `egjax.DEFAULT_SCENE` instead. `Jm`, `alpha` and `beta` are ignored by energies that do
@@ -221,6 +239,12 @@ def make_scene(
     the chosen energies do not take is refused.
     """
     conv = convention_of(convention)
+    auto = isinstance(electric, str) and electric == "auto"
+    if not (auto or electric is None or isinstance(electric, (bool, AbstractDielectric))):
+        raise ValueError(f"electric must be 'auto', True, False, None or an egjax.AbstractDielectric; got {electric!r}")
+    asked = alpha is not None or beta is not None or dielectric is not None  # electric parameters given
+    alpha = 0.0 if alpha is None else alpha
+    beta = 0.1 if beta is None else beta
     values = dict(params, Jm=Jm, alpha=alpha, beta=beta)
     takes = {"Jm", "alpha", "beta"}
     if isinstance(material, AbstractMaterial):
@@ -243,12 +267,13 @@ def make_scene(
             raise ValueError(f"dielectric must be one of {sorted(DIELECTRICS)}; got {dielectric!r}")
         entry = DIELECTRICS[dielectric]
         takes |= set(entry.keys)
+        asked = asked or bool(set(params) & (set(entry.keys) - {"alpha", "beta"}))
         if "alpha" not in entry.keys and _concrete(alpha) != 0.0:
             raise ParameterError("alpha", f"0 for dielectric {dielectric!r} (its energy has no K4 term)",
                                  _concrete(alpha))
-        if electric is None:
+        if electric is None or isinstance(electric, str):
             v = _concrete(V)
-            electric = not (v is not None and v == 0.0)
+            electric = not (v is not None and v == 0.0) or (electric is not None and asked)
         coupling = entry.build(values) if electric else None
     unknown = sorted(set(params) - takes)
     if unknown:

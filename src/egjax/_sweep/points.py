@@ -71,7 +71,8 @@ def point_scene(p: Mapping) -> Scene:
     if diel:
         dielectric = diel.pop("name")
         values.update(_by_key(dielectric, diel, "dielectric"))
-    return make_scene(**values, convention=p["convention"], material=material, dielectric=dielectric)
+    return make_scene(**values, convention=p["convention"], material=material, dielectric=dielectric,
+                      electric=None)  # a grid's V = 0 points carry no field (identical physics, 4x4)
 
 
 def _entry(name: str, kind: str):
@@ -130,7 +131,7 @@ def solve_points(
     modes_s = sorted(modes)
     devices = list(jax.devices() if devices is None else devices)
     method, search = settings.impedance_method(scenes), settings.growth_search()
-    from tqdm.auto import tqdm
+    from tqdm import tqdm  # (tqdm.auto warns in a kernel without ipywidgets; the bar goes to stderr anyway)
 
     done = sum(bool(skip(k)) for k in range(len(jobs))) if skip else 0
     collected = {}
