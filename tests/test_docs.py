@@ -74,3 +74,54 @@ def test_reproduction_report_matches_what_the_code_computes():
     for a, b in zip(n_old, n_new, strict=True):
         x, y = float(a), float(b)
         assert abs(x - y) <= max(2e-9 * abs(y), 2.0 * _half_ulp(a)), (a, b)
+
+
+def _readme_numbers(pattern: str) -> tuple[float, ...]:
+    m = re.search(pattern, " ".join((ROOT / "README.md").read_text().split()))
+    assert m, f"README.md no longer says {pattern!r}"
+    return tuple(float(g) for g in m.groups())
+
+
+def test_readme_pull_in_voltages_are_what_limit_points_computes():
+    """The README's pull-in of the ungrown Ro = 2, beta = 0.5 shell: Gent J_m = 20 and
+    neo-Hookean, each attributed to the material it belongs to, to the printed digits."""
+    gent = _readme_numbers(r"Gent shell with J_m = 20 .{0,80}?pull-in is Vbar = ([\d.]+) at lambda_i = ([\d.]+)")
+    nh = _readme_numbers(r"neo-Hookean shell \(`Jm=None`\) pulls in lower, at Vbar = ([\d.]+) \(lambda_i = ([\d.]+)\)")
+    for (V, lam), Jm in ((gent, 20.0), (nh, None)):
+        fold = egjax.limit_points(egjax.make_scene(Ro=2.0, V=0.0, Jm=Jm, beta=0.5), along="V")[0]
+        assert fold["status"] == "ok"
+        assert abs(V - fold["V"]) <= 5e-6 and abs(lam - fold["lambda_i"]) <= 5e-5, (Jm, fold)
+    assert nh[0] < gent[0]
+
+
+def test_readme_consistent_model_cgrs_are_what_cgr_computes():
+    """`egjax cgr --V 0 --P -0.001 --modes 2-12` and a plain `egjax cgr` (the default scene), as
+    the README quotes them."""
+    import contextlib
+    import io
+    import json
+
+    from egjax import cli
+
+    (r0, m0), (r1, m1) = (_readme_numbers(r"--modes 2-12` \(the default scene without its field\) gives ([\d.]+) at "
+                                          r"m = (\d+)"),
+                          _readme_numbers(r"plain `egjax cgr` \(the default scene, Vbar = 0.1\) ([\d.]+) at m = (\d+)"))
+    for argv, r, m in ((["cgr", "--V", "0", "--P", "-0.001", "--modes", "2-12"], r0, m0),
+                       (["cgr", "--modes", "2-20"], r1, m1)):
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            assert cli.main([*argv, "--json", "-q"]) == 0
+        ext = json.loads(buf.getvalue())["results"][0]["extreme"]
+        assert ext["m"] == int(m) and abs(ext["ratio"] - r) <= 5e-6, (argv, ext)
+
+
+def test_sweeps_page_lists_every_config_key():
+    """docs/sweeps.md's table has a row for every key the config reader accepts."""
+    from egjax._sweep import config
+
+    text = (ROOT / "docs" / "sweeps.md").read_text()
+    for section in config.SECTIONS:
+        assert f"| `[{section}]` |" in text, section
+    for key in [*config.SOLVER_KEYS, *config.EXECUTOR_KEYS]:
+        assert f"| `{key}` |" in text, key
+    assert "`.zarr`" in text and "`auto`" in text

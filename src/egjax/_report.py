@@ -155,16 +155,17 @@ def render(d: dict) -> str:
          "the eta/gamma asymptote. Why there are two conventions is explained in [Conventions](conventions.md).", "",
          "## Section 5.2: the six extreme critical growth ratios", "",
          f"Ro = 1.1, Pbar = -0.001, J_m = 20, beta = 0.1, alpha = 0 (Gent), modes {m0}-{m1}.", "",
-         "| Gv | Vbar | printed (m_cr) | paper convention | deviation | consistent model at Vbar | "
+         "| Gv | Vbar | printed (m_cr) | paper convention | absolute deviation | consistent model at Vbar | "
          "consistent model at beta Vbar |", "|---|---|---|---|---|---|---|"]
-    worst = 0.0
+    worst = worst_rel = 0.0
     for s in d["section"]:
         dev = abs(s["paper"]["ratio"] - s["printed"])
-        worst = max(worst, dev)
+        worst, worst_rel = max(worst, dev), max(worst_rel, dev / s["printed"])
         L.append(f"| {s['Gv']} | {s['V']} | {s['printed']:.5f} ({s['printed_m']}) | {_r(s['paper'])} | "
                  f"{dev:.1e} | {_r(s['consistent'])} | {_r(s['consistent_paper_field'])} |")
-    L += ["", f"The paper convention reproduces every printed value to {worst:.1e} (the printed values have five "
-          "digits) with the printed m_cr. The consistent model, which reads Vbar as the potential difference "
+    L += ["", f"The paper convention reproduces every printed value to {worst:.1e} absolute, {worst_rel:.1e} "
+          "relative (`egjax demo` prints the relative deviation; the printed values have five digits) with the "
+          "printed m_cr. The consistent model, which reads Vbar as the potential difference "
           "of the constitutive field, gives the statuses of the last two columns: at the printed Vbar the "
           "shell is beyond its electric pull-in in the rows marked `no_equilibrium`; at the paper's field "
           "(for alpha = 0 the consistent Vbar equal to beta times the paper's, see below) the base state is "
