@@ -34,7 +34,7 @@ config = {
     "solver": dict(chunk=2 if SMALL else 8, rtol=1e-8),
     "output": dict(path=os.path.join(out, "phase.nc")),
 }
-ds = egjax.sweep(config, progress=not SMALL)
+ds = egjax.sweep(config, progress=False)  # no progress bars in the notebook's outputs
 print(ds)
 
 # %% [markdown]

@@ -46,6 +46,7 @@ fig, ax = plt.subplots(1, 2, figsize=(9, 3.2))
 ax[0].plot(prof["R"], prof["tau_rr"], label="tau_rr")
 ax[0].plot(prof["R"], prof["tau_tt"], label="tau_tt")
 ax[0].set_xlabel("R (reference radius, R_i = 1)")
+ax[0].set_ylabel("Cauchy stress / mu")
 ax[0].legend()
 ax[1].plot(prof["R"], prof["lambda"])
 ax[1].set_xlabel("R")
@@ -57,19 +58,25 @@ plt.show()
 # ## The base-state branch along the voltage, and its pull-in fold
 # `branch` traces the branch by pseudo-arclength in (lambda_i, Vbar), through folds;
 # `limit_points` locates them. Beyond the first fold there is no equilibrium on the branch from
-# the unloaded shell under voltage control (`no_equilibrium`).
+# the unloaded shell under voltage control (`no_equilibrium`). The scene is built at V = 0 with its
+# dielectric (`beta=0.5`): the branch starts from the unloaded shell and the voltage is its
+# parameter. (A scene without electric parameters at V = 0 is mechanical and has no such branch.)
 
 # %%
 sc_v = egjax.make_scene(Ro=2.0, P=0.0, V=0.0, Gv=0.5, Jm=None, beta=0.5)  # neo-Hookean, consistent
 br = egjax.branch(sc_v, along="V")
 folds = egjax.limit_points(sc_v, along="V")
 n = int(br["n"])
+pull_in = folds[0]
+print(f"pull-in fold: Vbar = {pull_in['V']:.10f} at lambda_i = {pull_in['lambda_i']:.10f} ({pull_in['status']})")
+assert abs(br["mu"][:n].max() - pull_in["V"]) < 1e-3  # the traced branch turns at the located fold
 fig, ax = plt.subplots(figsize=(5, 3.2))
-ax.plot(br["lam_i"][:n], br["mu"][:n], "-", label="branch")
+ax.plot(br["lam_i"][:n], br["mu"][:n], "-", label="branch from the unloaded shell")
 for f in folds:
     ax.plot(f["lambda_i"], f["V"], "ro", label=f"fold: Vbar = {f['V']:.5f}")
-ax.set_xlabel("lambda_i")
+ax.set_xlabel("inner stretch lambda_i")
 ax.set_ylabel("Vbar")
+ax.set_title("neo-Hookean Ro = 2, beta = 0.5, Pbar = 0, ungrown")
 ax.legend()
 plt.show()
 
@@ -102,6 +109,7 @@ fig, ax = plt.subplots(figsize=(5, 3.2))
 ax.plot(ms.R, ms.U, label="U (radial)")
 ax.plot(ms.R, ms.V, label="V (hoop)")
 ax.set_xlabel("R")
+ax.set_ylabel("incremental displacement")
 ax.set_title("mode m = 4 through the thickness (max |U| = 1)")
 ax.legend()
 plt.show()

@@ -53,6 +53,7 @@ lam = jnp.linspace(1.0, 2.5, 31 if SMALL else 121)
 fig, ax = plt.subplots(figsize=(5, 3.2))
 for name, sc in scenes.items():
     P = jax.vmap(egjax.pressure_voltage, in_axes=(None, 0, None, None))(sc, lam, 1.2, 1.1)
+    print(f"{name:>24}: Pbar = {float(egjax.pressure_voltage(sc, 1.5, 1.2, 1.1)):.10f} at lambda_i = 1.5")
     ax.plot(lam, P, label=name)
 ax.set_xlabel("lambda_i")
 ax.set_ylabel("Pbar (gamma = 1.2, eta = 1.1)")
