@@ -42,15 +42,18 @@ def _numbers(a) -> list:
     return [None if not math.isfinite(float(v)) else float(v) for v in np.ravel(np.asarray(a, dtype=float))]
 
 
-def figure_data(fig) -> dict:
+def figure_data(fig, dpi: float | None = None) -> dict:
     """The numbers a figure draws, panel by panel: title, axis labels, every line (label, x, y)
-    and every colour mesh (its values, row-major); NaN (a point left blank) as null."""
+    and every colour mesh (its values, row-major); NaN (a point left blank) as null. 3-D pictures
+    (mode shapes, drawn from the profiles beside them) are not panels; `dpi` and `size_inches`
+    say how the PNG was written."""
     from matplotlib.collections import QuadMesh
 
     panels = []
     for ax in fig.axes:
-        if hasattr(ax, "_colorbar") or (not ax.get_title() and not ax.lines and not ax.collections):
-            continue  # a colour bar, or an empty axes
+        if hasattr(ax, "_colorbar") or getattr(ax, "name", "") == "3d" or (
+                not ax.get_title() and not ax.lines and not ax.collections):
+            continue  # a colour bar, a 3-D picture, or an empty axes
         lines = [dict(label=str(ln.get_label()), x=_numbers(ln.get_xdata()), y=_numbers(ln.get_ydata()))
                  for ln in ax.lines]
         meshes = [dict(shape=list(np.shape(c.get_array())), values=_numbers(c.get_array()))
@@ -58,13 +61,14 @@ def figure_data(fig) -> dict:
         panels.append(dict(title=ax.get_title(), xlabel=ax.get_xlabel(), ylabel=ax.get_ylabel(), lines=lines,
                            meshes=meshes))
     title = fig._suptitle.get_text() if fig._suptitle is not None else ""
-    return dict(title=title, panels=panels)
+    return dict(title=title, dpi=dpi, size_inches=[float(v) for v in fig.get_size_inches()], panels=panels)
 
 
-def save_figure(fig, path: str, dpi: int = 100) -> str:
+def save_figure(fig, path: str, dpi: int = 150) -> str:
     """Write the PNG and, beside it, `figure_data` as JSON (`data_path`); close the figure."""
-    fig.savefig(path, dpi=_DPI["override"] or dpi)
+    dpi = _DPI["override"] or dpi
+    fig.savefig(path, dpi=dpi)
     with open(data_path(path), "w") as f:
-        json.dump(figure_data(fig), f, indent=None, separators=(",", ":"))
+        json.dump(figure_data(fig, dpi), f, indent=None, separators=(",", ":"))
     pyplot().close(fig)
     return path

@@ -80,17 +80,17 @@ def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
         V_curve(ax[1, 2], g, 1.0, f"gamma={g}", Ro=1.2, Jm=20.0, V=0.1, P=-0.02, beta=1.0)
     ax[1, 2].set_title("(f) fibre growth, Pbar=-0.02, J_m=20, beta=1")
     for a in ax.ravel():
-        a.set_xlabel("lambda_i")
+        a.set_xlabel(r"inner stretch $\lambda_i$")
         a.legend(fontsize=7)
         a.title.set_fontsize(9)
     for a in ax[0]:
-        a.set_ylabel("Pbar")
+        a.set_ylabel(r"inner pressure $\bar P$")
     for a in ax[1]:
-        a.set_ylabel("Vbar")
+        a.set_ylabel(r"voltage $\bar V$")
     fig.suptitle("Fig. P&V (paper's voltage, Eq. 29); Ro, Vbar of a-c and beta of b-f are our choices; "
                  "dashed: load falls with lambda_i (unstable under load control), dots: located folds")
     fig.tight_layout()
-    files.append(save_figure(fig, os.path.join(out, "fig_PV.png"), dpi=110))
+    files.append(save_figure(fig, os.path.join(out, "fig_PV.png"), dpi=150))
 
     fig, ax = plt.subplots(2, 3, figsize=(15, 8.5))
     growths = [("isotropic", 1.1, 1.1), ("area", 1.0, 1.1), ("fibre", 1.2, 1.0)]
@@ -106,12 +106,16 @@ def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
         ax[0, j].set_title(f"({'abc'[j]}) tau_rr, {name} growth gamma={g}, eta={e}")
         ax[1, j].set_title(f"({'def'[j]}) tau_tt = tau_pp, {name} growth")
     for a in ax.ravel():
-        a.set_xlabel("lambda = r/R (inner face to outer face)")
+        a.set_xlabel(r"hoop stretch $\lambda = r/R$ (largest at the inner face, decreasing outward)")
         a.legend(fontsize=7)
         a.title.set_fontsize(9)
+    for a in ax[0]:
+        a.set_ylabel(r"radial stress $\tau_{rr}/\mu$")
+    for a in ax[1]:
+        a.set_ylabel(r"hoop stress $\tau_{\theta\theta}/\mu$")
     fig.suptitle("Fig. Cauchy: Ro=1.2, Pbar=0.05, J_m=20, beta=1 (our choices), paper's voltage (Eq. 29)")
     fig.tight_layout()
-    files.append(save_figure(fig, os.path.join(out, "fig_cauchy.png"), dpi=110))
+    files.append(save_figure(fig, os.path.join(out, "fig_cauchy.png"), dpi=150))
     return files
 
 
@@ -129,8 +133,9 @@ def sensitivity_map_figure(smap, path: str, title: str) -> str:
     tie = np.asarray(smap.near_tie)
     for a, (z, name) in zip(ax, fields, strict=True):
         if len(b) > 1 and len(J) > 1:
-            pc = a.pcolormesh(J, b, np.ma.masked_invalid(z), shading="nearest", cmap="viridis")
-            fig.colorbar(pc, ax=a)
+            pc = a.pcolormesh(_figures._edges(J, "Jm"), _figures._edges(b, "beta"), np.ma.masked_invalid(z),
+                              shading="flat", cmap="viridis")
+            fig.colorbar(pc, ax=a, label=name)
             ms = np.asarray(smap.m)
             if name.startswith("extreme"):
                 for i in range(len(b)):
@@ -149,7 +154,7 @@ def sensitivity_map_figure(smap, path: str, title: str) -> str:
         a.set_title(name, fontsize=10)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return save_figure(fig, path, dpi=110)
+    return save_figure(fig, path, dpi=150)
 
 
 def events_figure(ev: dict, path: str, title: str) -> str:
@@ -163,7 +168,8 @@ def events_figure(ev: dict, path: str, title: str) -> str:
     fig, ax = plt.subplots(figsize=(7, 5))
     colors = ["tab:green", "tab:red", "tab:purple", "lightgrey", "black"]
     V, x = ev["V"], ev["x"]
-    ax.pcolormesh(x, V, ev["event"], cmap=ListedColormap(colors), vmin=-0.5, vmax=len(EVENTS) - 0.5, shading="nearest")
+    ax.pcolormesh(_figures._edges(x, ev["x_name"]), _figures._edges(V, "V"), ev["event"], cmap=ListedColormap(colors),
+                  vmin=-0.5, vmax=len(EVENTS) - 0.5, shading="flat")
     for i in range(V.size):
         for j in range(x.size):
             if ev["event"][i, j] == 0:
@@ -172,11 +178,11 @@ def events_figure(ev: dict, path: str, title: str) -> str:
                                 "nothing up to the end of the path", "method failure"), strict=True):
         ax.plot([], [], "s", color=c, label=name)
     ax.legend(fontsize=7, loc="upper right")
-    ax.set_xlabel(ev["x_name"])
-    ax.set_ylabel("Vbar")
+    ax.set_xlabel(_figures.SYMBOL.get(ev["x_name"], ev["x_name"]))
+    ax.set_ylabel(_figures.SYMBOL["V"])
     ax.set_title(title, fontsize=8)
     fig.tight_layout()
-    return save_figure(fig, path, dpi=110)
+    return save_figure(fig, path, dpi=150)
 
 
 def cgr_figure(results: list[dict], path: str, title: str) -> str:
@@ -197,7 +203,7 @@ def cgr_figure(results: list[dict], path: str, title: str) -> str:
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    return save_figure(fig, path, dpi=110)
+    return save_figure(fig, path, dpi=150)
 
 
 def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> str:
@@ -247,7 +253,7 @@ def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> 
     fig.suptitle(f"sweep over {', '.join(dims)} and m" + (f" (first {max_lines} combinations of "
                  f"{', '.join(others)})" if len(combos) < np.prod([ds.sizes[d] for d in others]) else ""), fontsize=9)
     fig.tight_layout()
-    return save_figure(fig, path, dpi=110)
+    return save_figure(fig, path, dpi=150)
 
 
 perturbation_figures = _figures.perturbation_figures
