@@ -136,15 +136,19 @@ def test_fig_pv_marks_the_folds_it_draws():
 
 
 def test_fig_cauchy_meets_the_boundary_conditions():
-    """tau_rr = -Pbar at the inner face (the largest lambda, first point) and 0 at the
-    traction-free outer face (Eq. 27-28), on every drawn curve."""
+    """tau_rr = -Pbar at the inner face (the first point) and 0 at the traction-free outer face
+    (the last; Eq. 27-28), on every drawn curve; lambda decreases outward on all but the one
+    curve the title names (fibre growth at the lowest voltage)."""
     data = _data("fig_cauchy.png")
     curves = [ln for p in data["panels"] if p["title"].startswith(("(a)", "(b)", "(c)")) for ln in p["lines"]]
     assert len(curves) >= 6
+    rising = []
     for ln in curves:
         lam, tau = np.array(ln["x"]), _y(ln)
-        assert lam[0] > lam[-1]  # lambda decreases outward
         assert abs(tau[0] + 0.05) < 1e-8 and abs(tau[-1]) < 1e-8
+        if lam[-1] > lam[0]:
+            rising.append(ln["label"])
+    assert rising == ["Vbar=0.4"], rising
 
 
 def test_cgr_plot_draws_what_cgr_computed(tmp_path, capsys):

@@ -106,14 +106,16 @@ def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
         ax[0, j].set_title(f"({'abc'[j]}) tau_rr, {name} growth gamma={g}, eta={e}")
         ax[1, j].set_title(f"({'def'[j]}) tau_tt = tau_pp, {name} growth")
     for a in ax.ravel():
-        a.set_xlabel(r"hoop stretch $\lambda = r/R$ (largest at the inner face, decreasing outward)")
+        a.set_xlabel(r"hoop stretch $\lambda = r/R$")
         a.legend(fontsize=7)
         a.title.set_fontsize(9)
     for a in ax[0]:
         a.set_ylabel(r"radial stress $\tau_{rr}/\mu$")
     for a in ax[1]:
         a.set_ylabel(r"hoop stress $\tau_{\theta\theta}/\mu$")
-    fig.suptitle("Fig. Cauchy: Ro=1.2, Pbar=0.05, J_m=20, beta=1 (our choices), paper's voltage (Eq. 29)")
+    fig.suptitle("Fig. Cauchy: Ro=1.2, Pbar=0.05, J_m=20, beta=1 (our choices), paper's voltage (Eq. 29); each curve "
+                 "runs from the inner face (tau_rr = -Pbar) to the outer face (tau_rr = 0),\nalong which lambda "
+                 "decreases, except for fibre growth at the lowest voltage (c, f), where it increases slightly")
     fig.tight_layout()
     files.append(save_figure(fig, os.path.join(out, "fig_cauchy.png"), dpi=150))
     return files
