@@ -85,8 +85,10 @@ def test_make_scene_under_jit_with_python_constants():
     material and the coupling from the Python values (a Gent J_m = 2, an electric V = 0.8)."""
     sc = jax.jit(lambda b: egjax.make_scene(Jm=2.0, V=0.8, beta=b))(0.1)
     assert isinstance(sc.material, egjax.Gent) and sc.electric is not None
-    nh = jax.jit(lambda b: egjax.make_scene(Jm=float("inf"), V=0.0, beta=b))(0.1)
-    assert isinstance(nh.material, egjax.NeoHookean) and nh.electric is None
+    nh = jax.jit(lambda b: egjax.make_scene(Jm=float("inf"), V=0.0, beta=b, electric=None))(0.1)
+    assert isinstance(nh.material, egjax.NeoHookean) and nh.electric is None  # by the voltage alone
+    kept = jax.jit(lambda b: egjax.make_scene(Jm=float("inf"), V=0.0, beta=b))(0.1)
+    assert kept.electric is not None  # an explicit beta keeps the coupling at V = 0
 
 
 @pytest.mark.parametrize("electric", [True, False])

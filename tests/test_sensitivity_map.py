@@ -66,7 +66,8 @@ def test_map_without_bifurcation_is_nan_with_status():
 
 def test_map_refuses_scenes_without_beta_or_Jm():
     with pytest.raises(ValueError, match="electric"):
-        egjax.sensitivity_map(egjax.make_scene(**dict(BASE, V=0.0, convention="consistent")), MODES, [0.1], [2.0])
+        egjax.sensitivity_map(egjax.make_scene(**dict(BASE, V=0.0, convention="consistent"), electric=False), MODES,
+                              [0.1], [2.0])
     with pytest.raises(ValueError, match="Gent"):
         egjax.sensitivity_map(egjax.make_scene(**dict(BASE, Jm=None)), MODES, [0.1], [2.0])
     with pytest.raises(ValueError, match="Jms"):
