@@ -46,10 +46,12 @@ class ReferenceScene:
     map_modes: tuple[int, int] = (2, 12)
 
     def scene(self, **overrides):
-        """The `Scene` (`make_scene(**params, **overrides)`)."""
+        """The `Scene` (`make_scene(**params, **overrides)`). Its parameters are defaults, not
+        asked for: without a voltage (V = 0) the scene carries no field (`electric=None`) unless
+        `overrides` say `electric=True`."""
         from ._scene import make_scene
 
-        return make_scene(**{**self.params, **overrides})
+        return make_scene(**{"electric": None, **self.params, **overrides})
 
     def __getitem__(self, key: str):
         return self.params[key]
