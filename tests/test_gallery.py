@@ -72,8 +72,7 @@ def test_the_extreme_cgr_is_the_max_over_the_modes_of_its_map(conv):
     R = np.array([np.nan if v is None else v for v in amap["meshes"][0]["values"]]).reshape(amap["meshes"][0]["shape"])
     ext = _y(h)
     assert np.isfinite(ext).sum() >= 2
-    with np.errstate(all="ignore"):
-        best = np.nanmax(R, axis=0)  # the mesh is (m, Vbar)
+    best = np.array([np.max(c[np.isfinite(c)]) if np.isfinite(c).any() else np.nan for c in R.T])  # R is (m, Vbar)
     ok = np.isfinite(ext)
     np.testing.assert_allclose(best[ok], ext[ok], rtol=1e-12)
     modes = np.arange(2, 2 + R.shape[0])
@@ -94,11 +93,15 @@ def test_perturbation_1h_panel_is_what_the_code_computes(conv):
     expect = np.unique(np.round(np.concatenate([s["Vs"], list(s["star"].values())]), 12))
     np.testing.assert_allclose(Vs, expect, rtol=0, atol=1e-12)
     points = [dict(s["base"], Gv=gv, V=float(V), convention=conv) for V in Vs]
-    _, ext = solve_points(points, QUICK_MODES, QUICK_SOLVER, progress=False)
+    import jax
+
+    # one device, as `egjax figures` ran (the tests simulate two CPU devices)
+    _, ext = solve_points(points, QUICK_MODES, QUICK_SOLVER, progress=False, devices=jax.devices()[:1])
     fresh = np.where(ext["extreme_status"] == 0, ext["extreme_ratio"], np.nan)
     committed = _y(line)
     assert np.array_equal(np.isnan(fresh), np.isnan(committed))
-    np.testing.assert_allclose(fresh[~np.isnan(fresh)], committed[~np.isnan(committed)], rtol=1e-10)
+    # the quick settings refine roots to 1e-9 (rtol 1e-8): a point solved in another batch agrees to that
+    np.testing.assert_allclose(fresh[~np.isnan(fresh)], committed[~np.isnan(committed)], rtol=2e-9)
     assert np.isfinite(committed).sum() >= 3  # the panel draws a curve, not only blanks
     if conv == "paper":
         assert abs(committed[np.argmin(np.abs(Vs - 0.8))] - 0.57396) < 5e-6  # Section 5.2, as printed
