@@ -35,7 +35,7 @@ from ._methods import AbstractImpedanceMethod, TabulatedRiccati
 from ._methods._choice import default_method, fallbacks
 from ._programs import mode_bucket, run
 from ._results import CODES
-from ._scene import Scene
+from ._scene import Scene, require_electric
 from ._search import GrowthSearch, path_gamma, search_points
 from ._settings import replace
 
@@ -132,6 +132,8 @@ def _run_batch(scenes: list[Scene], m: np.ndarray, method, search, share, progre
     mp, act = _pad_modes(m)
     n = len(scenes)
     b = _point_bucket(n)
+    if devices is not None and len(devices) > 1:  # the point axis is split evenly over the devices
+        b = len(devices) * math.ceil(b / len(devices))
     group = [canonical_scene(sc, share) for sc in scenes]
     group += [group[-1]] * (b - n)
     stacked = jax.tree.map(lambda *x: jnp.stack(x), *group)
@@ -286,8 +288,8 @@ def critical_ratios(
         raise ValueError("voltages must be a 1-D array")
     if not bool(np.all(Vs >= 0)):
         raise ValueError(f"V must be >= 0; got {Vs}")
-    if scene.electric is None and bool(np.any(Vs != 0)):
-        raise ValueError("V must be 0 in a scene without electric coupling (give alpha/beta)")
+    if bool(np.any(Vs != 0)):
+        require_electric(scene, f"voltages={Vs.tolist()}")
     scenes = [eqx.tree_at(lambda s: s.V, scene, jnp.asarray(V)) for V in Vs]
     on_point = (lambda i: progress(f"solved voltage {i + 1} of {len(Vs)}")) if progress and len(Vs) > 1 else None
     out = solve_points(scenes, m, method=method, search=search, batch=batch, progress=progress, on_point=on_point)

@@ -762,7 +762,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="which set of figures (default: all)")
     f.add_argument("--conventions", default="paper,consistent",
                    help="perturbation figures for these conventions (default: paper,consistent)")
-    _opt(f, "--dpi", "resolution of the PNG files (an integer from 20 to 600; default: each figure's own, 100-110)")
+    _opt(f, "--dpi", "resolution of the PNG files (an integer from 20 to 600; default: 150)")
     f.add_argument("--force", action="store_true", help="overwrite existing figures in --out")
     f.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bars (as -q)")
     _common(f, json_help="print the written files as JSON")
