@@ -298,8 +298,8 @@ def plot(res, path):
     ax.set_xlabel("seconds (log scale): from pressing enter to the answer in a fresh process\n"
                   "('after compilation' and 'steady': the job alone, in process)")
     m = res["machine"]
-    ax.set_title(f"Time to answer: {m['machine']}, jax {m['jax']} on {m['device']}, numba {m.get('numba')}",
-                 fontsize=9)
+    ax.set_title(f"Time to answer: egjax {m.get('egjax', '?')}, {m['machine']}, jax {m['jax']} on {m['device']}, "
+                 f"numba {m.get('numba')}", fontsize=9)
     handles = [Patch(color="tab:cyan", label="egjax cold: trace + compile"),
                Patch(color="tab:blue", label="egjax cold: solve + import")]
     handles += [Patch(color=colour, label=label) for _, label, colour in SERIES]
@@ -307,7 +307,7 @@ def plot(res, path):
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=150)
 
 
 def main():

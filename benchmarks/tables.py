@@ -1,12 +1,12 @@
 """The benchmark tables of the docs, rendered from the committed results.
 
-    python benchmarks/tables.py          # rewrite the tables in docs/methods.md
-    python benchmarks/tables.py --check  # exit 1 if the page differs from the results
+    python benchmarks/tables.py          # rewrite the tables of the pages
+    python benchmarks/tables.py --check  # exit 1 if a page differs from the results
 
 `latency_table(results)` renders `results/latency.json` (`bench_latency.py`) as the Markdown table
-between the markers `<!-- latency-table -->` and `<!-- /latency-table -->` of docs/methods.md;
-`tests/test_benchmark_docs.py` checks that the committed page holds exactly that table, so a
-number on the page is the number the benchmark measured.
+between the markers `<!-- latency-table -->` and `<!-- /latency-table -->` of docs/methods.md and
+benchmarks/README.md; `tests/test_benchmark_docs.py` checks that the committed pages hold exactly
+that table, so a number on a page is the number the benchmark measured.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import re
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-PAGE = os.path.join(HERE, "..", "docs", "methods.md")
+PAGES = [os.path.join(HERE, "..", "docs", "methods.md"), os.path.join(HERE, "README.md")]
 LATENCY = os.path.join(HERE, "results", "latency.json")
 LABELS = {
     "demo": "`egjax demo` (Section 5.2, modes 2-12, both conventions)",
@@ -61,21 +61,24 @@ def latency_table(res: dict) -> str:
 def render(page: str, res: dict) -> str:
     pat = re.compile(r"(<!-- latency-table -->\n).*?(\n<!-- /latency-table -->)", re.S)
     if not pat.search(page):
-        raise SystemExit("docs/methods.md has no <!-- latency-table --> markers")
+        raise SystemExit("the page has no <!-- latency-table --> markers")
     return pat.sub(lambda mt: mt.group(1) + latency_table(res) + mt.group(2), page)
 
 
 def main() -> int:
     with open(LATENCY) as f:
         res = json.load(f)
-    with open(PAGE) as f:
-        page = f.read()
-    new = render(page, res)
-    if "--check" in sys.argv:
-        return 0 if new == page else 1
-    with open(PAGE, "w") as f:
-        f.write(new)
-    return 0
+    differ = []
+    for path in PAGES:
+        with open(path) as f:
+            page = f.read()
+        new = render(page, res)
+        if new != page:
+            differ.append(path)
+            if "--check" not in sys.argv:
+                with open(path, "w") as f:
+                    f.write(new)
+    return 1 if differ and "--check" in sys.argv else 0
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
-"""The benchmark numbers on the docs are the benchmark's own: docs/methods.md's latency table is
-rendered from `benchmarks/results/latency.json` (`benchmarks/tables.py`), and the charts shown on
-the page are the committed benchmark charts, byte for byte."""
+"""The benchmark numbers on the pages are the benchmark's own: the latency tables of
+docs/methods.md and benchmarks/README.md are rendered from `benchmarks/results/latency.json`
+(`benchmarks/tables.py`), and the charts shown on the methods page are the committed benchmark
+charts, byte for byte."""
 
 import json
 import pathlib
@@ -12,11 +13,12 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import tables  # noqa: E402
 
 
-def test_latency_table_on_the_methods_page_is_rendered_from_the_results():
-    page = (ROOT / "docs" / "methods.md").read_text()
+def test_latency_tables_on_the_pages_are_rendered_from_the_results():
     res = json.loads((ROOT / "benchmarks" / "results" / "latency.json").read_text())
-    assert "<!-- latency-table -->" in page
-    assert tables.render(page, res) == page
+    for path in (ROOT / "docs" / "methods.md", ROOT / "benchmarks" / "README.md"):
+        page = path.read_text()
+        assert "<!-- latency-table -->" in page, path
+        assert tables.render(page, res) == page, path
 
 
 def test_latency_table_states_every_job_and_the_numba_ratio():

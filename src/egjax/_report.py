@@ -56,7 +56,7 @@ def section_52(modes=None, *, eta_max: float = math.inf, progress=None) -> dict:
     def column(conv):  # the six rows of one convention: one program, rows on the thread pool
         scenes = [_SECTION_52.scene(Gv=Gv, V=V, convention=conv) for Gv, V, _, _ in PAPER_TABLE]
         method = settings.impedance_method(scenes)
-        return solve_points(scenes, modes, method=method, search=search, progress=progress)
+        return solve_points(scenes, modes, method=method, search=search, progress=progress, share=True)
 
     with ThreadPoolExecutor(2) as pool:
         paper, consistent = pool.map(column, ("paper", "consistent"))
