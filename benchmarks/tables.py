@@ -36,7 +36,7 @@ COLUMNS = [("egjax cold", "egjax_cold_s"), ("egjax warm", "egjax_warm_s"),
 def _s(v, est=False):
     if v is None:
         return ""
-    return (f"{v:.2f} s" if v < 10 else f"{v:.1f} s") + (" (est.)" if est else "")
+    return (f"{v:.3g} s" if v < 100 else f"{v:.0f} s") + (" (est.)" if est else "")
 
 
 def latency_table(res: dict) -> str:
@@ -59,10 +59,10 @@ def latency_table(res: dict) -> str:
 
 
 def render(page: str, res: dict) -> str:
-    pat = re.compile(r"(<!-- latency-table -->\n).*?(\n<!-- /latency-table -->)", re.S)
+    pat = re.compile(r"(<!-- latency-table -->\n)(?:.*?\n)?(<!-- /latency-table -->)", re.S)
     if not pat.search(page):
         raise SystemExit("the page has no <!-- latency-table --> markers")
-    return pat.sub(lambda mt: mt.group(1) + latency_table(res) + mt.group(2), page)
+    return pat.sub(lambda mt: mt.group(1) + latency_table(res) + "\n" + mt.group(2), page)
 
 
 def main() -> int:
