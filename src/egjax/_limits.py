@@ -16,6 +16,19 @@ converge). The first fold along V at fixed P is electric pull-in; along P at fix
 pressure maximum (and the minimum after a Gent snap-through); along the growth path, the growth
 at which the path meets a fold. `fold_value` gives a located fold as a differentiable function of
 the scene (the implicit function theorem on the extended system).
+
+**Where a trace ends** (`Branch.stop`, one of `TRACE_ENDS`, with the point it reached,
+`mu_end`, `lam_end`): at the end of the range, `mu_max` (default: none along V and P; along the
+growth path the end of the growth search, `GrowthSearch.eta_end`); at the **stretch bound**, where
+the elastic hoop stretch of the inner face lambda_i/eta reaches `stretch_max` (default 10: I1 of
+about 200, far past the range of any of the strain energies; a Gent material locks before it for
+J_m < 197); where the branch turns back to the start value (V = 0, eta = 1); after `n_folds`
+folds; next to Gent locking; where the corrector lost the branch; or at the step budget
+(`n_points` points, 4 `n_points` tries). So the default range is set by the scene's own material
+and geometry, not by a fixed load: the pressure maximum of a thick neo-Hookean shell (above 2 mu
+for Ro > 11) and the pull-in voltage of the paper convention (Eq. 29: of the scale of V / beta)
+lie inside it. `limit_points` returns the folds with that end and a status, `no_fold` where the
+traced part of the branch has none.
 """
 
 from __future__ import annotations
@@ -31,11 +44,26 @@ from ._kinematics import path_gamma
 from ._results import RESULTS, status_code, status_name
 from ._scene import Scene
 
-__all__ = ["ALONG", "Branch", "trace", "limit_points", "fold_value"]
+__all__ = ["ALONG", "Branch", "Limits", "STRETCH_MAX", "TRACE_ENDS", "default_mu_max", "trace", "limit_points",
+           "fold_value"]
 
 ALONG = ("V", "P", "growth")
 NO_FOLD = -1  # the status of an unused fold slot (not a status code: the store's "no status" fill)
 RUNNING = -2  # `end` while the trace goes on
+STRETCH_MAX = 10.0  # default bound of the elastic hoop stretch lambda_i / eta at the inner face
+
+# Why a trace stopped (`Branch.stop` is the index of one of these): the name and what it means.
+TRACE_ENDS = {
+    "range_end": "the traced parameter reached the end of the range (mu_max)",
+    "stretch_bound": "the elastic hoop stretch lambda_i/eta at the inner face reached stretch_max",
+    "turned_back": "the branch turned back to the start value of the traced parameter (V = 0, eta = 1)",
+    "folds": "the trace met n_folds folds and stopped at the last one",
+    "gent_locking": "the branch reached the edge of the admissible interval (Gent locking)",
+    "lost": "the corrector lost the branch (its step fell below 1e-10)",
+    "step_budget": "the trace used its step budget (n_points points, 4 n_points tries)",
+    "no_start": "the branch from the unloaded shell does not reach the start value (no equilibrium there)",
+}
+_STOP = {name: i for i, name in enumerate(TRACE_ENDS)}
 
 
 def _point(scene: Scene, along: str, mu, gamma, eta):
@@ -95,19 +123,37 @@ class Branch(eqx.Module):
     fold_status: Int[Array, " K"]  # status codes of the folds (ok, root_failed); NO_FOLD in unused slots
     n_folds: Int[Array, ""]
     # how the trace ended, a status code: ok (it reached mu_max or the point budget), gent_locking (the
-    # admissible interval's edge), root_failed (the corrector lost the branch: its step fell below 1e-10)
+    # admissible interval's edge), root_failed (the corrector lost the branch: its step fell below 1e-10),
+    # no_equilibrium (the branch does not reach the start value)
     end: Int[Array, ""]
+    stop: Int[Array, ""]  # why it stopped: the index of a name in TRACE_ENDS
+    mu_end: Float[Array, ""]  # the last point reached (mu, lambda_i); NaN without a start
+    lam_end: Float[Array, ""]
+    mu_max: Float[Array, ""]  # the range it was given
+    stretch_max: Float[Array, ""]
 
 
-def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, n_points: int = 400,
-          n_folds: int = 4, h0: float = 0.02, h_max: float = 0.1) -> Branch:
+def default_mu_max(scene: Scene, along: str):
+    """The default end of the range: none along V and P (the stretch bound ends the trace), the end
+    of the growth search along the growth path (`GrowthSearch.eta_end`)."""
+    if along == "growth":
+        from ._search import GrowthSearch
+
+        return GrowthSearch().eta_end(scene)
+    return jnp.asarray(jnp.inf, jnp.float64)
+
+
+def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, stretch_max=None,
+          n_points: int = 400, n_folds: int = 4, h0: float = 0.02, h_max: float = 0.1) -> Branch:
     """Follow the branch of equilibria along `along` by pseudo-arclength continuation (module
-    docstring) up to `mu_max` (default: V 2, P 2, eta 50), at most `n_points` points."""
+    docstring) up to `mu_max` (default `default_mu_max`) or the stretch bound `stretch_max`
+    (default `STRETCH_MAX`), at most `n_points` points; `Branch.stop` says where it ended."""
     if along not in ALONG:
         raise ValueError(f"along must be one of {ALONG}; got {along!r}")
     gamma = jnp.asarray(gamma, jnp.float64)
     eta = jnp.asarray(eta, jnp.float64)
-    mu_max = jnp.asarray({"V": 2.0, "P": 2.0, "growth": 50.0}[along] if mu_max is None else mu_max, jnp.float64)
+    mu_max = jnp.asarray(default_mu_max(scene, along) if mu_max is None else mu_max, jnp.float64)
+    stretch_max = jnp.asarray(STRETCH_MAX if stretch_max is None else stretch_max, jnp.float64)
     mu_min = {"V": -1e-12, "P": -1e9, "growth": 1.0 - 1e-12}[along]  # V >= 0 (V^2 symmetric); eta >= 1
     lam0, mu0, ok0 = _start(scene, along, gamma, eta)
     t0 = _tangent(scene, along, lam0, mu0, gamma, eta, jnp.array([0.0, 1.0]))
@@ -117,7 +163,7 @@ def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, n_
         return admissible_interval(sc, g, e)
 
     def body(c):
-        k, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, tries = c
+        k, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, stop, tries = c
         xp = x + h * t
 
         def G(y):
@@ -153,29 +199,52 @@ def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, n_
         lost = h < 1e-10
         edge = ~good & ~inside & (h < 1e-6)
         end = jnp.where(edge, status_code(RESULTS.gent_locking), jnp.where(lost, status_code(RESULTS.root_failed), end))
-        return k_new, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, tries + 1
+        # where the accepted point ends the trace (the first reason that holds, in this order)
+        stretch = y[0] / (y[1] if along == "growth" else eta)
+        why = [(edge, "gent_locking"), (lost, "lost"), (good & (y[1] >= mu_max), "range_end"),
+               (good & (stretch >= stretch_max), "stretch_bound"), (good & (y[1] <= mu_min), "turned_back"),
+               (fold & (nf >= n_folds), "folds")]
+        for hit, name in reversed(why):
+            stop = jnp.where((stop == RUNNING) & hit, _STOP[name], stop)
+        return k_new, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, stop, tries + 1
 
     def cond(c):
-        k, x, t, h, *_, end, tries = c
-        return (k < n_points - 1) & (x[1] < mu_max) & (x[1] > mu_min) & (end == RUNNING) & (tries < 4 * n_points)
+        k, x, t, h, *_, stop, tries = c
+        return (k < n_points - 1) & (stop == RUNNING) & (tries < 4 * n_points)
 
     N, K = n_points, n_folds
     init = (jnp.zeros((), jnp.int32), jnp.stack([lam0, mu0]), t0, jnp.asarray(h0, jnp.float64),
             jnp.full((N,), jnp.nan).at[0].set(lam0), jnp.full((N,), jnp.nan).at[0].set(mu0),
             jnp.zeros((N,), bool).at[0].set(True), jnp.full((K,), jnp.nan), jnp.full((K,), jnp.nan),
             jnp.full((K,), NO_FOLD, jnp.int32), jnp.zeros((), jnp.int32), jnp.asarray(RUNNING, jnp.int32),
-            jnp.zeros((), jnp.int32))
-    k, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, _ = jax.lax.while_loop(cond, body, init)
+            jnp.asarray(RUNNING, jnp.int32), jnp.zeros((), jnp.int32))
+    k, x, t, h, lams, mus, stab, fl, fm, fs, nf, end, stop, _ = jax.lax.while_loop(cond, body, init)
     k = jnp.where(ok0, k, -1)
+    # a branch lost next to locking (a face within 1 % of the locking stretch, as `_continuation`
+    # decides) ended at Gent locking: near it the corrector fails before the interval's edge is met
+    sc_end, g_end, e_end = _point(scene, along, x[1], gamma, eta)
+    locked = _finish(sc_end, x[0], g_end, e_end, True).locking > 0.99
+    at_lock = (stop == _STOP["lost"]) & locked
+    stop = jnp.where(at_lock, _STOP["gent_locking"], stop)
+    end = jnp.where(at_lock, status_code(RESULTS.gent_locking), end)
+    stop = jnp.where(ok0, jnp.where(stop == RUNNING, _STOP["step_budget"], stop), _STOP["no_start"])
+    end = jnp.where(end == RUNNING, status_code(RESULTS.ok), end)
+    end = jnp.where(ok0, end, status_code(RESULTS.no_equilibrium))
+    nan = jnp.asarray(jnp.nan)
     return Branch(along=along, lam_i=lams, mu=mus, stable=stab, n=k + 1, fold_lam=fl, fold_mu=fm, fold_status=fs,
-                  n_folds=jnp.where(ok0, nf, 0), end=jnp.where(end == RUNNING, status_code(RESULTS.ok), end))
+                  n_folds=jnp.where(ok0, nf, 0), end=end, stop=stop.astype(jnp.int32),
+                  mu_end=jnp.where(ok0, x[1], nan), lam_end=jnp.where(ok0, x[0], nan), mu_max=mu_max,
+                  stretch_max=stretch_max)
+
+
+_FIELDS = ("lam_i", "mu", "stable", "n", "fold_lam", "fold_mu", "fold_status", "n_folds", "end", "stop", "mu_end",
+           "lam_end", "mu_max", "stretch_max")
 
 
 def _trace_job(along):
-    def job(scene, gamma, eta, mu_max):
-        br = trace(scene, along, gamma, eta, mu_max=mu_max)
-        return {k: getattr(br, k) for k in ("lam_i", "mu", "stable", "n", "fold_lam", "fold_mu", "fold_status",
-                                            "n_folds", "end")}
+    def job(scene, gamma, eta, mu_max, stretch_max):
+        br = trace(scene, along, gamma, eta, mu_max=mu_max, stretch_max=stretch_max)
+        return {k: getattr(br, k) for k in _FIELDS}
 
     job.__name__ = f"trace_{along}"
     return job
@@ -184,36 +253,78 @@ def _trace_job(along):
 _TRACE_JOBS = {a: _trace_job(a) for a in ALONG}
 
 
-def branch(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, progress=None) -> dict:
+def branch(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, stretch_max=None,
+           progress=None) -> dict:
     """`trace` as a cached compiled program (`_programs.py`): a dict of NumPy arrays (the first `n`
-    points are the branch)."""
+    points are the branch; `stop`, `mu_end`, `lam_end` say where and why it ended)."""
     import numpy as np
 
     from ._programs import run
 
     if along not in ALONG:
         raise ValueError(f"along must be one of {ALONG}; got {along!r}")
-    mu_max = {"V": 2.0, "P": 2.0, "growth": 50.0}[along] if mu_max is None else mu_max
+    mu_max = default_mu_max(scene, along) if mu_max is None else mu_max
+    stretch_max = STRETCH_MAX if stretch_max is None else stretch_max
     out = run(f"trace_{along}", _TRACE_JOBS[along], scene, jnp.asarray(gamma, float), jnp.asarray(eta, float),
-              jnp.asarray(mu_max, float), progress=progress)
+              jnp.asarray(mu_max, float), jnp.asarray(stretch_max, float), progress=progress)
     return {k: np.asarray(v) for k, v in out.items()}
 
 
-def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, progress=None) -> list[dict]:
+class Limits:
+    """What `limit_points` found: the folds (a sequence of dicts: iterating, indexing and `len`
+    give the folds), a `status` (`ok` where the traced branch has a fold, `no_fold` where it has
+    none up to its end, `no_equilibrium` where the branch does not reach the start value), and
+    the `end` of the trace: `reason` (a name of `TRACE_ENDS`), its `description`, the state it
+    reached (`V`, `P`, `gamma`, `eta`, `lambda_i`) and the range it was given (`mu_max`,
+    `stretch_max`)."""
+
+    def __init__(self, along: str, folds: list[dict], status: str, end: dict):
+        self.along, self.folds, self.status, self.end = along, folds, status, end
+
+    def __len__(self):
+        return len(self.folds)
+
+    def __getitem__(self, i):
+        return self.folds[i]
+
+    def __iter__(self):
+        return iter(self.folds)
+
+    def __repr__(self):
+        return f"Limits(along={self.along!r}, status={self.status!r}, folds={self.folds!r}, end={self.end!r})"
+
+
+def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, stretch_max=None,
+                 progress=None) -> Limits:
     """The folds met along the branch from the unloaded state, in order, each a dict with `kind`
     ("fold"), `V`, `P`, `lambda_i`, `lambda_o`, `gamma`, `eta` and `status` ("ok" when located to
-    the solver tolerance, "root_failed" otherwise); an empty list when there is none within the
-    traced range (`mu_max`: V and P up to 2, eta up to 50). The first fold along V at fixed P is
-    the pull-in voltage; along P at fixed V the pressure maximum."""
-    br = branch(scene, along, gamma, eta, mu_max=mu_max, progress=progress)
+    the solver tolerance, "root_failed" otherwise), with the end of the trace and a status
+    (`Limits`: `no_fold` where there is none within the traced range). The range: `mu_max` (the
+    end value of V, P or eta; default `default_mu_max`) and `stretch_max` (the bound of the
+    elastic inner hoop stretch; default `STRETCH_MAX`). The first fold along V at fixed P is the
+    pull-in voltage; along P at fixed V the pressure maximum."""
+    br = branch(scene, along, gamma, eta, mu_max=mu_max, stretch_max=stretch_max, progress=progress)
+    g0, e0 = jnp.asarray(gamma, float), jnp.asarray(eta, float)
+
+    def where(lam, mu):
+        sc, g, e = _point(scene, along, jnp.asarray(mu), g0, e0)
+        return sc, g, e
+
     out = []
     for i in range(int(br["n_folds"])):
         lam, mu = float(br["fold_lam"][i]), float(br["fold_mu"][i])
-        sc, g, e = _point(scene, along, jnp.asarray(mu), jnp.asarray(gamma, float), jnp.asarray(eta, float))
+        sc, g, e = where(lam, mu)
         st = _finish(sc, jnp.asarray(lam), g, e, True)
         out.append(dict(kind="fold", V=float(sc.V), P=float(sc.P), lambda_i=lam, lambda_o=float(st.lam_o),
                         gamma=float(g), eta=float(e), status=status_name(br["fold_status"][i])))
-    return out
+    reason = list(TRACE_ENDS)[int(br["stop"])]
+    mu_end = float(br["mu_end"])
+    sc, g, e = where(float(br["lam_end"]), mu_end)
+    end = dict(reason=reason, description=TRACE_ENDS[reason], along=along, mu=mu_end, V=float(sc.V), P=float(sc.P),
+               gamma=float(g), eta=float(e), lambda_i=float(br["lam_end"]), mu_max=float(br["mu_max"]),
+               stretch_max=float(br["stretch_max"]))
+    status = "no_equilibrium" if reason == "no_start" else ("ok" if out else "no_fold")
+    return Limits(along, out, status, end)
 
 
 def fold_value(scene: Scene, along: str, lam_guess, mu_guess, gamma=1.0, eta=1.0):

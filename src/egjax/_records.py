@@ -149,12 +149,15 @@ def base_record(scene, out: dict, *, gamma: float, eta: float, lambda_i: float |
                     seconds=seconds)
 
 
-def limits_record(scene, along: str, gamma: float, eta: float, points: list, seconds: float | None = None) -> dict:
-    """The record of `limit_points` (`egjax limits`): the traced parameter is marked in the scene."""
+def limits_record(scene, along: str, gamma: float, eta: float, points, seconds: float | None = None) -> dict:
+    """The record of `limit_points` (`egjax limits`): the traced parameter is marked in the scene;
+    `status` (`ok`, `no_fold`, `no_equilibrium`) and `end` (where the trace stopped and why, and
+    its range) come from the `Limits` it returned."""
     growth = dict(gamma=gamma, eta=eta) if along != "growth" else {}
     traced = {"V": dict(V="traced"), "P": dict(P="traced"), "growth": {}}[along]
-    return envelope("limits", scene, solver=TRACE_SOLVER, scene_fields=traced, along=along, **growth, points=points,
-                    convention=scene.convention.name, seconds=seconds)
+    return envelope("limits", scene, solver=TRACE_SOLVER, scene_fields=traced, along=along, **growth,
+                    status=points.status, end=points.end, points=list(points), convention=scene.convention.name,
+                    seconds=seconds)
 
 
 def events_record(scene, ev: dict, modes, *, png: str | None = None, seconds: float | None = None) -> dict:

@@ -95,10 +95,18 @@ def _limits(rec):
     lines = _head(rec, f"limit points along {what}, from the unloaded shell",
                   without=("Gv",) if along != "growth" else ())
     if not rec["points"]:
-        lines.append("  none within the traced range")
+        lines.append(f"  status {rec['status']}: none within the traced range")
     lines += [f"  {i + 1}. {p['kind']:<5} Vbar = {p['V']:.10g}  Pbar = {p['P']:.10g}  lambda_i = {p['lambda_i']:.8f}  "
               f"lambda_o = {p['lambda_o']:.8f}  gamma = {p['gamma']:.6g}  eta = {p['eta']:.6g}  [{p['status']}]"
               for i, p in enumerate(rec["points"])]
+    end = rec["end"]
+    name = {"V": "Vbar", "P": "Pbar", "growth": "eta"}[along]
+    rng = f"{name} <= {_g(end['mu_max'])}, lambda_i/eta <= {_g(end['stretch_max'])}"
+    if end["reason"] == "no_start":
+        lines.append(f"  traced nowhere ({rng}): {end['description']}")
+    else:
+        lines.append(f"  traced to {name} = {_g(end['mu'])}, lambda_i = {_g(end['lambda_i'])} ({rng}): "
+                     f"stopped, {end['reason']}: {end['description']}")
     return lines
 
 

@@ -51,6 +51,7 @@ class RESULTS(eqx.Enumeration):
         "the Chebyshev table of the Stroh coefficients does not resolve the shell (its last coefficients "
         "are above the table tolerance): more nodes or the reference method are needed"
     )
+    no_fold = "no fold (limit point) on the traced branch up to the end of its range (egjax.limit_points)"
 
 
 # The names in the order of their codes. equinox keeps an enumeration's items by name in the order

@@ -313,6 +313,19 @@ def cmd_base(args) -> int:
 
 
 # -------------------------------------------------------------------------------------- limits
+def _bound(flag: str, text, low: float, allowed: str):
+    """The end of a traced range: None (the library's default), a number > low, or inf."""
+    if text is None:
+        return None
+    try:
+        x = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"{flag} must be {allowed} (or inf); got {text!r}") from None
+    if math.isnan(x) or not x > low:
+        raise InputError(f"{flag} must be {allowed} (or inf); got {text!r}")
+    return x
+
+
 def cmd_limits(args) -> int:
     along = args.along
     for flag, dest, where in (("--V", "V", ("V",)), ("--gamma", "gamma", ("growth",)), ("--eta", "eta", ("growth",)),
@@ -322,13 +335,18 @@ def cmd_limits(args) -> int:
                    "eta": "eta is the traced parameter", "Gv": "only --along growth follows a growth path"}[dest]
             raise InputError(f"{flag} does not apply with --along {along} ({why})")
     gamma, eta = _value(args, "--gamma"), _value(args, "--eta")
+    start = {"V": 0.0, "P": 0.0, "growth": 1.0}[along]
+    name = {"V": "Vbar", "P": "Pbar", "growth": "eta"}[along]
+    mu_max = _bound("--max", args.max, start, f"the end of the traced {name} along {along}, a number > {start:g}")
+    stretch_max = _bound("--stretch-max", args.stretch_max, 1.0, "the bound of the elastic inner hoop stretch "
+                         "lambda_i/eta, a number > 1")
     # along V the trace sets the voltage itself; the scene's V only makes it electric
     scene = _scene(args, electric=True) if along == "V" else _scene(args, V=_value(args, "--V"))
     _start()
     from . import limit_points
 
     t0 = time.perf_counter()
-    pts = limit_points(scene, along, gamma, eta, progress=_progress(args))
+    pts = limit_points(scene, along, gamma, eta, mu_max=mu_max, stretch_max=stretch_max, progress=_progress(args))
     _emit(args, records.limits_record(scene, along, gamma, eta, pts, seconds=time.perf_counter() - t0))
     return 0
 
@@ -684,6 +702,11 @@ def build_parser() -> argparse.ArgumentParser:
     lp.add_argument("--along", choices=["V", "P", "growth"], default="V", help="the traced parameter (default: V)")
     _opt(lp, "--gamma", "radial growth gamma (> 0; along V or P)", default=_GROWTH["gamma"])
     _opt(lp, "--eta", "hoop growth eta (> 0; along V or P)", default=_GROWTH["eta"])
+    _opt(lp, "--max", "the end of the traced range: Vbar (> 0) along V, Pbar (> 0) along P, eta (> 1) along the "
+         "growth path (default: none along V and P; along the growth path the growth search's end)",
+         metavar="MU_MAX")
+    _opt(lp, "--stretch-max", "the trace also ends where the elastic inner hoop stretch lambda_i/eta reaches this "
+         "(> 1)", default=10.0, dest="stretch_max")
     _scene_command(lp, cmd_limits)
 
     ev = sub.add_parser("events", help="which comes first along the growth path: wrinkling, a fold (pull-in), "
