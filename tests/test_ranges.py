@@ -103,3 +103,68 @@ def test_limits_command_reports_its_range_and_end(capsys):
     assert "stretch_bound" in TRACE_ENDS
     assert f"default: {STRETCH_MAX:g}" in cli.build_parser()._subparsers._group_actions[0].choices["limits"] \
         .format_help().replace("\n", " ").replace("  ", " ")
+
+
+# ------------------------------------------------------------------ the end of the growth search
+@pytest.mark.parametrize("Gv", [0.01, 0.05, 0.2, 0.5, 0.7, 0.9, 0.99, 1.1, 1.5, 3.0])
+def test_growth_search_end_is_equally_far_from_the_asymptote(Gv):
+    """At the default end, |eta/gamma - Gv| = rho_margin min(Gv, |1 - Gv|) (gamma from the path,
+    Section 5.1); for Gv >= 1/2 (the paper's six rows, its maps) the grid is the one of the end
+    rho_margin |1 - Gv| used before, to the last bit."""
+    import jax.numpy as jnp
+
+    s = egjax.GrowthSearch()
+    sc = egjax.make_scene(Ro=1.1, Gv=Gv)
+    eta = float(s.eta_end(sc))
+    gamma = (eta - 1.0) / Gv + 1.0
+    assert abs(abs(eta / gamma - Gv) - s.rho_margin * min(Gv, abs(1 - Gv))) < 1e-12
+    assert (eta / gamma - Gv) * (1.0 - Gv) > 0  # on the path's side of the asymptote
+    if Gv >= 0.5:
+        d = s.rho_margin
+        old_end = (Gv + d * (1.0 - Gv)) / d
+        rho_end = old_end / ((old_end - 1.0) / Gv + 1.0)
+        x_end = (rho_end - Gv) / (1.0 - Gv)
+        c = s.grid_c
+        x = (1.0 + c) * ((x_end + c) / (1.0 + c)) ** np.linspace(0.0, 1.0, s.n_scan) - c
+        rho = Gv + x * (1.0 - Gv)
+        old = rho * (1.0 - Gv) / (rho - Gv)
+        old[0], old[-1] = 1.0, old_end
+        np.testing.assert_array_equal(np.asarray(s.grid(sc)), old)
+    assert float(jnp.asarray(s.grid(sc))[-1]) == eta
+
+
+THIN = dict(Ro=1.02, P=0.0, V=0.0, Gv=0.01, Jm=20.0, convention="consistent")
+
+
+def _reference_roots(c, modes):
+    md = Model(**{k: THIN[k] for k in ("Ro", "P", "V", "Gv", "Jm", "convention")})
+    out = []
+    for m in modes:
+        eta = float(c.eta[0, m - 4])
+        lo, hi = eta * (1 - 2e-3), eta * (1 + 2e-3)
+        out.append(md.critical_eta(m, lo, hi, md.follow(md.gamma_of(lo), lo, steps=40)))
+    return np.asarray(out)
+
+
+@pytest.fixture(scope="module")
+def thin_small_Gv():
+    return egjax.critical_ratios(egjax.make_scene(**THIN), list(range(4, 25))).critical
+
+
+def test_thin_shell_at_small_Gv_wrinkles_within_the_default_end(thin_small_Gv):
+    """Ro = 1.02, Gv = 0.01, no load, Gent J_m = 20, consistent: modes 4-24 wrinkle at eta 2.4-3,
+    beyond the old end (eta = 2.0); at default settings all are found, and five of them equal the
+    SciPy reference (Riccati in r, brentq) to 1e-8 (all 21 in the slow variant)."""
+    c = thin_small_Gv
+    assert all(egjax.status_name(r) == "ok" for r in c.result[0])
+    eta = np.asarray(c.eta[0])
+    assert np.all((eta > 2.4) & (eta < 3.0)) and float(egjax.GrowthSearch().eta_end(egjax.make_scene(**THIN))) > 99
+    modes = [4, 8, 14, 20, 24]
+    ref = _reference_roots(c, modes)
+    np.testing.assert_allclose(eta[np.asarray(modes) - 4], ref, rtol=1e-8, atol=0)
+
+
+@pytest.mark.slow  # about 2 minutes of SciPy
+def test_thin_shell_at_small_Gv_all_modes_against_the_reference(thin_small_Gv):
+    ref = _reference_roots(thin_small_Gv, list(range(4, 25)))
+    np.testing.assert_allclose(np.asarray(thin_small_Gv.eta[0]), ref, rtol=1e-8, atol=0)

@@ -68,10 +68,17 @@ class GrowthSearch(eqx.Module):
       together (at the paper's Gv = 0.5, Vbar = 0.25 modes 2-20 bifurcate within 0.009 of eta/gamma,
       some twice: a grid uniform in eta/gamma spans eta = 16.6 ... 50.5 with its last interval and
       misses them).
-    - `grid_c`: the blend (large: uniform in eta/gamma; 0: uniform in log(eta/gamma - Gv)).
-    - `rho_margin`: by default the path ends where eta/gamma is within `rho_margin |1 - Gv|` of
-      its asymptote Gv (eta = (Gv + rho_margin (1 - Gv)) / rho_margin: 50.5 for Gv = 0.5 with the
-      default 0.01). No root before the end gives `no_bifurcation`, and the end is reported
+    - `grid_c`: the blend (large: uniform in eta/gamma; 0: uniform in log(eta/gamma - Gv)), in units
+      of the end's x = rho_margin m / |1 - Gv| over rho_margin (so the grid's shape relative to
+      its end is the same for every Gv, and unchanged for Gv >= 1/2).
+    - `rho_margin`: by default the path ends where eta/gamma is within `rho_margin * m` of its
+      asymptote Gv, m = min(Gv, |1 - Gv|): the same relative distance from the asymptote for every
+      Gv where the asymptote is the smaller scale (Gv <= 1/2: |eta/gamma - Gv| = rho_margin Gv),
+      and from the span of eta/gamma, |1 - Gv|, where that is (Gv near 1, Gv > 1). So
+      eta_end = (Gv + rho_margin m sign(1 - Gv)) |1 - Gv| / (rho_margin m): 50.5 for Gv = 0.5
+      (and for every Gv >= 1/2 the end of `rho_margin |1 - Gv|` of earlier versions), 80.8 for
+      Gv = 0.2, 99.99 for Gv = 0.01 (a margin of |1 - Gv| alone ended at eta/gamma = 2 Gv, eta
+      2.0, there). No root before the end gives `no_bifurcation`, and the end is reported
       (`Critical.eta_end`).
     - `eta_max`: an earlier end of the path (default none).
     - `rtol`: relative tolerance of the root in eta (bracket width).
@@ -90,17 +97,24 @@ class GrowthSearch(eqx.Module):
     max_refine: int = eqx.field(static=True, default=48)
     max_path: int = eqx.field(static=True, default=400)
 
+    def _scale(self, scene: Scene):
+        """m / |1 - Gv|, m = min(Gv, |1 - Gv|): the margin's scale in units of the span (1 for Gv >= 1/2)."""
+        span = jnp.abs(1.0 - scene.Gv)
+        return jnp.minimum(scene.Gv, span) / jnp.where(span > 0, span, 1.0)
+
     def eta_end(self, scene: Scene):
-        """The end of the searched growth path (see `rho_margin`, `eta_max`)."""
-        d = jnp.asarray(self.rho_margin, jnp.float64)
-        asymptote = (scene.Gv + d * (1.0 - scene.Gv)) / d
+        """The end of the searched growth path (see `rho_margin`, `eta_max`); infinite for Gv = 1
+        (no differential growth: eta/gamma stays 1)."""
+        d = jnp.asarray(self.rho_margin, jnp.float64) * self._scale(scene)  # the end's x
+        # x = d: eta/gamma = Gv + d (1 - Gv), eta = (Gv + d (1 - Gv)) / d
+        asymptote = jnp.where(scene.Gv == 1.0, jnp.inf, (scene.Gv + d * (1.0 - scene.Gv)) / d)
         return jnp.minimum(jnp.asarray(self.eta_max, jnp.float64), asymptote)
 
     def grid(self, scene: Scene):
         eta_end = self.eta_end(scene)
         rho_end = eta_end / path_gamma(scene, eta_end)
         x_end = (rho_end - scene.Gv) / (1.0 - scene.Gv)
-        c = jnp.asarray(self.grid_c, jnp.float64)
+        c = jnp.asarray(self.grid_c, jnp.float64) * self._scale(scene)
         x = (1.0 + c) * ((x_end + c) / (1.0 + c)) ** jnp.linspace(0.0, 1.0, self.n_scan) - c
         rho = scene.Gv + x * (1.0 - scene.Gv)
         return path_eta(scene, rho).at[0].set(1.0).at[-1].set(eta_end)
