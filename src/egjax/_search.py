@@ -86,6 +86,12 @@ class GrowthSearch(eqx.Module):
     - `max_refine`: root-finder steps per mode (reaching it is `root_failed`).
     - `max_path`: continuation steps along the path (load ramp and growth) per point at most;
       running out before the end of the grid is `budget_exhausted`.
+    - `pair_factor`: the root-pair safeguard (`dip_rule`): a mode whose residual keeps its sign at
+      three consecutive grid points while |residual| at the middle one is at most `pair_factor`
+      times both neighbours (1, the default: any local minimum) is searched for a pair of roots
+      between them (0: off). A pair inside the last grid interval is not seen (no third point).
+    - `pair_rtol`, `max_pair`: that search (golden section on |residual|) stops without a pair when
+      its interval is narrower than `pair_rtol` relative, or after `max_pair` trial points.
     """
 
     n_scan: int = eqx.field(static=True, default=48)
@@ -96,6 +102,9 @@ class GrowthSearch(eqx.Module):
     pole_factor: float = 1e-5
     max_refine: int = eqx.field(static=True, default=48)
     max_path: int = eqx.field(static=True, default=400)
+    pair_factor: float = 1.0
+    pair_rtol: float = 1e-4
+    max_pair: int = eqx.field(static=True, default=16)
 
     def _scale(self, scene: Scene):
         """m / |1 - Gv|, m = min(Gv, |1 - Gv|): the margin's scale in units of the span (1 for Gv >= 1/2)."""
@@ -133,6 +142,16 @@ def scan_rule(v_prev, ok_prev, resolved, value, valid, first):
     return open_ & change, open_ & ~valid
 
 
+def dip_rule(v2, ok2, v1, ok1, value, valid, open_, pair_factor):
+    """The root-pair safeguard, per mode: True where three consecutive valid grid values (v2, v1,
+    value, oldest first) have one sign and |v1| is a local minimum of |residual| below
+    `pair_factor` times both neighbours: the residual approaches zero between grid points
+    without a sign change there, where a pair of roots may hide (a sign test cannot see it)."""
+    a2, a1, a0 = jnp.abs(v2), jnp.abs(v1), jnp.abs(value)
+    same = (v2 * v1 > 0.0) & (v1 * value > 0.0)
+    return open_ & ok2 & ok1 & valid & same & (a1 <= pair_factor * a2) & (a1 <= pair_factor * a0)
+
+
 def scan_brackets(values, valid):
     """`scan_rule` applied along the rows of (n, M) residual values: for each mode the index k
     of its bracket [k-1, k], whether one was found, and the index where the mode was resolved
@@ -166,7 +185,7 @@ def _where(c, a, b):
     return jax.tree.map(lambda x, y: jnp.where(c.reshape(c.shape + (1,) * (x.ndim - c.ndim)), x, y), a, b)
 
 
-_PATH, _REFINE, _DONE = 0, 1, 2
+_PATH, _REFINE, _DONE, _PAIRS = 0, 1, 2, 3
 
 
 class _Modes(eqx.Module):
@@ -174,6 +193,10 @@ class _Modes(eqx.Module):
 
     v_prev: Float[Array, "P M"]
     ok_prev: Bool[Array, "P M"]
+    v_prev2: Float[Array, "P M"]  # the two grid values before v_prev (the root-pair safeguard)
+    ok_prev2: Bool[Array, "P M"]
+    v_prev3: Float[Array, "P M"]
+    dip: Bool[Array, "P M"]  # a dip (`dip_rule`) waiting for its pair search
     resolved: Bool[Array, "P M"]
     found: Bool[Array, "P M"]
     result: Int[Array, "P M"]
@@ -188,6 +211,8 @@ class _Path(eqx.Module):
     tr: Tracker
     k: Int[Array, " P"]  # next grid point
     lam_k: Float[Array, " P"]  # lambda_i at the last grid point
+    lam_k1: Float[Array, " P"]  # ... and at the two before it
+    lam_k2: Float[Array, " P"]
     steps: Int[Array, " P"]  # continuation steps taken
 
 
@@ -198,6 +223,18 @@ class _Refine(eqx.Module):
     root: "ChandrupatlaState"  # noqa: F821  (`_rootfind`, imported at trace time)
     steps: Int[Array, " P"]
     fail: Int[Array, " P"]
+
+
+class _Pair(eqx.Module):
+    """Pair phase, per point (P): the golden-section search for a root pair of mode j inside a dip,
+    on u = sign * residual over the bracketed minimum a < m < b (u(m) < u(a), u(b))."""
+
+    j: Int[Array, " P"]
+    x: Float[Array, "3 P"]  # a, m, b
+    u: Float[Array, "3 P"]  # u at a, m, b
+    lam: Float[Array, "3 P"]  # lambda_i at a, m, b
+    sign: Float[Array, " P"]
+    steps: Int[Array, " P"]
 
 
 class _Found(eqx.Module):
@@ -215,6 +252,7 @@ class _State(eqx.Module):
     path: _Path
     modes: _Modes
     refine: _Refine
+    pair: _Pair
     found: _Found
     stats: dict
 
@@ -247,6 +285,9 @@ def _scan_update(s: _State, scenes, path_obj, tr_out, st, reached, res, etas, se
     at = at_grid[:, None]
     new_found = at & found_k
     bad = at & bad_k
+    # the root-pair safeguard: a dip of |residual| over the last three grid points without a sign change
+    dip_new = at & ~found_k & ~bad_k & (k >= 2)[:, None] & dip_rule(
+        md.v_prev2, md.ok_prev2, md.v_prev, md.ok_prev, res.value, valid, ~md.resolved, search.pair_factor)
     eta_here = etas[jnp.arange(P), jnp.minimum(k, n - 1)][:, None]
     eta_prev = etas[jnp.arange(P), jnp.maximum(k - 1, 0)][:, None]
     bad_code = jnp.where(res.result != 0, res.result, CODES.riccati_blowup)
@@ -262,7 +303,8 @@ def _scan_update(s: _State, scenes, path_obj, tr_out, st, reached, res, etas, se
     eta_end = jnp.where(ended | out_of_steps, eta_stop, eta_end)
     resolved = resolved | ended | out_of_steps
     k = k + at_grid
-    grid_end = (on_path & (k >= n))[:, None] & ~resolved  # no bifurcation up to the end of the grid
+    # no bifurcation up to the end of the grid (a mode with a dip there: after its pair search)
+    grid_end = (on_path & (k >= n))[:, None] & ~resolved & ~dip_new
     result = jnp.where(grid_end, CODES.no_bifurcation, result)
     eta_end = jnp.where(grid_end, etas[:, -1:], eta_end)
     resolved = resolved | grid_end
@@ -270,10 +312,14 @@ def _scan_update(s: _State, scenes, path_obj, tr_out, st, reached, res, etas, se
     new = jnp.stack([jnp.broadcast_to(v, shape) for v in
                      (eta_prev, eta_here, md.v_prev, res.value, pa.lam_k[:, None], st.lam_i[:, None])])
     modes = _Modes(
-        v_prev=jnp.where(upd, res.value, md.v_prev), ok_prev=jnp.where(upd, valid, md.ok_prev), resolved=resolved,
+        v_prev=jnp.where(upd, res.value, md.v_prev), ok_prev=jnp.where(upd, valid, md.ok_prev),
+        v_prev2=jnp.where(upd, md.v_prev, md.v_prev2), ok_prev2=jnp.where(upd, md.ok_prev, md.ok_prev2),
+        v_prev3=jnp.where(upd, md.v_prev2, md.v_prev3), dip=md.dip | dip_new, resolved=resolved,
         found=md.found | new_found, result=result.astype(jnp.int32), eta_end=eta_end,
         bracket=jnp.where(new_found[None], new, md.bracket))
-    path = _Path(tr=tr, k=k, lam_k=jnp.where(at_grid, st.lam_i, pa.lam_k), steps=steps)
+    path = _Path(tr=tr, k=k, lam_k=jnp.where(at_grid, st.lam_i, pa.lam_k),
+                 lam_k1=jnp.where(at_grid, pa.lam_k, pa.lam_k1), lam_k2=jnp.where(at_grid, pa.lam_k1, pa.lam_k2),
+                 steps=steps)
     path_done = on_path & jnp.all(resolved, axis=1)
     return path, modes, path_done
 
@@ -319,6 +365,72 @@ def _start_refine(refine: _Refine, md: _Modes, start_at, j_new, root):
                    steps=jnp.where(start_at, zero, refine.steps), fail=jnp.where(start_at, zero, refine.fail))
 
 
+_GOLD = 0.3819660112501051  # 2 - the golden ratio
+
+
+def _pair_trial(pr: _Pair):
+    """The next trial point of the golden section: into the larger part of [a, b] beside m."""
+    a, m, b = pr.x
+    return jnp.where(b - m > m - a, m + _GOLD * (b - m), m - _GOLD * (m - a))
+
+
+def _start_pair(pair: _Pair, md: _Modes, pa: _Path, etas, start_at, j_new):
+    """Where `start_at`: the pair search of mode j_new over the last three grid points (the dip)."""
+    P, n = etas.shape
+    idx = jnp.arange(P)
+    x = jnp.stack([etas[idx, jnp.clip(pa.k - d, 0, n - 1)] for d in (3, 2, 1)])
+    jj = jnp.maximum(j_new, 0)[:, None]
+    v = jnp.stack([jnp.take_along_axis(w, jj, axis=1)[:, 0] for w in (md.v_prev3, md.v_prev2, md.v_prev)])
+    sign = jnp.sign(v[1])
+    fresh = _Pair(j=j_new, x=x, u=sign * v, lam=jnp.stack([pa.lam_k2, pa.lam_k1, pa.lam_k]), sign=sign,
+                  steps=jnp.zeros_like(pair.steps))
+    return _where(start_at, fresh, pair)
+
+
+def _pair_update(s: _State, xt, st, res, search, etas):
+    """The pair phase after one trial point: a sign change is a bracket of the mode's first root
+    (between the trial point and the nearest point on its left, all of whose values kept the
+    sign); otherwise the golden section narrows the minimum. Without a pair the mode stays open
+    (or, at the end of the grid, `no_bifurcation`)."""
+    pr, md = s.pair, s.modes
+    pairing = s.phase == _PAIRS
+    a, m, b = pr.x
+    ua, um, ub = pr.u
+    la, lm, lb = pr.lam
+    f, ok = res.value[:, 0], res.ok[:, 0]
+    usable = (st.result == 0) & ok & jnp.isfinite(f)
+    u = pr.sign * f
+    hit = pairing & usable & (u <= 0.0)
+    right = xt > m
+    lower = u < um  # the new point is the new minimum
+    x_new = jnp.stack([jnp.where(lower, jnp.where(right, m, a), jnp.where(right, a, xt)),
+                       jnp.where(lower, xt, m),
+                       jnp.where(lower, jnp.where(right, b, m), jnp.where(right, xt, b))])
+    pick = lambda va, vm, vb, vt: jnp.stack([  # noqa: E731
+        jnp.where(lower, jnp.where(right, vm, va), jnp.where(right, va, vt)), jnp.where(lower, vt, vm),
+        jnp.where(lower, jnp.where(right, vb, vm), jnp.where(right, vt, vb))])
+    u_new, lam_new = pick(ua, um, ub, u), pick(la, lm, lb, st.lam_i)
+    steps = pr.steps + pairing
+    narrow = x_new[2] - x_new[0] <= search.pair_rtol * x_new[2]
+    finished = pairing & (hit | ~usable | narrow | (steps >= search.max_pair))
+    # the bracket of a pair: the trial point and the nearest point left of it (m if it is left, else a)
+    lo, u_lo, lam_lo = jnp.where(right, m, a), jnp.where(right, um, ua), jnp.where(right, lm, la)
+    new = jnp.stack([lo, xt, pr.sign * u_lo, f, lam_lo, st.lam_i])
+    at_j = (jnp.arange(md.found.shape[1])[None, :] == pr.j[:, None]) & finished[:, None]
+    found_j = at_j & hit[:, None]
+    at_end = (s.path.k >= etas.shape[1])[:, None] & at_j & ~found_j  # no pair, and the grid has ended
+    modes = eqx.tree_at(
+        lambda q: (q.dip, q.found, q.resolved, q.bracket, q.result, q.eta_end), md,
+        (md.dip & ~at_j, md.found | found_j, md.resolved | found_j | at_end,
+         jnp.where(found_j[None], new[:, :, None], md.bracket),
+         jnp.where(at_end, CODES.no_bifurcation, md.result).astype(jnp.int32),
+         jnp.where(at_end, etas[:, -1:], md.eta_end)))
+    keep = pairing & ~finished
+    pair = _Pair(j=pr.j, x=jnp.where(keep, x_new, pr.x), u=jnp.where(keep, u_new, pr.u),
+                 lam=jnp.where(keep, lam_new, pr.lam), sign=pr.sign, steps=steps)
+    return pair, modes, finished, hit
+
+
 def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, search: GrowthSearch):
     """First critical state of every mode in `m` (1-D float array, shared) for every point of
     `scenes` (a Scene whose array leaves have a leading point axis P) on its growth path.
@@ -339,26 +451,32 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
     f64 = lambda v: jnp.full((P, M), v, jnp.float64)  # noqa: E731
     resolved0 = ~jnp.broadcast_to(active, (P, M)) | no_growth[:, None]
     bracket0 = jnp.stack([f64(v) for v in (1.0, 2.0, -1.0, 1.0, 1.0, 1.0)])
-    modes = _Modes(v_prev=f64(jnp.nan), ok_prev=jnp.zeros((P, M), bool), resolved=resolved0,
+    no = jnp.zeros((P, M), bool)
+    modes = _Modes(v_prev=f64(jnp.nan), ok_prev=no, v_prev2=f64(jnp.nan), ok_prev2=no, v_prev3=f64(jnp.nan), dip=no,
+                   resolved=resolved0,
                    found=jnp.zeros((P, M), bool), result=jnp.zeros((P, M), jnp.int32), eta_end=f64(jnp.nan),
                    bracket=bracket0)
     zeros_i = jnp.zeros((P,), jnp.int32)
-    path = _Path(tr=jax.vmap(lambda q: start(q, path_obj))(sc), k=zeros_i, lam_k=jnp.ones((P,)), steps=zeros_i)
     one = jnp.ones((P,))
+    path = _Path(tr=jax.vmap(lambda q: start(q, path_obj))(sc), k=zeros_i, lam_k=one, lam_k1=one, lam_k2=one,
+                 steps=zeros_i)
+    three = jnp.stack([one, 1.5 * one, 2.0 * one])
+    pair = _Pair(j=jnp.full((P,), -1, jnp.int32), x=three, u=three, lam=three, sign=one, steps=zeros_i)
     refine = _Refine(j=jnp.full((P,), -1, jnp.int32),
                      root=jax.vmap(root.start)(1.5 * one, one, 2.0 * one, -one, one, (0.0 * one, 0.0 * one)),
                      steps=zeros_i, fail=zeros_i)
     found = _Found(result=jnp.zeros((P, M), jnp.int32), eta=f64(jnp.nan), lam_i=f64(jnp.nan), lam_o=f64(jnp.nan),
                    eta_end=f64(jnp.nan))
     zero = jnp.zeros((), jnp.int32)
-    stats = dict(riccati_solves=zero, mode_solves=zero, diffrax_steps=zero, refine_steps=zero, iterations=zero)
+    stats = dict(riccati_solves=zero, mode_solves=zero, diffrax_steps=zero, refine_steps=zero, iterations=zero,
+                 pair_searches=zero, pair_steps=zero, pairs_found=zero)
     phase = jnp.where(jnp.all(resolved0, axis=1), _DONE, _PATH).astype(jnp.int32)
-    s0 = _State(phase=phase, path=path, modes=modes, refine=refine, found=found, stats=stats)
+    s0 = _State(phase=phase, path=path, modes=modes, refine=refine, pair=pair, found=found, stats=stats)
     m_all = jnp.broadcast_to(m, (P, M))
 
     def body(s: _State) -> _State:
-        on_path, refining = s.phase == _PATH, s.phase == _REFINE
-        md, pa, rf = s.modes, s.path, s.refine
+        on_path, refining, pairing = s.phase == _PATH, s.phase == _REFINE, s.phase == _PAIRS
+        md, pa, rf, pr = s.modes, s.path, s.refine, s.pair
         # The task of every point this iteration: a continuation step towards its next grid point
         # (path phase), or a trial point of its root finder (refinement phase): both are one
         # continuation step (one base-state solve per point), so that the compiled program holds
@@ -366,33 +484,50 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
         # secant of lambda_i across the bracket as tangent: its predictor is the linear interpolation.
         xt = jax.vmap(Chandrupatla.next_point)(rf.root)
         lo, hi, g_lo, g_hi, lam_lo, lam_hi = _pick(md.bracket, rf.j)
+        # a trial point of a pair search: the same, from the left end of its interval
+        xp = _pair_trial(pr)
+        pa_lo, pa_hi = pr.x[0], pr.x[2]
+        xt = jnp.where(pairing, xp, xt)
+        lo = jnp.where(pairing, pa_lo, lo)
+        slope = jnp.where(pairing, (pr.lam[2] - pr.lam[0]) / (pa_hi - pa_lo), (lam_hi - lam_lo) / (hi - lo))
         trial = eqx.tree_at(lambda t: (t.s, t.lam, t.dlam, t.ds, t.result), pa.tr,
-                            (lo, lam_lo, (lam_hi - lam_lo) / (hi - lo), xt - lo, zeros_i))
-        tr_in = _where(refining, trial, pa.tr)
-        goal = jnp.where(refining, xt, etas[jnp.arange(P), jnp.minimum(pa.k, n - 1)])
+                            (lo, jnp.where(pairing, pr.lam[0], lam_lo), slope, xt - lo, zeros_i))
+        probing = refining | pairing
+        tr_in = _where(probing, trial, pa.tr)
+        goal = jnp.where(probing, xt, etas[jnp.arange(P), jnp.minimum(pa.k, n - 1)])
         tr_out, st, reached = jax.vmap(lambda q, t, g, a: advance(q, path_obj, t, g, ds_max=jnp.inf, active=a))(
-            sc, tr_in, goal, on_path | refining)
+            sc, tr_in, goal, on_path | probing)
         # one preparation of the states for the residual (TabulatedRiccati: their Stroh tables)
         base_ok = st.result == 0
         scan_mask = (on_path & reached)[:, None] & ~md.resolved
-        ref_mask = (refining & base_ok)[:, None]
+        ref_mask = (probing & base_ok)[:, None]
         used = jnp.any(scan_mask, axis=1) | ref_mask[:, 0]
         st_used = _where(used, st, jax.vmap(_blank_state)(sc))
         prep = method.prepare_batch(sc, st_used, used)
         res_scan = jax.lax.cond(jnp.any(scan_mask), lambda: method.residual_prepared(prep, m_all, scan_mask, scan=True),
                                 lambda: method.skipped_batch(P, M))
-        m_j = m[jnp.maximum(rf.j, 0)][:, None]
+        m_j = m[jnp.maximum(jnp.where(pairing, pr.j, rf.j), 0)][:, None]
         res_ref = jax.lax.cond(jnp.any(ref_mask), lambda: method.residual_prepared(prep, m_j, ref_mask, scan=False),
                                lambda: method.skipped_batch(P, 1))
         # --- the path phase
         path, modes, path_done = _scan_update(s, sc, path_obj, tr_out, st, reached, res_scan, etas, search)
         # --- the refinement phase
         refine, found, finished = _refine_update(s, xt, st, res_ref, search, root, g_lo, g_hi)
-        # --- next phase, next bracket
-        start_at = path_done | finished
+        # --- the pair phase (it reads the modes as the scan left them: a point is in one phase)
+        pair, pmodes, pair_done, hit = _pair_update(eqx.tree_at(lambda q: q.modes, s, modes), xt, st, res_ref,
+                                                    search, etas)
+        modes = _where(pairing, pmodes, modes)
+        # --- next phase: a dip waiting for its pair search, then the scan goes on; then the brackets
+        all_res = jnp.all(modes.resolved, axis=1)
+        j_dip = _next(modes.dip, jnp.full((P,), -1))
+        to_pair = (on_path | pair_done) & (j_dip >= 0)
+        pair = _start_pair(pair, modes, path, etas, to_pair, j_dip)
+        to_path = pair_done & (j_dip < 0) & ~all_res
+        start_at = (path_done & ~to_pair) | finished | (pair_done & (j_dip < 0) & all_res)
         j_new = jnp.where(finished, _next(modes.found, refine.j), _next(modes.found, jnp.full((P,), -1)))
         refine = _start_refine(refine, modes, start_at & (j_new >= 0), j_new, root)
-        phase = jnp.where(start_at, jnp.where(j_new >= 0, _REFINE, _DONE), s.phase).astype(jnp.int32)
+        phase = jnp.where(start_at, jnp.where(j_new >= 0, _REFINE, _DONE), s.phase)
+        phase = jnp.where(to_pair, _PAIRS, jnp.where(to_path, _PATH, phase)).astype(jnp.int32)
         n_scan, n_ref = jnp.sum(scan_mask).astype(jnp.int32), jnp.sum(ref_mask).astype(jnp.int32)
         st_ = s.stats
         stats = dict(
@@ -401,13 +536,14 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
             diffrax_steps=st_["diffrax_steps"] + jnp.where(n_scan > 0, res_scan.num_steps, 0)
             + jnp.where(n_ref > 0, res_ref.num_steps, 0),
             refine_steps=st_["refine_steps"] + jnp.sum(refining).astype(jnp.int32),
-            iterations=st_["iterations"] + 1)
+            iterations=st_["iterations"] + 1, pair_searches=st_["pair_searches"] + jnp.sum(to_pair),
+            pair_steps=st_["pair_steps"] + jnp.sum(pairing), pairs_found=st_["pairs_found"] + jnp.sum(hit))
         stats = {k: v.astype(jnp.int32) for k, v in stats.items()}
-        return _State(phase=phase, path=path, modes=modes, refine=refine, found=found, stats=stats)
+        return _State(phase=phase, path=path, modes=modes, refine=refine, pair=pair, found=found, stats=stats)
 
     # Every point's path is bounded by `max_path` steps and each refinement by `max_refine`, so this
     # limit only guards against a loop that would not end.
-    limit = search.max_path + M * search.max_refine + 2
+    limit = search.max_path + M * (search.max_refine + search.max_pair) + 2
     out = jax.lax.while_loop(lambda s: jnp.any(s.phase != _DONE) & (s.stats["iterations"] < limit), body, s0)
     md, fd = out.modes, out.found
     code = jnp.where(md.found, fd.result, md.result)
