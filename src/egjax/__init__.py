@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING as _TYPE_CHECKING  # noqa: E402
 # public name -> private module that defines it
 _EXPORTS = {
     "limit_points": "_limits",
+    "Limits": "_limits",
     "branch": "_limits",
     "fold_value": "_limits",
     "first_events": "_events",
@@ -183,7 +184,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._events import EVENTS as EVENTS, first_events as first_events
     from ._impedance import inner_impedance as inner_impedance, stroh_matrix as stroh_matrix
     from ._kinematics import path_eta as path_eta, path_gamma as path_gamma
-    from ._limits import branch as branch, fold_value as fold_value, limit_points as limit_points
+    from ._limits import Limits as Limits, branch as branch, fold_value as fold_value, limit_points as limit_points
     from ._methods import (
         METHOD_NAMES as METHOD_NAMES,
         AbstractImpedanceMethod as AbstractImpedanceMethod,

@@ -5,9 +5,10 @@ Path: eta > 1, gamma = (eta - 1)/Gv + 1. The ratio rho = eta/gamma runs monotoni
 (eta = 1) towards Gv (eta -> infinity) and inverts as eta = rho (1 - Gv)/(rho - Gv); the scan
 grid (`GrowthSearch.grid`) is fixed per scene.
 
-Every point of the batch is in one of three phases at a time (`_PATH`, `_REFINE`, `_DONE`), each
-with its own small state (`_Path`: the continuation tracker and the last grid value per mode;
-`_Refine`: the root finder's state and the bracket being refined; `_Found`: the results), driven
+Every point of the batch is in one of four phases at a time (`_PATH`, `_PAIRS`, `_REFINE`, `_DONE`),
+each with its own small state (`_Path`: the continuation tracker and the last grid values per mode;
+`_Pair`: the search for a root pair inside a dip; `_Refine`: the root finder's state and the
+bracket being refined; `_Found`: the results), driven
 by *one* loop (`search_points`, a `lax.while_loop` in the style of `optimistix.iterative_solve`:
 a step on a state, a termination test). Each iteration does, for every point at once:
 
@@ -24,7 +25,13 @@ a step on a state, a termination test). Each iteration does, for every point at 
    at its first sign change between two valid grid points (a bracket) or at its first invalid
    point (a Riccati blow-up, a failed solve, the end of the base-state branch), so a root is never
    reported past a point where the method could not look; `no_bifurcation` at the end of the
-   grid); a point whose scan found brackets enters the refine phase, one bracket after another;
+   grid); the **root-pair safeguard** (`dip_rule`): a mode whose residual keeps its sign at three
+   consecutive grid points while |residual| has a local minimum at the middle one may hide two
+   roots between them; the point enters the pair phase, a golden-section search of |residual| over
+   the dip, one trial point per iteration (like a refinement step), until the residual changes sign
+   (a bracket of the mode's first root, refined as any other) or the interval is narrower than
+   `pair_rtol` (no pair: the scan goes on); a point whose scan found brackets enters the refine
+   phase, one bracket after another;
    `_refine_update` takes one Chandrupatla step (an Optimistix root finder, `_rootfind.py`). A root
    is accepted only if |residual| dropped below `pole_factor` times its size at the bracket ends: a
    sign change through a pole keeps it large (`root_failed`). A failed solve inside the bracket is
