@@ -389,9 +389,10 @@ def _start_pair(pair: _Pair, md: _Modes, pa: _Path, etas, start_at, j_new):
     jj = jnp.maximum(j_new, 0)[:, None]
     v = jnp.stack([jnp.take_along_axis(w, jj, axis=1)[:, 0] for w in (md.v_prev3, md.v_prev2, md.v_prev)])
     sign = jnp.sign(v[1])
-    fresh = _Pair(j=j_new, x=x, u=sign * v, lam=jnp.stack([pa.lam_k2, pa.lam_k1, pa.lam_k]), sign=sign,
-                  steps=jnp.zeros_like(pair.steps))
-    return _where(start_at, fresh, pair)
+    lam = jnp.stack([pa.lam_k2, pa.lam_k1, pa.lam_k])
+    w = lambda a, b: jnp.where(start_at, a, b)  # noqa: E731  (the (3, P) leaves broadcast on their last axis)
+    return _Pair(j=w(j_new, pair.j), x=w(x, pair.x), u=w(sign * v, pair.u), lam=w(lam, pair.lam),
+                 sign=w(sign, pair.sign), steps=w(0, pair.steps))
 
 
 def _pair_update(s: _State, xt, st, res, search, etas):
@@ -521,9 +522,9 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
         # --- the refinement phase
         refine, found, finished = _refine_update(s, xt, st, res_ref, search, root, g_lo, g_hi)
         # --- the pair phase (it reads the modes as the scan left them: a point is in one phase)
-        pair, pmodes, pair_done, hit = _pair_update(eqx.tree_at(lambda q: q.modes, s, modes), xt, st, res_ref,
-                                                    search, etas)
-        modes = _where(pairing, pmodes, modes)
+        # (its changes are confined to the points that finished a pair search)
+        pair, modes, pair_done, hit = _pair_update(eqx.tree_at(lambda q: q.modes, s, modes), xt, st, res_ref,
+                                                   search, etas)
         # --- next phase: a dip waiting for its pair search, then the scan goes on; then the brackets
         all_res = jnp.all(modes.resolved, axis=1)
         j_dip = _next(modes.dip, jnp.full((P,), -1))
