@@ -168,3 +168,16 @@ def test_thin_shell_at_small_Gv_wrinkles_within_the_default_end(thin_small_Gv):
 def test_thin_shell_at_small_Gv_all_modes_against_the_reference(thin_small_Gv):
     ref = _reference_roots(thin_small_Gv, list(range(4, 25)))
     np.testing.assert_allclose(np.asarray(thin_small_Gv.eta[0]), ref, rtol=1e-8, atol=0)
+
+
+def test_growth_trace_reaches_the_end_of_the_growth_search():
+    """Along the growth path the default range is the growth search's end (80.8 for Gv = 0.2):
+    the trace gets there within its step budget (its steps grow with eta) and says so; the
+    growth search of the same scene ends at the same eta, with no fold on the way (no mode
+    `no_equilibrium`)."""
+    sc = egjax.make_scene(Ro=2.0, P=0.0, V=0.0, Gv=0.2, Jm=20.0)
+    lim = egjax.limit_points(sc, "growth")
+    end = float(egjax.GrowthSearch().eta_end(sc))
+    assert abs(end - 80.8) < 1e-9
+    assert lim.status == "no_fold" and lim.end["reason"] == "range_end" and lim.end["eta"] >= end
+    assert lim.end["mu_max"] == end

@@ -195,7 +195,10 @@ def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, st
         stab = jnp.where(good, stab.at[k_new].set(F_l > 0), stab)
         x = jnp.where(good, y, x)
         t = jnp.where(good, tn, t)
-        h = jnp.where(good, jnp.minimum(h * 1.5, h_max), h * 0.5)
+        # along the growth path the steps grow with eta (its default range runs to eta of 50-300,
+        # where lambda_i and eta grow together): the step budget then reaches the range's end
+        cap = h_max * (jnp.maximum(1.0, x[1]) if along == "growth" else 1.0)
+        h = jnp.where(good, jnp.minimum(h * 1.5, cap), h * 0.5)
         lost = h < 1e-10
         edge = ~good & ~inside & (h < 1e-6)
         end = jnp.where(edge, status_code(RESULTS.gent_locking), jnp.where(lost, status_code(RESULTS.root_failed), end))
