@@ -47,8 +47,6 @@ def test_operations_that_need_a_field_refuse_a_mechanical_scene():
         egjax.critical_ratios(mech, [3], voltages=[0.1])
 
 
-@pytest.mark.xfail(strict=True, reason="needs `require_electric(scene, ...)` in _limits.branch for along='V' "
-                                       "(not this branch's module); strict: passes once it is there")
 def test_a_branch_along_the_voltage_refuses_a_mechanical_scene():
     with pytest.raises(ValueError, match="electric coupling"):
         egjax.limit_points(egjax.make_scene(Ro=2.0, V=0.0), along="V")

@@ -57,7 +57,8 @@ class CGRSolution(eqx.Module):
 
 _CRIT = ("eta", "gamma", "ratio", "lam_i", "lam_o", "result", "eta_end")
 _EXT = ("ratio", "m", "result", "gap")
-_STATS = ("riccati_solves", "mode_solves", "diffrax_steps", "scan_points", "refine_steps", "iterations", "path_steps")
+_STATS = ("riccati_solves", "mode_solves", "diffrax_steps", "scan_points", "refine_steps", "iterations", "path_steps",
+          "pair_searches", "pair_steps", "pairs_found")
 # point batch sizes of the compiled programs (a batch is padded up to the next one)
 POINT_BUCKETS = (1, 2, 4, 8, 12, 16, 24, 32, 48, 64)
 # The most points in one batch on a CPU (benchmarks/README.md: larger batches gain little per

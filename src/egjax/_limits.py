@@ -42,7 +42,7 @@ from ._base_state import _finish, _residual, admissible_interval
 from ._continuation import Path, fold_system, follow, locate_fold
 from ._kinematics import path_gamma
 from ._results import RESULTS, status_code, status_name
-from ._scene import Scene
+from ._scene import Scene, require_electric
 
 __all__ = ["ALONG", "Branch", "Limits", "STRETCH_MAX", "TRACE_ENDS", "default_mu_max", "trace", "limit_points",
            "fold_value"]
@@ -266,6 +266,8 @@ def branch(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, s
 
     if along not in ALONG:
         raise ValueError(f"along must be one of {ALONG}; got {along!r}")
+    if along == "V":
+        require_electric(scene, 'a branch along V (branch/limit_points, along="V")')
     mu_max = default_mu_max(scene, along) if mu_max is None else mu_max
     stretch_max = STRETCH_MAX if stretch_max is None else stretch_max
     out = run(f"trace_{along}", _TRACE_JOBS[along], scene, jnp.asarray(gamma, float), jnp.asarray(eta, float),

@@ -52,7 +52,8 @@ class SolverSettings:
       `egjax.METHOD_NAMES` (`tabulated_riccati`, `outer_riccati`, ...).
     - `rtol`: relative tolerance of the Riccati (or shooting) ODE; the root is refined to
       `refine_rtol(rtol)`.
-    - `eta_max`: end of the growth path (inf: where eta/gamma is within 1 % of its asymptote Gv).
+    - `eta_max`: end of the growth path (inf: where eta/gamma is 1 % of min(Gv, |1 - Gv|) from its asymptote
+      Gv, `GrowthSearch`).
     - `n_scan`: grid points of the scan along the growth path.
     """
 

@@ -722,7 +722,8 @@ def build_parser() -> argparse.ArgumentParser:
     _opt(c, "--modes", "modes, e.g. 2-20 or 2,4,8 (each >= 2)", default=_range(DEFAULT_SCENE.modes))
     _opt(c, "--rtol", "Riccati tolerance; the root is refined to min(rtol, 1e-9)/10 (egjax.refine_rtol)",
          default=_SOLVER.rtol)
-    _opt(c, "--eta-max", "end of the growth path (eta); inf: where eta/gamma is within 1 %% of Gv",
+    _opt(c, "--eta-max", "end of the growth path (eta); inf: where eta/gamma is 1 %% of min(Gv, |1 - Gv|) "
+         "from its asymptote Gv",
          default=_SOLVER.eta_max, dest="eta_max")
     _picture(c, "--plot", "also draw the ratio per mode, m_cr starred")
     _scene_command(c, cmd_cgr, voltages=True)
@@ -764,7 +765,8 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("demo", help="reproduce the paper's Section 5.2 table in both conventions",
                        description=f"The scene of Section 5.2 (egjax.SECTION_52): {SECTION_52.description}.")
     _opt(d, "--modes", "modes searched", default=_range(SECTION_52.modes))
-    _opt(d, "--eta-max", "end of the growth path (inf: where eta/gamma is within 1 %% of Gv)", default=_SOLVER.eta_max,
+    _opt(d, "--eta-max", "end of the growth path (inf: where eta/gamma is 1 %% of min(Gv, |1 - Gv|) from "
+         "its asymptote Gv)", default=_SOLVER.eta_max,
          dest="eta_max")
     _common(d)
     d.set_defaults(func=cmd_demo)
