@@ -30,9 +30,12 @@ def config(path, V=(0.0, 0.01, 0.02, 0.03), chunk=2):
                 output=dict(path=str(path)), solver=dict(rtol=1e-8, chunk=chunk))
 
 
-def assert_same(a, b, rtol=1e-13, atol=1e-14):
-    """Equal to 1e-13 (atol 1e-14 for `gap`, a difference of two O(1) ratios). Workers run XLA
-    single-threaded, so their sums may round differently from the in-process run's."""
+def assert_same(a, b, rtol=2e-9, atol=2e-9):
+    """Equal to the solver's accuracy: 2e-9 (the root refined to 1e-9 at rtol 1e-8; atol for
+    `gap`, a difference of two O(1) ratios). A worker's task batches other points together than
+    the in-process engine's chunks, and the points of a batch share the Riccati solve's step size
+    (`TabulatedRiccati`), so results agree to the tolerance, not bitwise; statuses and NaNs
+    exactly."""
     for v in VARS:
         x, y = np.asarray(a[v].values), np.asarray(b[v].values)
         assert a[v].dims == b[v].dims, v
