@@ -134,14 +134,18 @@ def test_base_exit_codes(capsys):
 def test_cgr_exit_codes(capsys, monkeypatch):
     """ok, and a physics outcome (no bifurcation up to eta = 1.3: the roots are at 1.57 and 1.82),
     exit 0; a method failure of the extreme exit 1. The failure: `egjax cgr` builds its search
-    from `egjax.GrowthSearch`, replaced here by one whose pole test no root can pass
+    from `egjax._search.GrowthSearch`, replaced here by one whose pole test no root can pass
     (pole_factor 1e-30), so each bracketed mode is `root_failed`."""
     args = ["cgr", *THICK, "--V", "0", "--modes", "3,8"]
     rc, d, _ = main(args, capsys)
     assert rc == 0 and d["results"][0]["extreme"]["status"] == "ok" and d["results"][0]["extreme"]["m"] == 8
     rc, d, _ = main([*args, "--eta-max", "1.3"], capsys)
     assert rc == 0 and d["results"][0]["extreme"]["status"] == "no_bifurcation"
-    monkeypatch.setattr(egjax, "GrowthSearch", functools.partial(egjax.GrowthSearch, pole_factor=1e-30))
+    import egjax._search
+
+    # the command line's search comes from `SolverSettings.growth_search`, which builds
+    # `egjax._search.GrowthSearch`
+    monkeypatch.setattr(egjax._search, "GrowthSearch", functools.partial(egjax.GrowthSearch, pole_factor=1e-30))
     rc, d, err = main(args, capsys)
     assert rc == 1 and d["results"][0]["extreme"]["status"] == "root_failed" and "root_failed" in err
 

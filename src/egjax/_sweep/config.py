@@ -246,6 +246,12 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
     material = _material_table(raw.get("material", {}))
     dielectric = _dielectric_table(raw.get("dielectric", {}))
     _check_energies(scene, grid, given, material, dielectric)
+    # defaults of energy parameters the chosen energies do not take (J_m of the default scene with
+    # a user's material) leave the scene, so that the configuration (its JSON, as workers and the
+    # store read it back, and its hash) holds only what applies
+    keep = _takes(material, dielectric) | {"alpha"}
+    for k in [k for k in scene if k in energy_keys() and k not in keep and k not in given]:
+        del scene[k]
     return SweepConfig(scene=scene, grid=grid, path=path, solver=_solver(raw.get("solver", {})),
                        executor=_executor(raw.get("executor", {})), material=material, dielectric=dielectric)
 
@@ -335,13 +341,20 @@ def _dielectric_table(d: Mapping) -> dict:
     return _table_values("dielectric", name, d, DIELECTRICS)
 
 
+def _takes(material: Mapping, dielectric: Mapping) -> set:
+    """The energy keys of [scene]/[grid] that the chosen material and dielectric take."""
+    mat = MATERIALS.get(material.get("name")) if material else None
+    diel = DIELECTRICS[dielectric.get("name", "paper")]
+    implicit = not material  # Gent, or neo-Hookean where J_m is inf
+    return set(diel.keys) | ({"Jm"} if implicit else set() if mat is None else set(mat.keys))
+
+
 def _check_energies(scene: Mapping, grid: Mapping, given: Mapping, material: Mapping, dielectric: Mapping) -> None:
     """The energies' parameters: each in one place (its table, or [scene]/[grid]), required ones
     given, keys that the chosen energies do not take refused, the energy objects constructible."""
     mat = MATERIALS.get(material.get("name")) if material else None
     diel = DIELECTRICS[dielectric.get("name", "paper")]
-    implicit = not material  # Gent, or neo-Hookean where J_m is inf
-    takes = set(diel.keys) | ({"Jm"} if implicit else set() if mat is None else set(mat.keys))
+    takes = _takes(material, dielectric)
     what = (f"[material] {material.get('name') or material.get('energy')!r}" if material else "the Gent material")
     for k, where in given.items():
         if k in energy_keys() and k not in takes and not (k == "alpha" and diel.name == "saturating"):
