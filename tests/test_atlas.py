@@ -248,7 +248,9 @@ def _default(scene, m):
     return float(out["ratio"][0]), egjax.status_name(out["result"][0])
 
 
-@pytest.mark.parametrize("regime", [k for k in ATLAS if k != "thin_Ro1.02"] + ["near_pull_in"])
+@pytest.mark.parametrize("regime", [k if k in ("thick_Ro3", "tiny_Jm0.02", "near_pull_in") else
+                                    pytest.param(k, marks=pytest.mark.slow)
+                                    for k in [k for k in ATLAS if k != "thin_Ro1.02"] + ["near_pull_in"]])
 def test_atlas_default_method_is_the_reference_methods_equal(regime):
     """The fast default gives the reference method's status in every regime of the atlas, and
     where that is ok the independent reference's number to 2e-9 (the thin no-bifurcation row is

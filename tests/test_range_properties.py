@@ -24,8 +24,10 @@ def _voltage_curve(md: Model):
     return V
 
 
+# J_m from 20: a stiffer Gent shell can lock before its voltage turns (Ro = 2, beta = 1, J_m = 8:
+# the reference's Vbar(lambda_i) rises monotonically to locking, and egjax rightly says `no_fold`)
 @FEW
-@given(Ro=st.floats(1.1, 2.5), beta=st.floats(0.2, 1.0), Jm=st.floats(8.0, 60.0), frac=st.floats(0.3, 1.5))
+@given(Ro=st.floats(1.1, 2.5), beta=st.floats(0.2, 1.0), Jm=st.floats(20.0, 60.0), frac=st.floats(0.3, 1.5))
 def test_voltage_trace_up_to_X_agrees_with_the_longer_trace(Ro, beta, Jm, frac):
     """Gent shells at Pbar = 0 (consistent): the trace up to X (a fraction of the pull-in voltage,
     below or above it) reports exactly the folds of the full trace that lie below X, with `no_fold`

@@ -35,7 +35,7 @@ def _api(kind, name, V):
     entry = (egjax.MATERIALS if kind == "material" else egjax.DIELECTRICS)[name]
     sc = egjax.make_scene(**COMMON, V=V, **{kind: name}, **_examples(entry))
     s = egjax.SolverSettings(rtol=RTOL)
-    sol = egjax.critical_ratios(sc, [MODE], method=s.impedance_method(), search=s.growth_search())
+    sol = egjax.critical_ratios(sc, [MODE], method=s.impedance_method([sc]), search=s.growth_search())
     return float(sol.critical.ratio[0, 0]), egjax.status_name(sol.critical.result[0, 0])
 
 
