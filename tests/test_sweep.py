@@ -89,17 +89,19 @@ def test_sweep_sharded_equals_single_device_and_direct_calls(tmp_path):
     one = egjax.sweep(_cfg(tmp_path, "one.nc"), progress=False, devices=jax.devices()[:1])
     assert two.ratio.dims == ("V", "m") and two.extreme_ratio.dims == ("V",)
     for v in ("ratio", "eta", "gamma", "lambda_i", "lambda_o", "extreme_ratio", "gap"):
-        np.testing.assert_allclose(two[v].values, one[v].values, rtol=1e-13, atol=1e-14)  # gap: a difference
+        # other point batches (sharded over two devices): the shared step size of a batch moves
+        # results at the solver's tolerance, not bitwise (`TabulatedRiccati`)
+        np.testing.assert_allclose(two[v].values, one[v].values, rtol=1e-10, atol=1e-11)  # gap: a difference
     for v in ("status", "m_cr", "extreme_status"):
         np.testing.assert_array_equal(two[v].values, one[v].values)
     assert np.all(two.status.values == 0)
     for V in (0.6, 0.9):  # sampled points against the public API
         sc = egjax.make_scene(**dict(CFG["scene"], V=V))
         sol = egjax.critical_ratios(sc, [3, 4, 5])
-        np.testing.assert_allclose(two.ratio.sel(V=V).values, np.asarray(sol.critical.ratio[0]), rtol=1e-12)
-        np.testing.assert_allclose(two.lambda_i.sel(V=V).values, np.asarray(sol.critical.lam_i[0]), rtol=1e-12)
+        np.testing.assert_allclose(two.ratio.sel(V=V).values, np.asarray(sol.critical.ratio[0]), rtol=1e-10)
+        np.testing.assert_allclose(two.lambda_i.sel(V=V).values, np.asarray(sol.critical.lam_i[0]), rtol=1e-10)
         assert int(two.m_cr.sel(V=V)) == int(sol.extreme.m[0])
-    assert "config" in two.attrs and "egjax_version" in two.attrs and "OuterRiccati" in two.attrs["method"]
+    assert "config" in two.attrs and "egjax_version" in two.attrs and "TabulatedRiccati" in two.attrs["method"]
 
 
 def test_interrupted_sweep_resumes_to_an_identical_store(tmp_path):
