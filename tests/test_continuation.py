@@ -84,6 +84,7 @@ def test_thin_shell_pressure_maximum_tends_to_the_membrane_value():
     assert errs[0] > 5 * errs[1] > 25 * errs[2] and errs[2] < 1e-4
 
 
+@pytest.mark.slow  # 93 s (a reverse-mode program of the fold); the fold itself is in the default suite
 def test_gradient_of_the_pull_in_voltage():
     """d V_pull / d(beta, Ro) by the implicit function theorem on the fold's extended system,
     against central differences (h = 1e-5 |x|: truncation ~1e-10, fold noise ~1e-13/h ~ 1e-8)."""
@@ -171,6 +172,7 @@ def test_no_bifurcation_reports_the_end_of_the_searched_path():
     assert abs(float(free.eta_end[0, 0]) - 50.5) < 1e-12
 
 
+@pytest.mark.slow  # 51 s; `egjax limits` text/JSON and its ends are in test_ranges.py
 def test_cli_limits_json():
     p = subprocess.run([sys.executable, "-m", "egjax.cli", "limits", "--along", "P", "--Ro", "1.2", "--Jm", "20",
                         "--json", "-q"], capture_output=True, text=True, timeout=600)
