@@ -50,7 +50,9 @@ def test_voltage_trace_up_to_X_agrees_with_the_longer_trace(Ro, beta, Jm, frac):
     assert len(short) == len(below) and short.status == ("ok" if below else "no_fold")
     for a, b in zip(short, below, strict=True):
         assert abs(a["V"] - b["V"]) < 1e-10 and abs(a["lambda_i"] - b["lambda_i"]) < 1e-8
-    assert short.end["reason"] == "range_end" and short.end["V"] >= X
+    # the trace ends at X, or (X beyond the fold) where the full trace ends: locking, the bound
+    assert ((short.end["reason"] == "range_end" and short.end["V"] >= X)
+            or short.end["reason"] == full.end["reason"]), (short.end, full.end)
     if full.end["reason"] == "stretch_bound":
         longer = egjax.limit_points(sc, "V", stretch_max=1.2 * full.end["stretch_max"])
         assert [round(p["V"], 10) for p in longer][:len(full)] == [round(p["V"], 10) for p in full]
