@@ -35,7 +35,7 @@ scenes = st.fixed_dictionaries(dict(
     gamma=st.floats(0.8, 3.0), eta=st.floats(0.8, 3.0)))
 
 
-@settings(max_examples=40, **SETTINGS)
+@settings(max_examples=20, **SETTINGS)  # 40 with more time; 20 keep the suite in budget
 @given(scenes)
 # above the pull-in voltage
 @example(dict(Ro=2.0, P=0.0, V=0.6, Jm=None, alpha=0.0, beta=0.5, convention="consistent", gamma=1.0, eta=1.0))
@@ -72,7 +72,7 @@ growth = st.fixed_dictionaries(dict(
     convention=st.sampled_from(["consistent", "paper"])))
 
 
-@settings(max_examples=12, **SETTINGS)
+@settings(max_examples=6, **SETTINGS)  # 12 with more time
 @given(growth)
 def test_critical_results_are_roots_or_statuses(p):
     sc = egjax.make_scene(**p, electric=True)

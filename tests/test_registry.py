@@ -23,8 +23,12 @@ from egjax import cli
 
 COMMON = dict(Ro=2.0, P=0.0, Gv=0.2)
 MODE, RTOL = 8, 1e-8
-CASES = [("material", name, 0.0) for name in egjax.MATERIALS] + [("dielectric", name, 0.05)
-                                                                  for name in egjax.DIELECTRICS]
+# the default suite keeps one material with terms (Ogden), Gent and two dielectrics; the others
+# (same code paths, other parameters) run with -m slow
+_DEFAULT_CASES = {("material", "gent"), ("material", "ogden"), ("dielectric", "paper"), ("dielectric", "saturating")}
+CASES = [c if c[:2] in _DEFAULT_CASES else pytest.param(*c, marks=pytest.mark.slow)
+         for c in [("material", name, 0.0) for name in egjax.MATERIALS] + [("dielectric", name, 0.05)
+                                                                           for name in egjax.DIELECTRICS]]
 
 
 def _examples(entry) -> dict:
@@ -81,7 +85,7 @@ _SEEN: dict = {}
 def test_every_energy_changes_the_answer():
     """The registered materials give different critical ratios (so do the dielectrics): a route
     that dropped an energy's parameters, or the energy, would show up as two equal numbers."""
-    if len(_SEEN) < len(CASES):
+    if len(_SEEN) < 2:  # the cases run (all with -m slow, four in the default suite)
         pytest.skip("needs the parametrised cases of this file first")
     mats = [v for (k, _), v in _SEEN.items() if k == "material"]
     diels = [v for (k, _), v in _SEEN.items() if k == "dielectric"]
