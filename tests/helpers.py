@@ -29,3 +29,17 @@ def closed_form_moduli(A, D, Jm, alpha, beta):
 def mooney_rivlin(I1, I2, c2):
     """W = ((1 - c2)(I1 - 3) + c2 (I2 - 3))/2: a user's energy for `[material] energy = "helpers:mooney_rivlin"`."""
     return 0.5 * ((1.0 - c2) * (I1 - 3.0) + c2 * (I2 - 3.0))
+
+
+def principal_closed_form(W1, W2, l):
+    """The Stroh components A1111 ... A1221 of an energy given in principal stretches, from its
+    W_i = dW/dl_i and W_ij at stretches l (the equal-stretch shear by its limit)."""
+    lW = l * W1
+
+    def shear(i, j):
+        if abs(l[i] - l[j]) < 1e-12:
+            return 0.5 * (l[i] ** 2 * W2[i, i] - l[i] * l[j] * W2[i, j] + lW[i])
+        return (lW[i] - lW[j]) * l[i] ** 2 / (l[i] ** 2 - l[j] ** 2)
+
+    return dict(A1111=l[0] ** 2 * W2[0, 0], A1122=l[0] * l[1] * W2[0, 1], A2222=l[1] ** 2 * W2[1, 1],
+                A2233=l[1] * l[2] * W2[1, 2], A1212=shear(0, 1), A2121=shear(1, 0), A1221=shear(0, 1) - lW[0])

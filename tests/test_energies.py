@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 import scipy.integrate as si
 import scipy.optimize as so
+from helpers import principal_closed_form
 from jaxtyping import Array, Float
 
 import egjax
@@ -51,19 +52,6 @@ def test_a_user_material_reduces_to_neo_hookean_and_stiffens_away_from_it():
 
 
 # --- closed forms in principal stretches (l = (a^-2, a, a) in the base state, also unequal l2, l3)
-def _closed_form(W1, W2, l):
-    """The Stroh components from W_i, W_ij at stretches l (the formulas of the module docstring)."""
-    lW = l * W1
-
-    def shear(i, j):
-        if abs(l[i] - l[j]) < 1e-12:
-            return 0.5 * (l[i] ** 2 * W2[i, i] - l[i] * l[j] * W2[i, j] + lW[i])
-        return (lW[i] - lW[j]) * l[i] ** 2 / (l[i] ** 2 - l[j] ** 2)
-
-    return dict(A1111=l[0] ** 2 * W2[0, 0], A1122=l[0] * l[1] * W2[0, 1], A2222=l[1] ** 2 * W2[1, 1],
-                A2233=l[1] * l[2] * W2[1, 2], A1212=shear(0, 1), A2121=shear(1, 0), A1221=shear(0, 1) - lW[0])
-
-
 def _mr_derivatives(c2, l):
     """W = ((1 - c2)(I1 - 3) + c2 (I2 - 3))/2 with I2 = sum_{i<j} l_i^2 l_j^2, by hand."""
     s = np.sum(l**2)
@@ -82,13 +70,13 @@ def _ogden_derivatives(mu, al, l):
 def test_mooney_rivlin_and_ogden_moduli_equal_the_principal_axis_closed_forms(a):
     l = np.array([a**-2, a, a])
     got = principal_components(egjax.MooneyRivlin(0.3), None, jnp.asarray(l), None)
-    want = _closed_form(*_mr_derivatives(0.3, l), l)
+    want = principal_closed_form(*_mr_derivatives(0.3, l), l)
     for k, v in want.items():
         assert abs(float(got[k]) - v) <= 1e-12 * max(1.0, abs(v)), (k, float(got[k]), v)
     mu, al = np.array([1.2, -0.05]), np.array([1.6, -2.0])
     mu = mu * 2 / np.sum(mu * al)  # sum mu alpha = 2
     got = principal_components(egjax.Ogden(mu, al), None, jnp.asarray(l), None)
-    want = _closed_form(*_ogden_derivatives(mu, al, l), l)
+    want = principal_closed_form(*_ogden_derivatives(mu, al, l), l)
     for k, v in want.items():
         assert abs(float(got[k]) - v) <= 1e-11 * max(1.0, abs(v)), (k, float(got[k]), v)
     if a == 1.0:  # all stretches equal: the limit formula gives sum_p mu_p alpha_p / 2 = 1 (the shear modulus)
@@ -365,10 +353,13 @@ def test_a_mooney_rivlin_sweep_and_a_users_energy_by_name_equal_direct_calls(tmp
     for V in grid["V"]:
         sc = egjax.Scene(Ro=2.0, P=0.0, V=V, Gv=0.2, material=egjax.MooneyRivlin(0.2),
                          electric=egjax.Electric(0.0, 0.5) if V else None)
-        from egjax import GrowthSearch, OuterRiccati
+        from egjax import GrowthSearch
 
-        direct = egjax.critical_ratios(sc, [7, 8], method=OuterRiccati(rtol=1e-8), search=GrowthSearch(rtol=1e-10))
-        np.testing.assert_allclose(a.ratio.sel(V=V).values, np.asarray(direct.critical.ratio[0]), rtol=1e-12)
+        # the sweep's method ("auto") on this point alone: another batch than the sweep's chunk,
+        # so equal to the solver's accuracy (the root to 1e-10 at rtol 1e-8), not bitwise
+        direct = egjax.critical_ratios(sc, [7, 8], method=egjax.default_method([sc], rtol=1e-8),
+                                       search=GrowthSearch(rtol=1e-10))
+        np.testing.assert_allclose(a.ratio.sel(V=V).values, np.asarray(direct.critical.ratio[0]), rtol=2e-9)
     with pytest.raises(egjax.ConfigError, match="grid.Jm does not apply"):
         egjax.load_sweep_config(dict(base, grid=dict(grid, Jm=[5.0, 10.0]), material=dict(name="ogden", mu=[1.0],
                                      alpha=[2.0]), output=dict(path=str(tmp_path / "c.nc"))))
@@ -417,13 +408,16 @@ def test_a_dielectric_sweep_equals_direct_calls(tmp_path):
     base = dict(scene=dict(Gv=0.2, Ro=2.0, P=0.0, beta=0.4), grid=grid, solver=dict(rtol=1e-8, chunk=2))
     a = egjax.sweep(dict(base, dielectric=dict(name="saturating", d_sat=0.5), output=dict(path=str(tmp_path / "a.nc"))),
                     progress=False)
-    from egjax import GrowthSearch, OuterRiccati
+    from egjax import GrowthSearch
 
     for V in grid["V"]:
         sc = egjax.Scene(Ro=2.0, P=0.0, V=V, Gv=0.2, material=egjax.Gent(20.0),
                          electric=egjax.SaturatingDielectric(0.4, 0.5) if V else None)
-        direct = egjax.critical_ratios(sc, [8], method=OuterRiccati(rtol=1e-8), search=GrowthSearch(rtol=1e-10))
-        np.testing.assert_allclose(a.ratio.sel(V=V).values, np.asarray(direct.critical.ratio[0]), rtol=1e-12)
+        # the sweep's method ("auto") on this point alone: another batch than the sweep's chunk,
+        # so equal to the solver's accuracy (the root to 1e-10 at rtol 1e-8), not bitwise
+        direct = egjax.critical_ratios(sc, [8], method=egjax.default_method([sc], rtol=1e-8),
+                                       search=GrowthSearch(rtol=1e-10))
+        np.testing.assert_allclose(a.ratio.sel(V=V).values, np.asarray(direct.critical.ratio[0]), rtol=2e-9)
 
 
 def test_sensitivity_of_a_mooney_rivlin_shell_reports_its_c2_derivative():
@@ -474,5 +468,5 @@ def test_programs_with_user_code_are_never_saved_to_or_loaded_from_disk():
     user = egjax.energy_from_function(lambda I1, I2: 0.5 * (I1 - 3.0))
     assert _programs._foreign(egjax.Scene(**THICK, material=user))
     egjax.critical_ratios(egjax.Scene(**THICK, material=user), [8])
-    progs = [p for p in _programs._MEMO.values() if p.name == "critical" and not p.disk]
+    progs = [p for p in _programs._MEMO.values() if p.name.startswith("critical") and not p.disk]
     assert progs and all(p.info.get("source") == "traced" for p in progs)

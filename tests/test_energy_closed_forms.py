@@ -51,6 +51,7 @@ import numpy as np
 import pytest
 import scipy.integrate as si
 import scipy.optimize as so
+from helpers import principal_closed_form
 
 import egjax
 
@@ -201,15 +202,7 @@ def ogden_components(mu, al, l):
     """The Stroh components of an Ogden material at stretches l (principal-axis formulas)."""
     W1 = np.array([np.sum(mu * li ** (al - 1)) for li in l])
     W2 = np.diag([np.sum(mu * (al - 1) * li ** (al - 2)) for li in l])
-    lW = l * W1
-
-    def shear(i, j):
-        if abs(l[i] - l[j]) < 1e-12:
-            return 0.5 * (l[i] ** 2 * W2[i, i] - l[i] * l[j] * W2[i, j] + lW[i])
-        return (lW[i] - lW[j]) * l[i] ** 2 / (l[i] ** 2 - l[j] ** 2)
-
-    return dict(A1111=l[0] ** 2 * W2[0, 0], A1122=l[0] * l[1] * W2[0, 1], A2222=l[1] ** 2 * W2[1, 1],
-                A2233=l[1] * l[2] * W2[1, 2], A1212=shear(0, 1), A2121=shear(1, 0), A1221=shear(0, 1) - lW[0])
+    return principal_closed_form(W1, W2, l)
 
 
 # the component names of the Stroh matrix (1 = r, 2 = theta, 3 = phi) and their tensor entries
