@@ -31,3 +31,28 @@ def _fresh_compilation_caches():
     """Drop compiled executables between test modules (they accumulate over a long run)."""
     yield
     jax.clear_caches()
+
+
+# `EGJAX_TEST_TIMES=<dir>`: each test file's process writes the seconds JAX spent tracing, lowering
+# and compiling (its monitoring events, egjax's programs and the tests' own jits alike) to
+# <dir>/<pid>.json, so `tests/run_all.sh` can say how much of the suite is compilation.
+_TIMES: dict[str, float] = {}
+if os.environ.get("EGJAX_TEST_TIMES"):
+    import jax.monitoring
+
+    def _listen(event: str, duration: float, **_) -> None:
+        if event.startswith("/jax/core/compile/") or event.startswith("/jax/compilation_cache/"):
+            _TIMES[event] = _TIMES.get(event, 0.0) + duration
+
+    jax.monitoring.register_event_duration_secs_listener(_listen)
+
+
+def pytest_sessionfinish(session):
+    d = os.environ.get("EGJAX_TEST_TIMES")
+    if d:
+        import json
+        import pathlib
+
+        files = sorted({str(item.fspath.basename) for item in session.items})
+        path = pathlib.Path(d) / f"{os.getpid()}.json"
+        path.write_text(json.dumps(dict(files=files, events=_TIMES)))

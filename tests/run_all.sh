@@ -24,8 +24,14 @@ run_one() {
 }
 export -f run_one
 export logs
+# JAX's tracing/compilation seconds per file (tests/conftest.py), summed at the end
+export EGJAX_TEST_TIMES="$logs/times"
+mkdir -p "$EGJAX_TEST_TIMES"
+# the longest files first (measured), so that the two queues end together
+first="atlas docs cli_modes continuation sensitivity notebooks energies exit_codes gallery critical distributed"
+order=$( (for n in $first; do echo "tests/test_$n.py"; done; ls tests/test_*.py) | awk '!seen[$0]++' )
 start=$(date +%s)
-ls tests/test_*.py | xargs -P "$jobs" -I{} bash -c 'run_one "$@"' _ {} "$@"
+echo "$order" | xargs -P "$jobs" -I{} bash -c 'run_one "$@"' _ {} "$@"
 status=0
 total=0
 for f in tests/test_*.py; do
@@ -36,5 +42,15 @@ for f in tests/test_*.py; do
   total=$((total + 1))
 done
 echo "ran $total test files in $(( $(date +%s) - start )) s with $jobs jobs; exit $status"
+python - "$EGJAX_TEST_TIMES" <<'PY' || true
+import json, pathlib, sys
+tot = {}
+for f in pathlib.Path(sys.argv[1]).glob("*.json"):
+    for k, v in json.loads(f.read_text())["events"].items():
+        tot[k] = tot.get(k, 0.0) + v
+keys = {"trace": "/jax/core/compile/jaxpr_trace_duration", "lower": "/jax/core/compile/jaxpr_to_mlir_module_duration",
+        "compile": "/jax/core/compile/backend_compile_duration"}
+print("JAX in all files (CPU seconds): " + ", ".join(f"{n} {tot.get(k, 0.0):.0f}" for n, k in keys.items()))
+PY
 rm -rf "$logs"
 exit $status

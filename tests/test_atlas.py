@@ -96,7 +96,15 @@ def _scene(kw):
     return egjax.make_scene(**_kw(kw))
 
 
-@pytest.mark.parametrize("regime", list(ATLAS))
+# slow (suite budget): m = 60 (108 s: the reference's DOP853 at m = 60 and every method's stiff
+# solve) and J_m = 0.02 (59 s: the failing methods run to their budgets); the default suite keeps
+# the four other regimes, and the default method's check below keeps J_m = 0.02 with its
+# independent locking closure
+SLOW_ATLAS = ("high_m_60", "tiny_Jm0.02")
+
+
+@pytest.mark.parametrize("regime", [pytest.param(k, marks=pytest.mark.slow) if k in SLOW_ATLAS else k
+                                    for k in ATLAS])
 def test_atlas_mechanical(regime):
     kw, m, expected = ATLAS[regime]
     sc = _scene(kw)
@@ -194,7 +202,9 @@ ELECTRIC = {
     "thin_Ro1.02_paper": (dict(Ro=1.02, P=-0.001, Gv=0.5, V=0.8, convention="paper"), 4, (OK, OK, OK, OK, OK), True),
     # consistent model, Ro = 2, beta = 0.5, at 0.95 of the ungrown shell's pull-in voltage (the
     # reference's fold: 0.48419), a thick shell with the field
-    "near_pull_in": (dict(PULL_IN, V="0.95 pull-in"), 8, (OK, BLOW, OK, LOSS, OK), False),
+    # (slow: 123 s, five programs of the electric structure; the default method's check below
+    # keeps this regime against the reference method and the independent reference)
+    "near_pull_in": (dict(PULL_IN, V="0.95 pull-in"), 8, (OK, BLOW, OK, LOSS, OK), True),
     # shooting reported root_failed here with an earlier search; its root is now accepted, so
     # the number must equal the reference's (2e-9) like every ok result
     "high_m_40_paper": (dict(Ro=1.1, P=-0.001, Gv=0.5, V=0.8, convention="paper"), 40,
@@ -242,10 +252,10 @@ def test_default_near_pull_in_reports_ok_or_no_equilibrium():
 
 
 def _default(scene, m):
-    """(ratio, status) of mode m from the API's default method (`TabulatedRiccati`, finer tables
+    """(ratio, status, eta_end) of mode m from the API's default method (`TabulatedRiccati`, finer tables
     and `OuterRiccati` where a table is coarse)."""
     out = egjax.solve_point(scene, [m], search=egjax.GrowthSearch(eta_max=20.0))
-    return float(out["ratio"][0]), egjax.status_name(out["result"][0])
+    return float(out["ratio"][0]), egjax.status_name(out["result"][0]), float(out["eta_end"][0])
 
 
 @pytest.mark.parametrize("regime", [k if k in ("thick_Ro3", "tiny_Jm0.02", "near_pull_in") else
@@ -264,9 +274,12 @@ def test_atlas_default_method_is_the_reference_methods_equal(regime):
         m = ELECTRIC[regime][1]
     sc = egjax.make_scene(**kw)
     r_out, s_out, eta, li = solve(METHODS["outer"], sc, m)
-    r, status = _default(sc, m)
+    r, status, end = _default(sc, m)
     assert status == s_out, (regime, status, s_out)
     if status == OK:
         assert abs(r - reference(kw, m, eta, li)) <= 2e-9 * abs(r), (regime, r)
     else:
         assert np.isnan(r)
+    if status == LOCK:  # the end of the path is where the admissible interval closes (typed here)
+        close = locking_closure(kw)
+        assert close * (1 - 1e-3) <= end <= close, (end, close)

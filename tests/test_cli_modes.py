@@ -158,7 +158,8 @@ def test_success_paths_agree_with_the_api(tmp_path):
 
     demo_api = {conv: solve_points([egjax.make_scene(Ro=1.1, P=-0.001, V=V, Gv=Gv, Jm=20.0, beta=0.1, convention=conv)
                                     for Gv, V, _, _ in PAPER_TABLE], [3, 4, 5, 6],
-                                   method=egjax.OuterRiccati(rtol=1e-10), search=egjax.GrowthSearch(rtol=1e-11))
+                                   method=egjax.OuterRiccati(rtol=1e-10), search=egjax.GrowthSearch(rtol=1e-11),
+                                   share=True)  # the demo's own program (`_report`): the subprocess loads it
                 for conv in ("paper", "consistent")}
     sol = egjax.critical_ratios(sc, [4, 5], [0.7, 0.8])
     st = egjax.base_state(egjax.make_scene(Ro=1.5, P=0.05, V=0.05, Jm=20.0, beta=0.1), 1.2, 1.1)

@@ -119,9 +119,11 @@ def test_stiff_shell_bifurcates_next_to_locking():
     assert 0.999 < float(st.locking) < 1.0
 
 
-@pytest.mark.parametrize("conv", ["consistent", "paper"])
-@pytest.mark.parametrize("Jm", [20.0, None])
-def test_extreme_growth_states_agree_with_the_reference(conv, Jm):
+# two of the four (structure, convention) pairs by default (24 s each); all four with -m slow
+@pytest.mark.parametrize("Jm,conv", [(20.0, "consistent"), (None, "paper"),
+                                     pytest.param(20.0, "paper", marks=pytest.mark.slow),
+                                     pytest.param(None, "consistent", marks=pytest.mark.slow)])
+def test_extreme_growth_states_agree_with_the_reference(Jm, conv):
     """gamma up to 50, eta up to 6, with a field and a pressure: egjax's state equals the SciPy
     reference (continued from the unloaded shell in small steps) wherever the reference finds one."""
     checked = 0

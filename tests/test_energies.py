@@ -343,7 +343,7 @@ def test_one_registry_of_names():
 def test_a_mooney_rivlin_sweep_and_a_users_energy_by_name_equal_direct_calls(tmp_path):
     """`[material] name = "mooney-rivlin"` and `energy = "helpers:mooney_rivlin"` (a function of this
     test folder): every stored ratio equals the API's on the same scene (1e-12)."""
-    grid = dict(V=[0.0, 0.01], m=[7, 8])
+    grid = dict(V=[0.01, 0.02], m=[7, 8])  # one structure (several: test_sweep)
     base = dict(scene=dict(Gv=0.2, Ro=2.0, P=0.0, beta=0.5), grid=grid, solver=dict(rtol=1e-8, chunk=2))
     a = egjax.sweep(dict(base, material=dict(name="mooney-rivlin", c2=0.2), output=dict(path=str(tmp_path / "a.nc"))),
                     progress=False)
@@ -467,6 +467,10 @@ def test_programs_with_user_code_are_never_saved_to_or_loaded_from_disk():
     assert _programs._foreign((egjax.Scene(**THICK, material=Yeoh(0.05)), OuterRiccati()))
     user = egjax.energy_from_function(lambda I1, I2: 0.5 * (I1 - 3.0))
     assert _programs._foreign(egjax.Scene(**THICK, material=user))
+    before = set(_programs._MEMO)
     egjax.critical_ratios(egjax.Scene(**THICK, material=user), [8])
-    progs = [p for p in _programs._MEMO.values() if p.name.startswith("critical") and not p.disk]
-    assert progs and all(p.info.get("source") == "traced" for p in progs)
+    new = [p for k, p in _programs._MEMO.items() if k not in before and p.name.startswith("critical")]
+    assert new and all(not p.disk and p.info.get("source") == "traced" for p in new), \
+        [(p.name, p.disk, p.info.get("source")) for p in new]
+    # and no program kept off the disk, built by any earlier test of this process, came from it
+    assert not [p for p in _programs._MEMO.values() if not p.disk and p.info.get("source") == "disk"]

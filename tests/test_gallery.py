@@ -80,7 +80,9 @@ def test_the_extreme_cgr_is_the_max_over_the_modes_of_its_map(conv):
     np.testing.assert_array_equal(modes[np.nanargmax(np.where(np.isfinite(R), R, -np.inf)[:, ok], axis=0)], mcr[ok])
 
 
-@pytest.mark.parametrize("conv", ["paper", "consistent"])
+# the consistent panel is slow (68 s: the thick shell's programs); its committed data is checked
+# for content by test_every_panel_carries_data_and_labels, its extreme by the map test above
+@pytest.mark.parametrize("conv", ["paper", pytest.param("consistent", marks=pytest.mark.slow)])
 def test_perturbation_1h_panel_is_what_the_code_computes(conv):
     """Fig. Perturbation-1 (h): the extreme CGR of its first Gv against Vbar, recomputed at the
     quick settings and compared with the committed JSON (paper: Gv = 0.5 as printed in Section 5.2

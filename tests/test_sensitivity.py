@@ -21,7 +21,10 @@ POINTS = [
     # (slow: P and Jm of the same consistent structure are checked by the first point)
     pytest.param(CONS, dict(Gv=0.25, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.02, Ro=2.0), 6, ["P", "Jm"],
                  marks=pytest.mark.slow),
-    (NH, dict(Gv=0.2, alpha=0.0, beta=0.1, V=0.0, P=0.05, Ro=2.0), 5, ["Ro", "P"]),
+    # (slow: 60 s for the programs of one more structure; the neo-Hookean scene's derivative in
+    # Ro and P goes through the same implicit rule as the Gent points)
+    pytest.param(NH, dict(Gv=0.2, alpha=0.0, beta=0.1, V=0.0, P=0.05, Ro=2.0), 5, ["Ro", "P"],
+                 marks=pytest.mark.slow),
     (CONS, dict(Gv=0.2, Jm=20.0, alpha=0.3, beta=0.5, V=0.02, P=0.0, Ro=2.0), 6, ["alpha", "beta", "V"]),
     (PAPER, dict(Gv=0.5, Jm=20.0, alpha=0.0, beta=0.1, V=0.8, P=-0.001, Ro=1.1), 4, ["beta", "Jm", "V"]),
     (PAPER, dict(Gv=1.3, Jm=20.0, alpha=0.05, beta=0.1, V=0.2, P=-0.001, Ro=1.1), 6, ["alpha", "P", "Ro"]),
@@ -39,7 +42,7 @@ def _fns_for(fixed):
             return r, code
 
         _fns[key] = (jax.jit(ratio), jax.jit(jax.jacfwd(lambda x, m: ratio(x, m)[0])),
-                     jax.jit(jax.grad(lambda x, m: ratio(x, m)[0])))
+                     jax.jit(jax.grad(lambda x, m: ratio(x, m)[0])))  # jit compiles on first call only
     return _fns[key]
 
 
@@ -50,9 +53,9 @@ def test_gradients_match_central_differences(fixed, params, m, checked):
     r, code = f(x, m)
     assert int(code) == 0
     J = jac(x, m)
-    # reverse mode through the same implicit rule, once per convention (the neo-Hookean structure
-    # shares the consistent one's transposition)
-    G = grad(x, m) if fixed is not NH else J
+    # reverse mode through the same implicit rule on the paper's structure (its transposition is
+    # the same code for every structure; each reverse-mode program costs ~40 s of compilation)
+    G = grad(x, m) if fixed is PAPER else J
     for k in checked:
         h = 1e-5 if k == "P" else 1e-4 * max(1.0, abs(params[k]))
         xp = dict(x, **{k: x[k] + h})
@@ -75,6 +78,7 @@ def test_sensitivity_equals_the_differentiated_critical_ratio():
         assert abs(float(v) - float(J[k])) <= 1e-9 * max(1e-3, abs(float(J[k]))), (k, float(v), float(J[k]))
 
 
+@pytest.mark.slow  # 60 s (a vmapped Jacobian program); vmap of the forward solve is test_critical's
 def test_vmap_of_gradient_equals_loop():
     fixed, params, m, _ = POINTS[4]
     _, jac, _ = _fns_for(fixed)
@@ -97,6 +101,7 @@ def test_gradient_is_nan_without_bifurcation():
     assert all(np.isnan(float(v)) for v in jac(x, 4).values())
 
 
+@pytest.mark.slow  # 44 s; the default suite runs the same design in notebooks/sensitivity_inverse_design
 def test_inverse_design_of_beta():
     """Find beta giving a target critical ratio of mode 4 (paper convention) by Newton on the
     differentiable ratio (Optimistix; the Jacobian comes from the implicit rule)."""
