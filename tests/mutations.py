@@ -19,6 +19,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -199,6 +200,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--only", default="")
     ap.add_argument("--list", action="store_true")
+    ap.add_argument("--jobs", type=int, default=1, help="mutations run side by side (each in its own copy)")
     args = ap.parse_args()
     wanted = set(args.only.split(",")) | {args.only}  # a name may itself hold a comma
     names = [n for n in MUTATIONS if not args.only or n in wanted]
@@ -207,10 +209,10 @@ def main():
         return 0
     rows = []
     print(f"{'mutation':<40} {'tests':<40} {'result':<10} seconds", flush=True)
-    for n in names:
-        r = run_one(n, MUTATIONS[n])
-        rows.append(r)
-        print(f"{r[0]:<40} {','.join(r[1]):<40} {r[2]:<10} {r[3]:.0f}", flush=True)
+    with ThreadPoolExecutor(max(1, args.jobs)) as pool:  # each mutation is its own subprocess
+        for r in pool.map(lambda n: run_one(n, MUTATIONS[n]), names):
+            rows.append(r)
+            print(f"{r[0]:<40} {','.join(r[1]):<40} {r[2]:<10} {r[3]:.0f}", flush=True)
     survived = [r for r in rows if r[2] != "caught"]
     print(f"{len(rows) - len(survived)} of {len(rows)} caught")
     return 1 if survived else 0

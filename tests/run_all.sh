@@ -27,11 +27,11 @@ export logs
 # JAX's tracing/compilation seconds per file (tests/conftest.py), summed at the end
 export EGJAX_TEST_TIMES="$logs/times"
 mkdir -p "$EGJAX_TEST_TIMES"
-# the longest files first (measured), so that the two queues end together
-first="atlas docs cli_modes continuation sensitivity notebooks energies exit_codes gallery critical distributed"
-order=$( (for n in $first; do echo "tests/test_$n.py"; done; ls tests/test_*.py) | awk '!seen[$0]++' )
+# Alphabetical order: files that build the same programs rarely run side by side, so the second
+# loads what the first compiled (longest-first put test_docs next to test_cli_modes and
+# test_notebooks next to test_sensitivity: both compiled the same programs at once, 4 min more).
 start=$(date +%s)
-echo "$order" | xargs -P "$jobs" -I{} bash -c 'run_one "$@"' _ {} "$@"
+ls tests/test_*.py | xargs -P "$jobs" -I{} bash -c 'run_one "$@"' _ {} "$@"
 status=0
 total=0
 for f in tests/test_*.py; do
