@@ -154,3 +154,30 @@ def test_batch_equals_points_alone_and_the_reference_method():
         one = egjax.critical_ratios(eqx.tree_at(lambda s: s.V, sc, jnp.asarray(V)), modes)
         np.testing.assert_array_equal(np.asarray(one.critical.result[0]), np.asarray(batch.critical.result[i]))
         np.testing.assert_allclose(np.asarray(one.critical.ratio[0]), np.asarray(batch.critical.ratio[i]), rtol=1e-10)
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_the_error_norm_is_the_rms_over_the_full_symmetric_matrices(n):
+    """The step control of the symmetric solve measures what a solve of the full Z would: for each
+    state the RMS over its active modes of all n^2 entries of the error matrix (an off-diagonal
+    entry counted twice), the largest over the states. Full matrices built here with NumPy."""
+    from egjax._methods.tabulated_riccati import _norm, norm_weights
+
+    rng = np.random.default_rng(n)
+    upper = [(i, j) for i in range(n) for j in range(i, n)]
+    M, B = 5, 4
+    err = rng.normal(size=(len(upper), M, B))
+    active = rng.random((M, B)) < 0.6
+    active[0] = True  # every state has an active mode
+    per_state = []
+    for b in range(B):
+        total = 0.0
+        for k in range(M):
+            E = np.zeros((n, n))
+            for t, (i, j) in enumerate(upper):
+                E[i, j] = E[j, i] = err[t, k, b]
+            total += np.sum(E**2) if active[k, b] else 0.0
+        per_state.append(total / (n * n * active[:, b].sum() + 1.0))  # the norm's guard against no active mode
+    expected = np.sqrt(max(per_state))
+    got = float(_norm(norm_weights(n), jnp.asarray(active), jnp.asarray(err)))
+    assert abs(got - expected) <= 1e-14 * expected, (got, expected)

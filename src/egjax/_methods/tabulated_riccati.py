@@ -64,6 +64,13 @@ def _field(x, y, args):
     return half * jnp.where(frozen, 0.0, dZ)
 
 
+def norm_weights(n):
+    """Weights of the upper-triangle entries of Z in `_norm`: an off-diagonal entry stands for two
+    entries of the symmetric matrix, so the weighted sum is the squared Frobenius norm of the full Z."""
+    weights = tuple(1.0 if i == j else 2.0 for i, j in _pairs(n))
+    return weights
+
+
 def _norm(weights, active, err):
     """Largest over the states (last axis) of the RMS of the error (entries, M, B) over each
     state's active modes, off-diagonal entries of Z counted twice (the RMS over full matrices)."""
@@ -102,7 +109,7 @@ def solve_tables(method, P, tables, m, active, scan):
     active = active.T
     kappa = jnp.sqrt(m * (m + 1.0))
     bound = method.blowup * (1.0 + jnp.abs(P)) * (1.0 + kappa**2) * jnp.maximum(1.0, tables.stiffness)
-    weights = tuple(1.0 if i == j else 2.0 for i, j in _pairs(n))
+    weights = norm_weights(n)
     y0 = jnp.zeros((len(weights),) + kappa.shape)
     sol = method.integrator.solve(_field, 1.0, -1.0, y0, (coef, tables.half, kappa, bound, active),
                                   method.integrator.tolerance(scan), norm=eqx.Partial(_norm, weights, active))
