@@ -87,8 +87,10 @@ MUTATIONS = {
                                      ["test_base_state.py"]),
     "Newton iterates not kept in the admissible interval": ("_base_state.py", "new = jnp.clip(x - f / df, lo, hi)",
                                                              "new = x - f / df", ["test_continuation.py"]),
-    "sweep accepts an unhashable method": ("_sweep/config.py", "if not isinstance(v, str) or v not in (AUTO, *METHOD_NAMES):",
-                                           "if v not in (AUTO, *METHOD_NAMES):", ["test_properties.py"]),
+    # (was "sweep accepts an unhashable method": dropping the isinstance test became an equivalent
+    # mutant when the membership test moved from a set to a tuple, which never hashes its operand)
+    "sweep accepts an unknown method name": ("_sweep/config.py", "if not isinstance(v, str) or v not in (AUTO, *METHOD_NAMES):",
+                                             "if not isinstance(v, str):", ["test_properties.py"]),
     "electric stress term dropped": ("_constitutive.py", "        return hoop + jax.jvp(lambda z: electric.energy(",
                                      "        return hoop + 0.0 * jax.jvp(lambda z: electric.energy(", ["test_reference.py"]),
     # --- round 3 (issue 28): the energies beyond Gent, the safety rules of the search and the

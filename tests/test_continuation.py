@@ -243,6 +243,7 @@ def test_path_derivatives_are_one_sided_at_the_kinks(on_path, kinks):
         assert not np.allclose(d, below, atol=1e-3)  # the kink is real: the pieces differ
 
 
+@pytest.mark.slow  # 29 s; the same implicit rule is differentiated end to end in test_sensitivity
 def test_base_state_at_is_differentiable_by_the_implicit_function_theorem():
     """d lambda_i / d(P, eta) of `base_state_at` (forward and reverse mode) against central
     differences of the solved state: the derivative of the root, not of the iterations."""

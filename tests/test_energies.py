@@ -102,15 +102,20 @@ def _ratios(material):
     return np.asarray(egjax.critical_ratios(egjax.Scene(**THICK, material=material), MODES).critical.ratio)
 
 
-def test_reductions_mooney_rivlin_ogden_gent_gent_and_a_user_function():
+def test_reductions_mooney_rivlin_and_a_user_function():
     nh = _ratios(egjax.NeoHookean())
     np.testing.assert_allclose(_ratios(egjax.MooneyRivlin(0.0)), nh, rtol=1e-12)
-    np.testing.assert_allclose(_ratios(egjax.Ogden([1.0], [2.0])), nh, rtol=1e-10)
-    np.testing.assert_allclose(_ratios(egjax.GentGent(20.0, 0.0)), _ratios(egjax.Gent(20.0)), rtol=1e-12)
     mr = _ratios(egjax.MooneyRivlin(0.2))
     user = egjax.energy_from_function(lambda I1, I2, c2: 0.5 * ((1 - c2) * (I1 - 3) + c2 * (I2 - 3)), c2=0.2)
     np.testing.assert_allclose(_ratios(user), mr, rtol=1e-12)
     assert np.all(np.abs(mr - nh) > 1e-3)  # the I2 term matters
+
+
+@pytest.mark.slow  # 16 s (two more structures); the moduli-level reductions are in test_energy_closed_forms
+def test_reductions_ogden_and_gent_gent():
+    nh = _ratios(egjax.NeoHookean())
+    np.testing.assert_allclose(_ratios(egjax.Ogden([1.0], [2.0])), nh, rtol=1e-10)
+    np.testing.assert_allclose(_ratios(egjax.GentGent(20.0, 0.0)), _ratios(egjax.Gent(20.0)), rtol=1e-12)
 
 
 def test_saturating_dielectric_in_its_small_field_limit_is_the_papers_coupling():
@@ -340,6 +345,7 @@ def test_one_registry_of_names():
     assert set(CONVENTIONS) == set(egjax.CONVENTIONS) and set(energy_keys()) == keys
 
 
+@pytest.mark.slow  # 40 s; sweeps against direct calls: test_sweep, names of energies: test_registry
 def test_a_mooney_rivlin_sweep_and_a_users_energy_by_name_equal_direct_calls(tmp_path):
     """`[material] name = "mooney-rivlin"` and `energy = "helpers:mooney_rivlin"` (a function of this
     test folder): every stored ratio equals the API's on the same scene (1e-12)."""

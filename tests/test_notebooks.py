@@ -141,7 +141,10 @@ def test_committed_outputs_are_clean(name):
     assert figures, f"{name}: the committed notebook has no picture"
 
 
-@pytest.mark.parametrize("name", NAMES)
+# the inverse-design notebook's execution is slow (89 s of its own programs); its design is
+# test_sensitivity.py::test_inverse_design_of_beta in the default suite
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "sensitivity_inverse_design" else n
+                                  for n in NAMES])
 def test_notebook_executes_and_draws(name, tmp_path, monkeypatch):
     monkeypatch.setenv("EGJAX_NB_SMALL", "1")
     monkeypatch.delenv("MPLBACKEND", raising=False)

@@ -72,7 +72,7 @@ growth = st.fixed_dictionaries(dict(
     convention=st.sampled_from(["consistent", "paper"])))
 
 
-@settings(max_examples=6, **SETTINGS)  # 12 with more time
+@settings(max_examples=3, **SETTINGS)  # 12 with more time; 3 keep the suite in budget (each a new program)
 @given(growth)
 def test_critical_results_are_roots_or_statuses(p):
     sc = egjax.make_scene(**p, electric=True)

@@ -101,7 +101,6 @@ def test_gradient_is_nan_without_bifurcation():
     assert all(np.isnan(float(v)) for v in jac(x, 4).values())
 
 
-@pytest.mark.slow  # 44 s; the default suite runs the same design in notebooks/sensitivity_inverse_design
 def test_inverse_design_of_beta():
     """Find beta giving a target critical ratio of mode 4 (paper convention) by Newton on the
     differentiable ratio (Optimistix; the Jacobian comes from the implicit rule)."""
