@@ -41,7 +41,7 @@ if os.environ.get("EGJAX_TEST_TIMES"):
     import jax.monitoring
 
     def _listen(event: str, duration: float, **_) -> None:
-        if event.startswith("/jax/core/compile/") or event.startswith("/jax/compilation_cache/"):
+        if event.startswith("/jax/core/compile/"):
             _TIMES[event] = _TIMES.get(event, 0.0) + duration
 
     jax.monitoring.register_event_duration_secs_listener(_listen)
@@ -53,6 +53,4 @@ def pytest_sessionfinish(session):
         import json
         import pathlib
 
-        files = sorted({str(item.fspath.basename) for item in session.items})
-        path = pathlib.Path(d) / f"{os.getpid()}.json"
-        path.write_text(json.dumps(dict(files=files, events=_TIMES)))
+        (pathlib.Path(d) / f"{os.getpid()}.json").write_text(json.dumps(dict(events=_TIMES)))

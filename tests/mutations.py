@@ -162,8 +162,8 @@ MUTATIONS = {
     "tabulated: coarse tables accepted": ("_methods/tabulated_riccati.py", "resolved = tables.tail <= method.table_tol",
                                           "resolved = tables.tail <= jnp.inf", ["test_tabulated.py"]),
     "tabulated: off-diagonal entries left out of the error norm": (
-        "_methods/tabulated_riccati.py", "weights = tuple(1.0 if i == j else 2.0 for i, j in _pairs(n))",
-        "weights = tuple(1.0 if i == j else 0.0 for i, j in _pairs(n))", ["test_tabulated.py"]),
+        "_methods/tabulated_riccati.py", "return tuple(1.0 if i == j else 2.0 for i, j in _pairs(n))",
+        "return tuple(1.0 if i == j else 0.0 for i, j in _pairs(n))", ["test_tabulated.py"]),
     "API: no fallback for coarse tables": ("_api.py", 'np.any(out["result"] == CODES.coarse_table, axis=1)',
                                            'np.any(out["result"] == -1, axis=1)', ["test_tabulated.py"]),
 }

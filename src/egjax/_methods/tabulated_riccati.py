@@ -67,8 +67,7 @@ def _field(x, y, args):
 def norm_weights(n):
     """Weights of the upper-triangle entries of Z in `_norm`: an off-diagonal entry stands for two
     entries of the symmetric matrix, so the weighted sum is the squared Frobenius norm of the full Z."""
-    weights = tuple(1.0 if i == j else 2.0 for i, j in _pairs(n))
-    return weights
+    return tuple(1.0 if i == j else 2.0 for i, j in _pairs(n))
 
 
 def _norm(weights, active, err):
