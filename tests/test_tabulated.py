@@ -70,7 +70,8 @@ def test_forward_hessian_and_hoop_stress_equal_reverse_mode(material, electric):
     n = 5 if electric is None else 7
     f = (lambda A, d: material.energy(A)) if electric is None else (lambda A, d: C.omega(material, electric, A, d))
     if not material.principal:
-        H = C._restricted_hessian(f, a, Dg, n)
+        # the family's invariants (`family_invariants`) against the general ones on its matrices
+        H = C._restricted_hessian(lambda z: C._on_family(material, electric, a, None if electric is None else Dg, z), n)
         fz = lambda z: f(*C._family(a, None if electric is None else Dg, z))  # noqa: E731
         H0 = jax.hessian(fz)(jnp.zeros(7))
         for i, j in C._PAIRS:

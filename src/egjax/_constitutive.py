@@ -37,7 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._energies import AbstractDielectric, AbstractMaterial, invariants
+from ._energies import AbstractDielectric, AbstractMaterial, family_invariants, invariants
 from ._kinematics import growth_jacobian, stretches
 from ._quadrature import TanhSinh, integrate
 
@@ -47,6 +47,7 @@ __all__ = [
     "omega_elastic",
     "stress_parts",
     "hoop_stress",
+    "radial_field",
     "elastic_moduli",
     "electroelastic_moduli",
     "moduli_principal",
@@ -85,44 +86,75 @@ def stress_parts(material: AbstractMaterial, electric: AbstractDielectric | None
         if electric is None:
             return T[0], T[1], jnp.zeros_like(T[0])
         Dg = D / a
-        g = jax.jacfwd(lambda z: electric.energy(*_family(a, Dg, _diagonal(z))))(jnp.zeros(4, a.dtype))
+        g = jax.jacfwd(lambda z: _electric_on_family(electric, a, Dg, _diagonal(z)))(jnp.zeros(4, a.dtype))
         return T[0] + a[0] * g[0], T[1] + a[1] * g[1], g[3] / a[0]
     Dg = None if electric is None else D / a
-
-    def f(z):
-        A, d = _family(a, Dg, _diagonal(z))
-        return material.energy(A) if electric is None else omega(material, electric, A, d)
-
-    g = jax.jacfwd(f)(jnp.zeros(4, a.dtype))
+    g = jax.jacfwd(lambda z: _on_family(material, electric, a, Dg, _diagonal(z)))(jnp.zeros(4, a.dtype))
     E = jnp.zeros_like(g[0]) if electric is None else g[3] / a[0]
     return a[0] * g[0], a[1] * g[1], E
+
+
+def radial_field(material: AbstractMaterial, electric: AbstractDielectric, a: Float[Array, " 3"], D):
+    """E_r = (dOmega/dD_g1)/a_1 at A = diag(a) and the Eulerian D (radial), the third output of
+    `stress_parts`, as one forward-mode tangent along D_g1 (the field constant of the consistent
+    voltage integrates it through the shell)."""
+    Dg = D / a
+    zero = jnp.zeros_like(a[0])
+    if material.principal:
+        f = lambda z5: _electric_on_family(electric, a, Dg, (0.0, 0.0, 0.0, 0.0, 0.0, z5, 0.0))  # noqa: E731
+    else:
+        f = lambda z5: _on_family(material, electric, a, Dg, (0.0, 0.0, 0.0, 0.0, 0.0, z5, 0.0))  # noqa: E731
+    return jax.jvp(f, (zero,), (jnp.ones_like(zero),))[1] / a[0]
 
 
 def hoop_stress(material: AbstractMaterial, electric: AbstractDielectric | None, a: Float[Array, " 3"], D):
     """tau_tt - tau_rr at A = diag(a) and the Eulerian D (radial): with `stress_parts`,
     a_2 dOmega/dA_22 - a_1 dOmega/dA_11, one directional derivative of the energy (a single
-    forward-mode tangent along (-a_1, a_2, 0) on the diagonal family)."""
-    u = jnp.stack([-a[0], a[1], jnp.zeros_like(a[0]), jnp.zeros_like(a[0])])
+    forward-mode tangent along (-a_1, a_2) in (A_11, A_22) on the family, the other directions held
+    at zero as constants, so that the traced program carries no operation on them)."""
+    zero = jnp.zeros_like(a[0])
     if material.principal:
-        hoop = jax.jvp(material.principal_energy, (a,), (u[:3],))[1]
+        hoop = jax.jvp(material.principal_energy, (a,), (jnp.stack([-a[0], a[1], zero]),))[1]
         if electric is None:
             return hoop
         Dg = D / a
-        return hoop + jax.jvp(lambda z: electric.energy(*_family(a, Dg, _diagonal(z))), (jnp.zeros(4, a.dtype),),
-                              (u,))[1]
+        return hoop + jax.jvp(lambda z0, z1: _electric_on_family(electric, a, Dg, _diagonal((z0, z1, 0.0, 0.0))),
+                              (zero, zero), (-a[0], a[1]))[1]
     Dg = None if electric is None else D / a
+    return jax.jvp(lambda z0, z1: _on_family(material, electric, a, Dg, _diagonal((z0, z1, 0.0, 0.0))),
+                   (zero, zero), (-a[0], a[1]))[1]
 
-    def f(z):
-        A, d = _family(a, Dg, _diagonal(z))
-        return material.energy(A) if electric is None else omega(material, electric, A, d)
 
-    return jax.jvp(f, (jnp.zeros(4, a.dtype),), (u,))[1]
+def _by_invariants(energy) -> bool:
+    """Whether an energy is a function of the invariants (it defines `w`, not its own `energy`): then
+    it is evaluated on the family with `family_invariants`, otherwise on the family's matrices."""
+    base = AbstractMaterial if isinstance(energy, AbstractMaterial) else AbstractDielectric
+    return type(energy).energy is base.energy
+
+
+def _on_family(material: AbstractMaterial, electric: AbstractDielectric | None, a, Dg, z):
+    """Omega (W without field) on the family (A, D_g)(z) of `_family` around (diag(a), Dg)."""
+    if _by_invariants(material) and (electric is None or _by_invariants(electric)):
+        inv = family_invariants(a, Dg, z)  # the invariants once for both parts
+        W = material.w(*inv[:2])
+        return W if electric is None else W + electric.w(*inv)
+    W = material.w(*family_invariants(a, None, z)[:2]) if _by_invariants(material) else \
+        material.energy(_family(a, None, z)[0])
+    return W if electric is None else W + _electric_on_family(electric, a, Dg, z)
+
+
+def _electric_on_family(electric: AbstractDielectric, a, Dg, z):
+    """Omega_e on the family (A, D_g)(z) of `_family` around (diag(a), Dg)."""
+    if _by_invariants(electric):
+        return electric.w(*family_invariants(a, Dg, z))
+    return electric.energy(*_family(a, Dg, z))
 
 
 def _diagonal(z4):
-    """The 7 coordinates of `_family` from the 4 of its diagonal part (A_11, A_22, A_33, D_g1)."""
-    zero = jnp.zeros_like(z4[0])
-    return jnp.stack([z4[0], z4[1], z4[2], zero, zero, z4[3], zero])
+    """The 7 coordinates of `_family` from the 4 of its diagonal part (A_11, A_22, A_33, D_g1), as
+    a tuple with constant zeros in the off-diagonal directions (`family_invariants` then traces no
+    operation on them)."""
+    return (z4[0], z4[1], z4[2], 0.0, 0.0, z4[3], 0.0)
 
 
 def _family(a, Dg, z):
@@ -130,7 +162,7 @@ def _family(a, Dg, z):
     built entry by entry (`jnp.stack` of scalars, no matrix products), so that derivatives in z
     are elementwise operations that XLA fuses into a few loops even when vmapped over thousands of
     radii. `Dg = None`: no field (D_g is None)."""
-    zero = jnp.zeros_like(z[0])
+    zero = jnp.zeros_like(a[0])
     A = jnp.stack([jnp.stack([a[0] + z[0], z[4], zero]), jnp.stack([z[3], a[1] + z[1], zero]),
                    jnp.stack([zero, zero, a[2] + z[2]])])
     if Dg is None:
@@ -203,9 +235,10 @@ _DIRS = ((0, 0), (1, 1), (2, 2), (1, 0), (0, 1))
 _PAIRS = ((0, 0), (0, 1), (1, 1), (1, 2), (3, 3), (4, 4), (3, 4), (3, 6), (1, 5), (0, 5), (5, 5), (6, 6))
 
 
-def _restricted_hessian(f_of_A_Dg, a, Dg, n):
-    """Hessian of f(A, D_g) on the family A = diag(a) + sum z_k E_k, D_g = D_g0 + z_5 e_0 + z_6 e_1
-    (`_family`; n = 5 without field) at z = 0, by automatic differentiation of the energy.
+def _restricted_hessian(f, n, dtype=jnp.float64):
+    """Hessian of f(z), an energy on the family A = diag(a) + sum z_k E_k, D_g = D_g0 + z_5 e_0 +
+    z_6 e_1 (`_family`, `_on_family`; n = 5 without field), at z = 0, by automatic
+    differentiation of the energy.
 
     Only the entries the Stroh matrix needs (`_PAIRS`) are formed, each as the second directional
     derivative u^T H v = d/ds d/dt f(z + s v + t u) by forward over forward mode, all of them in one
@@ -218,16 +251,12 @@ def _restricted_hessian(f_of_A_Dg, a, Dg, n):
     V = np.zeros((len(pairs), 7))
     for k, (i, j) in enumerate(pairs):
         U[k, i] = V[k, j] = 1.0
-    if n == 5:
-        f = lambda z: f_of_A_Dg(_family(a, None, z)[0], None)  # noqa: E731
-    else:
-        f = lambda z: f_of_A_Dg(*_family(a, Dg, z))  # noqa: E731
-    z0 = jnp.zeros(7, a.dtype)
+    z0 = jnp.zeros(7, dtype)
 
     def second(u, v):
         return jax.jvp(lambda z: jax.jvp(f, (z,), (u,))[1], (z0,), (v,))[1]
 
-    h = jax.vmap(second)(jnp.asarray(U, a.dtype), jnp.asarray(V, a.dtype))
+    h = jax.vmap(second)(jnp.asarray(U, dtype), jnp.asarray(V, dtype))
     H = jnp.zeros((7, 7), h.dtype).at[tuple(np.asarray(pairs).T)].set(h)
     return H + jnp.triu(H, 1).T
 
@@ -285,11 +314,12 @@ def principal_components(material: AbstractMaterial, electric: AbstractDielectri
     n = 5 if electric is None else 7
     Dg = None if electric is None else D / a
     if not material.principal:
-        f = (lambda A, d: material.energy(A)) if electric is None else (lambda A, d: omega(material, electric, A, d))
-        return _components_of_hessian(_restricted_hessian(f, a, Dg, n), a, electric is not None)
+        H = _restricted_hessian(lambda z: _on_family(material, electric, a, Dg, z), n, a.dtype)
+        return _components_of_hessian(H, a, electric is not None)
     out = _principal_axis_moduli(material, a)
     if electric is not None:
-        el = _components_of_hessian(_restricted_hessian(electric.energy, a, Dg, n), a, True)
+        el = _components_of_hessian(_restricted_hessian(lambda z: _electric_on_family(electric, a, Dg, z), n, a.dtype),
+                                    a, True)
         out = {k: out.get(k, 0.0) + v for k, v in el.items()}
     return out
 
@@ -312,8 +342,8 @@ def consistent_field_constant(scene, lam_i, gamma, eta, rule=None):
             def e_r(Rk):  # E_r r (dr = r d ln r)
                 r, lam = stretches(Rk, lam_i, Jg)
                 a = lam / eta
-                return stress_parts(scene.material, scene.electric, jnp.stack([a**-2, a, a]),
-                                    jnp.stack([c / r**2, 0.0 * r, 0.0 * r]))[2] * r
+                return radial_field(scene.material, scene.electric, jnp.stack([a**-2, a, a]),
+                                    jnp.stack([c / r**2, 0.0 * r, 0.0 * r])) * r
 
             return jnp.sum(w * jax.vmap(e_r)(R))
 
@@ -321,8 +351,8 @@ def consistent_field_constant(scene, lam_i, gamma, eta, rule=None):
             def one(Rk):
                 r, lam = stretches(Rk, lam_i, Jg)
                 a = lam / eta
-                return stress_parts(scene.material, scene.electric, jnp.stack([a**-2, a, a]),
-                                    jnp.stack([c / r**2, 0.0 * r, 0.0 * r]))[2] * r * Jg / lam**3
+                return radial_field(scene.material, scene.electric, jnp.stack([a**-2, a, a]),
+                                    jnp.stack([c / r**2, 0.0 * r, 0.0 * r])) * r * Jg / lam**3
 
             return jax.vmap(one)(jnp.exp(t))
 

@@ -20,7 +20,7 @@ Materials (incompressible, det A = 1, normalised so that the ground-state shear 
   ever differentiated.
 - `energy_from_function(f, **params)`: a user's plain function f(I1, I2, **params).
 
-Electric parts (`AbstractDielectric`, `energy(A, Dg)`):
+Electric parts (`AbstractDielectric`: override `energy(A, Dg)` or `w(I1, I2, K4, K5, K6)`):
 
 - `Electric(alpha, beta)`: (alpha K4 + beta K5)/2, the paper's coupling.
 - `ElectricK6(alpha, beta, gamma6)`: (alpha K4 + beta K5 + gamma6 K6)/2, K6 = (c_a^2 D_g).D_g.
@@ -36,7 +36,7 @@ its name, parameters, defaults, ranges, label), and everything that names an ene
 the command line, sweep configs, derivative labels, result records, the docs - reads it there.
 """
 
-from ._abstract import AbstractDielectric, AbstractMaterial, invariants
+from ._abstract import AbstractDielectric, AbstractMaterial, family_invariants, invariants
 from ._registry import DIELECTRICS, MATERIALS, Energy, Parameter, describe, energy_of, parameters_of, record
 from .dielectrics import Electric, ElectricK6, SaturatingDielectric
 from .gent import Gent, GentGent
@@ -59,6 +59,7 @@ __all__ = [
     "ElectricK6",
     "SaturatingDielectric",
     "invariants",
+    "family_invariants",
     "MATERIALS",
     "DIELECTRICS",
     "Energy",

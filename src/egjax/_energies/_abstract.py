@@ -8,7 +8,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-__all__ = ["invariants", "AbstractMaterial", "AbstractDielectric"]
+__all__ = ["invariants", "family_invariants", "AbstractMaterial", "AbstractDielectric"]
 
 
 def invariants(A: Float[Array, "3 3"], Dg: Float[Array, " 3"] | None = None):
@@ -32,6 +32,32 @@ def invariants(A: Float[Array, "3 3"], Dg: Float[Array, " 3"] | None = None):
     K4 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
     K5 = d[0] * cD[0] + d[1] * cD[1] + d[2] * cD[2]
     K6 = cD[0] * cD[0] + cD[1] * cD[1] + cD[2] * cD[2]
+    return I1, I2, K4, K5, K6
+
+
+def family_invariants(a, Dg, z):
+    """`invariants` of A = diag(a) + z_3 E_21 + z_4 E_12 + diag(z_0, z_1, z_2) and
+    D_g = Dg + z_5 e_1 + z_6 e_2 (the seven-parameter family on which the constitutive layer
+    differentiates the energy, `_constitutive._family`), written for that block structure: with
+    A_13 = A_23 = A_31 = A_32 = 0, c = A^T A has c_13 = c_23 = 0, so the invariants are sums of a
+    few products (about a quarter of the operations of the general `invariants`, which matters for
+    the size of every compiled program that differentiates the energy). Equal to
+    `invariants(*_family(a, Dg, z))` to round-off (tests/test_tabulated.py). `Dg = None`: no field
+    (the K's are None)."""
+    A00, A11, A22, A10, A01 = a[0] + z[0], a[1] + z[1], a[2] + z[2], z[3], z[4]
+    c00 = A00 * A00 + A10 * A10
+    c11 = A01 * A01 + A11 * A11
+    c01 = A00 * A01 + A10 * A11
+    c22 = A22 * A22
+    I1 = c00 + c11 + c22
+    I2 = 0.5 * (I1 * I1 - (c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * c01 * c01))
+    if Dg is None:
+        return I1, I2, None, None, None
+    d0, d1, d2 = Dg[0] + z[5], Dg[1] + z[6], Dg[2]
+    cD0, cD1, cD2 = c00 * d0 + c01 * d1, c01 * d0 + c11 * d1, c22 * d2
+    K4 = d0 * d0 + d1 * d1 + d2 * d2
+    K5 = d0 * cD0 + d1 * cD1 + d2 * cD2
+    K6 = cD0 * cD0 + cD1 * cD1 + cD2 * cD2
     return I1, I2, K4, K5, K6
 
 
@@ -64,6 +90,10 @@ class AbstractMaterial(eqx.Module):
 class AbstractDielectric(eqx.Module):
     """Electric part Omega_e(A, D_g) of the energy.
 
+    Override `energy(A, Dg)`, or `w(I1, I2, K4, K5, K6)` (isotropic: a function of the invariants
+    of Eq. 10, which the constitutive layer then evaluates on its differentiation family with
+    `family_invariants`).
+
     `linear`: the field E = A^-T dOmega_e/dD_g is linear in D (the consistent voltage is then a
     quotient); `paper`: the paper's coupling, for which the paper convention is defined."""
 
@@ -71,4 +101,7 @@ class AbstractDielectric(eqx.Module):
     paper: ClassVar[bool] = False
 
     def energy(self, A: Float[Array, "3 3"], Dg: Float[Array, " 3"]) -> Float[Array, ""]:
-        raise NotImplementedError
+        return self.w(*invariants(A, Dg))
+
+    def w(self, I1, I2, K4, K5, K6) -> Float[Array, ""]:
+        raise NotImplementedError(f"{type(self).__name__} must define energy(A, Dg) or w(I1, I2, K4, K5, K6)")

@@ -8,7 +8,7 @@ import equinox as eqx
 from jaxtyping import Array, Float
 
 from .._checks import ParameterError, check, check_range, concrete, f64
-from ._abstract import AbstractDielectric, invariants
+from ._abstract import AbstractDielectric
 
 __all__ = ["Electric", "ElectricK6", "SaturatingDielectric"]
 
@@ -25,8 +25,7 @@ class Electric(AbstractDielectric):
         check_range("beta", self.beta)
         _positive_sum(self.alpha, self.beta)
 
-    def energy(self, A, Dg):
-        _, _, K4, K5, _ = invariants(A, Dg)
+    def w(self, I1, I2, K4, K5, K6):
         return 0.5 * (self.alpha * K4 + self.beta * K5)
 
 
@@ -42,8 +41,7 @@ class ElectricK6(AbstractDielectric):
             check_range(name, getattr(self, name))
         _positive_sum(self.alpha, self.beta + self.gamma6)
 
-    def energy(self, A, Dg):
-        _, _, K4, K5, K6 = invariants(A, Dg)
+    def w(self, I1, I2, K4, K5, K6):
         return 0.5 * (self.alpha * K4 + self.beta * K5 + self.gamma6 * K6)
 
 
@@ -60,8 +58,7 @@ class SaturatingDielectric(AbstractDielectric):
         check("beta", self.beta, lambda a: a > 0, "a number > 0")
         check_range("d_sat", self.d_sat)
 
-    def energy(self, A, Dg):
-        _, _, _, K5, _ = invariants(A, Dg)
+    def w(self, I1, I2, K4, K5, K6):
         return 0.5 * self.beta * K5 * (1.0 + K5 / (2.0 * self.d_sat**2))
 
 
