@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 
 import egjax
-from egjax._critical import critical_modes
+from egjax._api import critical_modes
 
 QUICK = "--quick" in sys.argv
 HERE = os.path.dirname(os.path.abspath(__file__))

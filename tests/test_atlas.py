@@ -28,7 +28,7 @@ import pytest
 from reference import Model
 
 import egjax
-from egjax._critical import critical_modes
+from egjax._api import critical_modes
 
 METHODS = {
     "outer": egjax.OuterRiccati(),

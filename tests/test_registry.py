@@ -118,9 +118,10 @@ def test_solver_defaults_are_the_solvers_own():
     assert s.impedance_method().rtol == egjax.OuterRiccati().rtol == egjax._settings.RTOL
     # "auto": the default method of the scenes solved (the table size from the thickest shell)
     assert s.method == "auto" and type(s.impedance_method()) is egjax.TabulatedRiccati
-    thin, thick = egjax.make_scene(Ro=1.1), egjax.make_scene(Ro=2.0)
+    thin, mid, thick = egjax.make_scene(Ro=1.1), egjax.make_scene(Ro=1.4), egjax.make_scene(Ro=2.0)
     assert s.impedance_method([thin]) == egjax.default_method([thin], rtol=s.rtol)
-    assert (s.impedance_method([thin]).nodes, s.impedance_method([thin, thick]).nodes) == (17, 33)
+    nodes = [s.impedance_method(scs).nodes for scs in ([thin], [thin, mid], [thin, thick])]
+    assert nodes == [17, 33, 65]
     assert type(egjax.SolverSettings(method="outer_riccati").impedance_method()) is egjax.OuterRiccati
     assert (search.n_scan, search.eta_max) == (default.n_scan, default.eta_max)
     assert search.rtol == egjax.refine_rtol(s.rtol) == min(s.rtol, 1e-9) / 10

@@ -17,9 +17,10 @@ BASE = dict(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=2.0, beta=0.1, convention="paper
 
 
 def _extreme(**kw):
-    # the method of the sensitivities (the reference OuterRiccati), so that both sides are the same residual
+    # the search of the sensitivities (the default method of `critical_ratios`), so that both sides
+    # are the same residual
     sc = egjax.make_scene(**dict(BASE, **kw))
-    return egjax.critical_ratios(sc, MODES, method=egjax.OuterRiccati()).extreme
+    return egjax.critical_ratios(sc, MODES).extreme
 
 
 def test_extreme_gradient_matches_central_differences():
@@ -37,7 +38,7 @@ def test_extreme_gradient_matches_central_differences():
 def test_gap_is_the_distance_to_the_runner_up_mode():
     sc = egjax.make_scene(**BASE)
     es = egjax.extreme_sensitivity(sc, MODES)
-    ratios = np.sort(np.asarray(egjax.critical_ratios(sc, MODES, method=egjax.OuterRiccati()).critical.ratio[0]))[::-1]
+    ratios = np.sort(np.asarray(egjax.critical_ratios(sc, MODES).critical.ratio[0]))[::-1]
     np.testing.assert_allclose(float(es.gap), ratios[0] - ratios[1], rtol=1e-9)
     assert bool(es.near_tie) == (float(es.gap) < 1e-3 * float(es.ratio))
     tie = egjax.extreme_sensitivity(sc, MODES, tie_rtol=2 * float(es.gap) / float(es.ratio))
@@ -51,7 +52,9 @@ def test_map_equals_pointwise_extreme_sensitivity():
     assert smap.ratio.shape == (2, 1)
     for i, b in enumerate(betas):
         one = egjax.extreme_sensitivity(egjax.make_scene(**dict(BASE, beta=float(b))), MODES)
-        np.testing.assert_allclose(smap.ratio[i, 0], one.ratio, rtol=1e-12)
+        # one batched search of the map's points against a search of this point alone: the points
+        # of a batch share the Riccati solve's steps, so they agree to the solver's tolerance
+        np.testing.assert_allclose(smap.ratio[i, 0], one.ratio, rtol=1e-10)
         np.testing.assert_allclose(smap.dratio_dbeta[i, 0], one.grad["beta"], rtol=1e-10)
         np.testing.assert_allclose(smap.dratio_dJm[i, 0], one.grad["Jm"], rtol=1e-10)
         assert int(smap.m[i, 0]) == int(one.m)

@@ -38,7 +38,7 @@ _EXPORTS = {
     "Critical": "_critical",
     "Extreme": "_critical",
     "GrowthSearch": "_critical",
-    "critical_modes": "_critical",
+    "critical_modes": "_api",
     "extreme": "_critical",
     "path_eta": "_kinematics",
     "path_gamma": "_kinematics",
@@ -132,6 +132,7 @@ def __dir__():
 if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._api import (
         CGRSolution as CGRSolution,
+        critical_modes as critical_modes,
         critical_ratios as critical_ratios,
         solve_point as solve_point,
         solve_points as solve_points,
@@ -158,7 +159,6 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         Critical as Critical,
         Extreme as Extreme,
         GrowthSearch as GrowthSearch,
-        critical_modes as critical_modes,
         extreme as extreme,
     )
     from ._distributed import (

@@ -33,13 +33,13 @@ from jaxtyping import Array, Float, Int
 from ._critical import Critical, Extreme, extreme
 from ._methods import AbstractImpedanceMethod, TabulatedRiccati
 from ._methods._choice import default_method, fallbacks
-from ._programs import mode_bucket, run
+from ._programs import mode_bucket
 from ._results import CODES
 from ._scene import Scene, require_electric
-from ._search import GrowthSearch, path_gamma, search_points
+from ._search import GrowthSearch, search_points
 from ._settings import replace
 
-__all__ = ["CGRSolution", "critical_ratios", "solve_point", "solve_points", "check_modes"]
+__all__ = ["CGRSolution", "check_modes", "critical_modes", "critical_ratios", "solve_point", "solve_points"]
 
 
 class CGRSolution(eqx.Module):
@@ -58,7 +58,7 @@ class CGRSolution(eqx.Module):
 _CRIT = ("eta", "gamma", "ratio", "lam_i", "lam_o", "result", "eta_end")
 _EXT = ("ratio", "m", "result", "gap")
 _STATS = ("riccati_solves", "mode_solves", "diffrax_steps", "scan_points", "refine_steps", "iterations", "path_steps",
-          "pair_searches", "pair_steps", "pairs_found")
+          "pair_searches", "pair_steps", "pairs_found", "kernel_calls")
 # point batch sizes of the compiled programs (a batch is padded up to the next one)
 POINT_BUCKETS = (1, 2, 4, 8, 12, 16, 24, 32, 48, 64)
 # The most points in one batch on a CPU (benchmarks/README.md: larger batches gain little per
@@ -69,21 +69,20 @@ POINT_BUCKETS = (1, 2, 4, 8, 12, 16, 24, 32, 48, 64)
 MAX_BATCH = 16
 
 
-def _batch(scenes: Scene, modes, active, method, search) -> dict:
-    """P points (a Scene with a leading point axis), modes (M,), active (P, M): the body of every
-    critical-ratio program. Per-mode fields (P, M), the extreme (P,), batch statistics."""
-    out = search_points(scenes, modes.astype(jnp.float64), active, method, search)
-    gamma = path_gamma(eqx.tree_at(lambda s: s.Gv, scenes, scenes.Gv[:, None]), out["eta"])
+def _batch(scenes: Scene, modes, active, method, search, progress=None, in_memory=False) -> dict:
+    """P points (a Scene with a leading point axis), modes (M,), active (P, M): the host-driven
+    search (`_search.search_points`) of the batch, its critical ratios and extremes. Per-mode fields
+    (P, M), the extreme (P,), batch statistics; NumPy arrays."""
+    out = search_points(scenes, np.asarray(modes, np.float64), active, method, search, progress=progress,
+                        in_memory=in_memory)
+    Gv = np.asarray(scenes.Gv, np.float64)[:, None]
+    gamma = (out["eta"] - 1.0) / Gv + 1.0  # the growth path (`path_gamma`)
     crit = dict(eta=out["eta"], gamma=gamma, ratio=out["eta"] / gamma, lam_i=out["lam_i"], lam_o=out["lam_o"],
                 result=out["result"], eta_end=out["eta_end"])
-
-    def ext(sc, c, act):
-        return extreme(sc, Critical(**c, stats={}), modes, active=act)
-
-    e = jax.vmap(ext)(scenes, crit, active)
+    e = extreme(Gv[:, 0], Critical(**crit, stats={}), np.asarray(modes), active=np.asarray(active))
     res = dict(crit)
-    res.update({f"extreme_{k}": getattr(e, k) for k in _EXT})
-    res.update({f"stats_{k}": v for k, v in out["stats"].items()})
+    res.update({f"extreme_{k}": np.asarray(getattr(e, k)) for k in _EXT})
+    res.update({f"stats_{k}": np.asarray(v) for k, v in out["stats"].items()})
     return res
 
 
@@ -146,7 +145,7 @@ def _run_batch(scenes: list[Scene], m: np.ndarray, method, search, share, progre
         arrays, rest = eqx.partition(stacked, eqx.is_array)
         stacked = eqx.combine(jax.device_put(arrays, sharding), rest)
         in_memory = True
-    out = run(f"critical_x{b}", _batch, stacked, mp, active, method, search, progress=progress, in_memory=in_memory)
+    out = _batch(stacked, mp, np.asarray(active), method, search, progress=progress, in_memory=in_memory)
     res = {}
     for k, v in out.items():
         v = np.asarray(v)
@@ -300,3 +299,93 @@ def critical_ratios(
     if "stats_fallback" in out:
         stats["fallback"] = [int(v) for v in out["stats_fallback"]]
     return CGRSolution(voltages=jnp.asarray(Vs), modes=jnp.asarray(m), critical=crit, extreme=ext, stats=stats)
+
+
+def _traced(tree) -> bool:
+    return any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(tree))
+
+
+def critical_modes(
+    scene: Scene,
+    modes,
+    *,
+    method: AbstractImpedanceMethod | None = None,
+    search: GrowthSearch | None = None,
+    active=None,
+    **settings,
+) -> Critical:
+    """Critical growth of each mode in `modes` (1-D, integers >= 2) for one scene.
+
+    **Arguments:**
+
+    - `method`: how the bifurcation residual is evaluated (default None: the default method of
+      `critical_ratios`, `default_method` with its fallback to finer tables).
+    - `search`: a `GrowthSearch` (grid, path end, root tolerance, pole test); keyword settings
+      such as `eta_max=` or `n_scan=` override fields of the default one.
+    - `active`: optional bool mask over `modes`; inactive modes are not searched (padding).
+
+    The search runs on the host (`_search.search_points`). Inside a traced function (`jax.jit`,
+    `jax.vmap`) it is called back from the program (`jax.pure_callback`; under `vmap` with every
+    point of the batch in one search). It is not differentiable itself: `critical_eta` and
+    `critical_ratio` give the derivatives at the root by the implicit function theorem.
+
+    **Returns:** a `Critical` with fields shaped like `modes`; `stats` holds the number of
+    Riccati solves, mode-evaluations and Diffrax steps.
+    """
+    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
+    if _traced((scene, modes, active, method, search)):
+        return _critical_callback(scene, modes, method, search, active)
+    m = np.asarray(modes)
+    act = np.ones(m.shape, bool) if active is None else np.asarray(active, bool).reshape(m.shape)
+    flat = m.reshape(-1).astype(int)
+    keep = act.reshape(-1)
+    out = {k: np.full(flat.shape, np.nan) for k in ("eta", "gamma", "ratio", "lam_i", "lam_o", "eta_end")}
+    out["result"] = np.zeros(flat.shape, np.int32)
+    stats: dict = {}
+    if np.any(keep):
+        sol = solve_point(scene, flat[keep], method=method, search=search)
+        for k in out:
+            out[k][keep] = sol[k]
+        stats = {k[6:]: int(np.sum(v)) for k, v in sol.items() if k.startswith("stats_")}
+    fields = {k: jnp.asarray(v.reshape(m.shape)) for k, v in out.items()}
+    return Critical(**fields, stats=stats)
+
+
+_FIELDS = ("eta", "gamma", "ratio", "lam_i", "lam_o", "result", "eta_end")
+
+
+def _critical_callback(scene, modes, method, search, active) -> Critical:
+    """`critical_modes` called back from a traced program: the host search of every point of a
+    (vmapped) batch at once (`vmap_method="broadcast_all"`)."""
+    modes = jnp.asarray(modes)
+    act = jnp.ones(modes.shape, bool) if active is None else jnp.asarray(active, bool)
+    arrays, static = eqx.partition((scene, method, search), eqx.is_array)
+    leaves, treedef = jax.tree.flatten(arrays)
+    shape = modes.shape
+
+    def host(m, a, *flat):
+        m, a = np.asarray(m), np.asarray(a)
+        batch = m.shape[: m.ndim - len(shape)]
+        mm = m.reshape((-1,) + shape)
+        aa = a.reshape((-1,) + shape)
+        nb = mm.shape[0]
+        flat = [np.asarray(x).reshape((nb,) + np.shape(x)[len(batch):]) for x in flat]
+        out = {k: np.full((nb,) + shape, np.nan) for k in _FIELDS}
+        out["result"] = np.zeros((nb,) + shape, np.int32)
+        for i in range(nb):  # points with one mode list share a batch
+            sc, meth, srch = eqx.combine(jax.tree.unflatten(treedef, [x[i] for x in flat]), static)
+            keep = aa[i].reshape(-1)
+            if not np.any(keep):
+                continue
+            mi = mm[i].reshape(-1).astype(int)[keep]
+            sol = solve_points([sc], mi, method=meth, search=srch)
+            for k in _FIELDS:
+                v = out[k][i].reshape(-1)
+                v[keep] = sol[k][0]
+                out[k][i] = v.reshape(shape)
+        return {k: v.reshape(batch + shape).astype(np.int32 if k == "result" else np.float64)
+                for k, v in out.items()}
+
+    structs = {k: jax.ShapeDtypeStruct(shape, jnp.int32 if k == "result" else jnp.float64) for k in _FIELDS}
+    out = jax.pure_callback(host, structs, modes, act, *leaves, vmap_method="broadcast_all")
+    return Critical(**out, stats={})

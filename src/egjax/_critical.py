@@ -1,8 +1,8 @@
 """Critical growth per mode along the growth path, and the extreme CGR (Section 5.1, Eq. 63).
 
-`critical_modes` runs the growth-path search of `_search.py` (scan of the path, bracketing,
-Chandrupatla refinement with a pole test) for all modes of one scene; `extreme` takes the max
-(Gv < 1) or min (Gv > 1) over the modes (Eq. 63). Derivatives of the critical eta with respect
+The records of a search's results (`Critical` per mode, `Extreme` over the modes) and `extreme`,
+the max (Gv < 1) or min (Gv > 1) over the modes (Eq. 63); the search itself is `_search.py`, its
+entry points `_api.py` (`critical_modes`, `critical_ratios`). Derivatives of the critical eta with respect
 to the scene parameters follow from the implicit function theorem at the root
 (`_sensitivity.py`), never from the solver iterations.
 """
@@ -11,16 +11,14 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float, Int
 
 from ._kinematics import path_eta, path_gamma
-from ._methods import AbstractImpedanceMethod, OuterRiccati
-from ._results import METHOD_FAILURE_CODES, RESULTS, status_code
-from ._scene import Scene
-from ._search import GrowthSearch, search_modes
-from ._settings import replace
+from ._results import CODES, METHOD_FAILURE_CODES
+from ._search import GrowthSearch
 
-__all__ = ["Critical", "Extreme", "GrowthSearch", "critical_modes", "extreme", "path_gamma", "path_eta"]
+__all__ = ["Critical", "Extreme", "GrowthSearch", "extreme", "path_gamma", "path_eta"]
 
 
 class Critical(eqx.Module):
@@ -50,77 +48,36 @@ class Extreme(eqx.Module):
     gap: Float[Array, "..."]  # distance to the runner-up mode's ratio (gradient jumps where small)
 
 
-# compiled once per (scene structure, method, search, shape): a second call with new numbers is fast;
-# inside a traced program (the registry's, a user's jit or vmap) it is inlined as usual
-_search_jit = eqx.filter_jit(search_modes)
-
-
-def critical_modes(
-    scene: Scene,
-    modes,
-    *,
-    method: AbstractImpedanceMethod = OuterRiccati(),
-    search: GrowthSearch | None = None,
-    active=None,
-    **settings,
-) -> Critical:
-    """Critical growth of each mode in `modes` (1-D, integers >= 2) for one scene.
-
-    **Arguments:**
-
-    - `method`: how the bifurcation residual is evaluated (`OuterRiccati()` by default).
-    - `search`: a `GrowthSearch` (grid, path end, root tolerance, pole test); keyword settings
-      such as `eta_max=` or `n_scan=` override fields of the default one.
-    - `active`: optional bool mask over `modes`; inactive modes are not searched (padding).
-
-    **Returns:** a `Critical` with fields shaped like `modes`; `stats` holds the number of
-    Riccati solves, mode-evaluations and Diffrax steps.
-    """
-    search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
-    modes = jnp.asarray(modes)
-    m = modes.reshape(-1).astype(jnp.float64)
-    act = jnp.ones(m.shape, bool) if active is None else jnp.asarray(active).reshape(-1)
-    from ._programs import _configure
-
-    _configure()
-    out = _search_jit(scene, m, act, method, search)
-    gamma = path_gamma(scene, out["eta"])
-    fields = dict(eta=out["eta"], gamma=gamma, ratio=out["eta"] / gamma, lam_i=out["lam_i"], lam_o=out["lam_o"],
-                  result=out["result"], eta_end=out["eta_end"])
-    fields = {k: v.reshape(modes.shape) for k, v in fields.items()}
-    return Critical(**fields, stats=out["stats"])
-
-
-def extreme(scene: Scene, crit: Critical, modes, axis: int = -1, active=None) -> Extreme:
+def extreme(scene_or_Gv, crit: Critical, modes, axis: int = -1, active=None) -> Extreme:
     """Extreme CGR over the mode axis (Eq. 63): max for Gv < 1, min for Gv > 1.
 
-    `active` (bool, broadcastable to the ratios) excludes padding modes."""
-    modes = jnp.broadcast_to(jnp.asarray(modes), crit.ratio.shape)
-    act = jnp.ones(crit.ratio.shape, bool) if active is None else jnp.broadcast_to(active, crit.ratio.shape)
-    ok = (crit.result == status_code(RESULTS.ok)) & act
-    sign = jnp.where(scene.Gv < 1.0, 1.0, -1.0)
-    key = jnp.where(ok, sign * crit.ratio, -jnp.inf)
-    i = jnp.argmax(key, axis=axis)
-    best = jnp.take_along_axis(key, jnp.expand_dims(i, axis), axis).squeeze(axis)
-    second = jnp.sort(key, axis=axis)
-    second = jnp.take(second, -2, axis=axis) if key.shape[axis] > 1 else jnp.full_like(best, -jnp.inf)
-    any_ok = jnp.any(ok, axis=axis)
-    first = jnp.expand_dims(jnp.argmax(act, axis=axis), axis)
-    first_code = jnp.take_along_axis(crit.result, first, axis).squeeze(axis)
+    `scene_or_Gv`: the scene (or its Gv, an array broadcasting with the other axes); `active`
+    (bool, broadcastable to the ratios) excludes padding modes. NumPy arrays in, NumPy out (the
+    host's search); JAX arrays in, JAX out (inside a program)."""
+    xp = np if isinstance(crit.ratio, np.ndarray) else jnp
+    Gv = getattr(scene_or_Gv, "Gv", scene_or_Gv)
+    modes = xp.broadcast_to(xp.asarray(modes), crit.ratio.shape)
+    act = xp.ones(crit.ratio.shape, bool) if active is None else xp.broadcast_to(xp.asarray(active), crit.ratio.shape)
+    ok = (crit.result == CODES.ok) & act
+    sign = xp.where(xp.asarray(Gv) < 1.0, 1.0, -1.0)  # shaped like the other axes (or a scalar)
+    key = xp.where(ok, (xp.expand_dims(sign, axis) if xp.ndim(sign) else sign) * crit.ratio, -xp.inf)
+    i = xp.argmax(key, axis=axis)
+    best = xp.take_along_axis(key, xp.expand_dims(i, axis), axis).squeeze(axis)
+    second = xp.sort(key, axis=axis)
+    second = xp.take(second, -2, axis=axis) if key.shape[axis] > 1 else xp.full_like(best, -xp.inf)
+    any_ok = xp.any(ok, axis=axis)
+    first = xp.expand_dims(xp.argmax(act, axis=axis), axis)
+    first_code = xp.take_along_axis(crit.result, first, axis).squeeze(axis)
     # A mode that failed (blow-up, refinement failure) might hold the extreme: then there is none.
-    failed = jnp.isin(crit.result, jnp.asarray(METHOD_FAILURE_CODES)) & act
+    failed = xp.isin(crit.result, xp.asarray(METHOD_FAILURE_CODES)) & act
     # the highest code among the modes that failed (a deterministic pick of one of them; codes >= 0)
-    fail_code = jnp.max(jnp.where(failed, crit.result, 0), axis=axis)
-    # elementwise over the other axes (codes chosen by jnp.where, named from the enumeration)
-    ok_code = status_code(RESULTS.ok)
-    code = jnp.where(any_ok, ok_code, first_code)
-    code = jnp.where(jnp.any(failed, axis=axis), fail_code, code)
-    code = jnp.where(scene.Gv == 1.0, status_code(RESULTS.no_differential_growth), code)
-    good = code == ok_code
-    m = jnp.take_along_axis(modes, jnp.expand_dims(i, axis), axis).squeeze(axis)
-    return Extreme(
-        ratio=jnp.where(good, sign * best, jnp.nan),
-        m=jnp.where(good, m, -1),
-        result=code,
-        gap=jnp.where(good, best - second, jnp.nan),
-    )
+    fail_code = xp.max(xp.where(failed, crit.result, 0), axis=axis)
+    code = xp.where(any_ok, CODES.ok, first_code)
+    code = xp.where(xp.any(failed, axis=axis), fail_code, code)
+    code = xp.where(xp.asarray(Gv) == 1.0, CODES.no_differential_growth, code)
+    good = code == CODES.ok
+    m = xp.take_along_axis(modes, xp.expand_dims(i, axis), axis).squeeze(axis)
+    with np.errstate(invalid="ignore"):  # -inf - (-inf) where no mode is ok: masked below
+        gap = xp.where(good, best - second, xp.nan)
+    return Extreme(ratio=xp.where(good, sign * best, xp.nan), m=xp.where(good, m, -1), result=code.astype(xp.int32),
+                   gap=gap)

@@ -41,11 +41,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["cache_dir", "mode_bucket", "prepare", "run", "stats", "TRACES"]
+__all__ = ["Bound", "cache_dir", "mode_bucket", "prepare", "run", "stats", "TRACES"]
 
 # name -> number of times the Python function of that program was traced (tests read this)
 TRACES: dict[str, int] = {}
 _MEMO: dict[str, Any] = {}
+_FAST: dict[tuple, Any] = {}  # (name, treedef, leaf shapes, in_memory) -> the program of `_MEMO`
 _LOCK = threading.Lock()
 _STATE = {"configured": False}
 BUCKETS = (4, 24, 64, 128, 256, 512, 1024)
@@ -109,20 +110,28 @@ def _versions() -> str:
 
 
 def _canonical(x):
-    """Array leaves with fixed dtypes (no weak types), so values never change the program."""
+    """Array leaves with fixed dtypes (no weak types), so values never change the program. Host
+    values stay NumPy arrays (a compiled program takes them as they are: no device copy per call)."""
     if isinstance(x, (bool, np.bool_)):
-        return jnp.asarray(x, bool)
+        return np.asarray(x, bool)
     if isinstance(x, (int, np.integer)):
-        return jnp.asarray(x, jnp.int32)
+        return np.asarray(x, np.int32)
     if isinstance(x, (float, np.floating)):
-        return jnp.asarray(x, jnp.float64)
-    if isinstance(x, (jax.Array, np.ndarray)):
+        return np.asarray(x, np.float64)
+    if isinstance(x, np.ndarray):
+        kind = x.dtype.kind
+        if kind == "f" and x.dtype != np.float64:
+            return x.astype(np.float64)
+        if kind in "iu" and x.dtype != np.int32:
+            return x.astype(np.int32)
+        return x
+    if isinstance(x, jax.Array):
         dt = x.dtype
         if jnp.issubdtype(dt, jnp.floating):
-            return jnp.asarray(x, jnp.float64)
+            return jnp.asarray(x, jnp.float64) if dt != jnp.float64 or x.weak_type else x
         if jnp.issubdtype(dt, jnp.integer):
-            return jnp.asarray(x, jnp.int32)
-        return jnp.asarray(x)
+            return jnp.asarray(x, jnp.int32) if dt != jnp.int32 or x.weak_type else x
+        return jnp.asarray(x) if x.weak_type else x
     return x
 
 
@@ -206,7 +215,13 @@ def _program(name: str, fn: Callable, args, in_memory: bool, progress):
     _configure()
     leaves, treedef = jax.tree.flatten(args)
     leaves = [x if in_memory and isinstance(x, jax.Array) else _canonical(x) for x in leaves]
-    specs = tuple(jax.ShapeDtypeStruct(np.shape(x), x.dtype) for x in leaves)
+    shapes = tuple((np.shape(x), x.dtype) for x in leaves)
+    # the hot path of a host-driven search (a few kernel calls per iteration): one dict lookup
+    fast = (name, treedef, shapes, in_memory)
+    prog = _FAST.get(fast)
+    if prog is not None and prog.compiled is not None:
+        return prog, leaves
+    specs = tuple(jax.ShapeDtypeStruct(s, d) for s, d in shapes)
     ident = "|".join([name, str(treedef), repr([(s.shape, str(s.dtype)) for s in specs]), _versions(),
                       _source_hash(), jax.default_backend(), str(jax.config.jax_enable_x64), str(in_memory)])
     key = hashlib.sha256(ident.encode()).hexdigest()[:20]
@@ -225,6 +240,7 @@ def _program(name: str, fn: Callable, args, in_memory: bool, progress):
                 prog.info["source"] = "jit"
         elif prog.compiled is None:
             prog.build(progress)
+    _FAST[fast] = prog
     return prog, leaves
 
 
@@ -251,19 +267,44 @@ def run(name: str, fn: Callable, *args, progress: Callable[[str], None] | None =
     return out
 
 
+class Bound:
+    """`run(name, fn, *fixed, *args)` for many calls with the same leading arguments `fixed` (a
+    search's scenes and method): those are flattened and converted once, so that a call costs one
+    flatten of `args` and a dict lookup (the kernels of a host-driven search are called a few
+    times per iteration). The outputs are not waited for (a caller that reads them on the host
+    waits then; one that passes them to the next kernel does not)."""
+
+    def __init__(self, name: str, fn: Callable, *fixed, in_memory: bool = False):
+        self.name, self.fn, self.fixed, self.in_memory = name, fn, fixed, in_memory
+        leaves, self.tree = jax.tree.flatten(fixed)
+        self.leaves = [x if in_memory and isinstance(x, jax.Array) else _canonical(x) for x in leaves]
+        self.shapes = tuple((np.shape(x), x.dtype) for x in self.leaves)
+
+    def __call__(self, *args, progress: Callable[[str], None] | None = None):
+        leaves, tree = jax.tree.flatten(args)
+        leaves = [x if self.in_memory and isinstance(x, jax.Array) else _canonical(x) for x in leaves]
+        key = (self.name, self.tree, tree, self.shapes, tuple((np.shape(x), x.dtype) for x in leaves), self.in_memory)
+        prog = _FAST.get(key)
+        if prog is None or prog.compiled is None:
+            prog = _program(self.name, self.fn, self.fixed + args, self.in_memory, progress)[0]
+            _FAST[key] = prog
+        return prog.compiled(*self.leaves, *leaves)
+
+
 def stats(name: str | None = None) -> dict:
     """Build information of the programs used in this process (trace/compile seconds, source):
-    all, or those of one kind (`name`, e.g. "critical": every `critical_x<points>` program)."""
+    all, or those of one kind (`name`, e.g. "residual": `residual_scan` and `residual_refine`)."""
     return {p.name: dict(p.info) for p in _MEMO.values()
             if name is None or p.name == name or p.name.startswith(name + "_")}
 
 
-def build_summary(name: str) -> dict:
-    """The programs of one kind together: summed `trace_s` and `compile_s` (XLA's compilation, as
-    `stats` reports it), `source` their origins ("traced", "disk", ..., joined by commas)."""
+def build_summary(name: str | None = None) -> dict:
+    """The programs of one kind (all by default) together: summed `trace_s` and `compile_s` (XLA's
+    compilation, as `stats` reports it), `source` their origins ("traced", "disk", ..., joined by
+    commas) and `programs` their number."""
     info = stats(name).values()
     return dict(trace_s=sum(v.get("trace_s", 0.0) for v in info), compile_s=sum(v.get("compile_s", 0.0) for v in info),
-                source=",".join(sorted({v.get("source", "") for v in info})))
+                source=",".join(sorted({v.get("source", "") for v in info})), programs=len(info))
 
 
 def say(msg: str) -> None:

@@ -181,15 +181,16 @@ def cgr_record(scene, sol, settings: SolverSettings, *, stats: dict, png: str | 
                     convention=scene.convention.name, Gv=Gv, png=png)
 
 
-def sensitivity_record(scene, out: dict, m: int, method, search, seconds: float | None = None) -> dict:
-    """The record of `egjax.sensitivity` (`egjax sensitivity`): the ratio and its derivatives."""
-    return envelope("sensitivity", scene, solver=solver_record(method=method, search=search),
+def sensitivity_record(scene, out: dict, m: int, settings: SolverSettings, seconds: float | None = None) -> dict:
+    """The record of `egjax.sensitivity` (`egjax sensitivity`): the ratio and its derivatives, with
+    the solver settings it ran with."""
+    return envelope("sensitivity", scene, solver=solver_record(settings),
                     ratio=number(out["ratio"]), status=status_name(out["result"]), m=m,
                     grad={k: number(v) for k, v in out["grad"].items()}, convention=scene.convention.name,
                     seconds=seconds)
 
 
-def sensitivity_map_record(scene, smap, modes, method, search, *, png: str | None = None,
+def sensitivity_map_record(scene, smap, modes, settings: SolverSettings, *, png: str | None = None,
                            seconds: float | None = None) -> dict:
     """The record of `sensitivity_map` (`egjax sensitivity --map`): the (beta, J_m) grid replaces the
     scene's beta and J_m."""
@@ -198,7 +199,7 @@ def sensitivity_map_record(scene, smap, modes, method, search, *, png: str | Non
             "status": status_name(smap.result[i, j]), "near_tie": bool(smap.near_tie[i, j]),
             "dratio_dbeta": number(smap.dratio_dbeta[i, j]), "dratio_dJm": number(smap.dratio_dJm[i, j])}
            for i, b in enumerate(betas) for j, J in enumerate(Jms)]
-    return envelope("sensitivity_map", scene, solver=solver_record(method=method, search=search),
+    return envelope("sensitivity_map", scene, solver=solver_record(settings),
                     scene_fields=dict(beta=betas, Jm=Jms), modes=list(modes), map=pts, png=png, seconds=seconds,
                     convention=scene.convention.name)
 

@@ -12,9 +12,8 @@ superlinearly at a simple root and never leaves the bracket; only residual value
 `Chandrupatla` is an `optimistix.AbstractRootFinder`, used through `optimistix.root_find` with
 the options `lower`, `upper` (the bracket) and `f_lower`, `f_upper` (the residual there, of
 opposite signs: a scan has them already, so no evaluation is spent on the ends). The growth-path
-search (`_search.py`) drives the same solver step by step (`start`, `next_point`, `update`), the way
-Optimistix' own `iterative_solve` does, because there the residual evaluations share one
-compiled ODE solve with the scan.
+search (`_search.py`) drives the same rule (`_bracket.ChandrupatlaRule`) step by step on the host,
+for every bracket of a batch at once, between the kernels that evaluate the residual.
 
 The solution is the evaluated point with the smallest |f| (the bracket ends given in the options
 do not count: their values may come from a looser tolerance), with the auxiliary output of the
@@ -27,27 +26,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, ClassVar
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import optimistix as optx
-from jaxtyping import Array, Bool, Float, PyTree, Scalar
+from jaxtyping import Array, Float, PyTree
 
-__all__ = ["Chandrupatla", "ChandrupatlaState", "bracket_root"]
+from ._bracket import ChandrupatlaRule, ChandrupatlaState, secant
 
-
-class ChandrupatlaState(eqx.Module):
-    a: Scalar  # newest point
-    b: Scalar  # the other end of the bracket (f(a) f(b) <= 0)
-    c: Scalar  # the point dropped last
-    fa: Scalar
-    fb: Scalar
-    fc: Scalar
-    t: Scalar  # next point is a + t (b - a)
-    done: Bool[Array, ""]
-    x_best: Scalar
-    f_best: Scalar
-    aux_best: PyTree
+__all__ = ["Chandrupatla", "ChandrupatlaState", "bracket_root", "secant"]
 
 
 class Chandrupatla(optx.AbstractRootFinder):
@@ -64,40 +50,13 @@ class Chandrupatla(optx.AbstractRootFinder):
 
     def start(self, y, lower, upper, f_lower, f_upper, aux) -> ChandrupatlaState:
         """State for the bracket [lower, upper]; the first trial point is y (clipped inside)."""
-        t = jnp.clip((y - lower) / (upper - lower), 0.05, 0.95)
-        t = jnp.where(jnp.isfinite(t), t, 0.5)
-        return ChandrupatlaState(a=lower, b=upper, c=upper, fa=f_lower, fb=f_upper, fc=f_upper, t=t,
-                                 done=jnp.asarray(False), x_best=lower + t * (upper - lower),
-                                 f_best=jnp.full_like(f_lower, jnp.inf), aux_best=aux)
+        return ChandrupatlaRule(self.rtol, self.atol).start(y, lower, upper, f_lower, f_upper, aux)
 
-    @staticmethod
-    def next_point(state: ChandrupatlaState):
-        return state.a + state.t * (state.b - state.a)
+    next_point = staticmethod(ChandrupatlaRule.next_point)
 
     def update(self, state: ChandrupatlaState, xt, ft, aux) -> ChandrupatlaState:
         """The state after evaluating f(xt) = ft (xt = `next_point(state)`)."""
-        same = jnp.sign(ft) == jnp.sign(state.fa)
-        c = jnp.where(same, state.a, state.b)
-        fc = jnp.where(same, state.fa, state.fb)
-        b = jnp.where(same, state.b, state.a)
-        fb = jnp.where(same, state.fb, state.fa)
-        a, fa = xt, ft
-        better = jnp.abs(ft) <= jnp.abs(state.f_best)
-        x_best = jnp.where(better, xt, state.x_best)
-        f_best = jnp.where(better, ft, state.f_best)
-        aux_best = jax.tree.map(lambda n, o: jnp.where(better, n, o), aux, state.aux_best)
-        xm = jnp.where(jnp.abs(fa) < jnp.abs(fb), a, b)
-        tlim = (self.rtol * jnp.abs(xm) + self.atol) / jnp.abs(b - c)
-        done = (ft == 0) | (tlim > 0.5) | ~jnp.isfinite(ft)
-        # Inverse quadratic interpolation where the three points make it safe, else bisection.
-        xi = (a - b) / (c - b)
-        phi = (fa - fb) / (fc - fb)
-        iqi = (phi**2 < xi) & ((1 - phi) ** 2 < 1 - xi)
-        t_iqi = fa / (fb - fa) * fc / (fb - fc) + (c - a) / (b - a) * fa / (fc - fa) * fb / (fc - fb)
-        t = jnp.clip(jnp.where(iqi, t_iqi, 0.5), tlim, 1 - tlim)
-        t = jnp.where(jnp.isfinite(t), t, 0.5)
-        return ChandrupatlaState(a=a, b=b, c=c, fa=fa, fb=fb, fc=fc, t=t, done=done, x_best=x_best,
-                                 f_best=f_best, aux_best=aux_best)
+        return ChandrupatlaRule(self.rtol, self.atol).update(state, xt, ft, aux)
 
     # The optimistix.AbstractRootFinder interface.
     def init(self, fn, y, args, options, f_struct, aux_struct, tags):
@@ -121,12 +80,6 @@ class Chandrupatla(optx.AbstractRootFinder):
     def postprocess(self, fn, y, aux, args, options, state: ChandrupatlaState, tags, result):
         del fn, y, aux, args, options, tags, result
         return state.x_best, state.aux_best, {}
-
-
-def secant(lower, upper, f_lower, f_upper):
-    """Regula-falsi estimate of the root in [lower, upper] (the midpoint where it is undefined)."""
-    x0 = lower - f_lower * (upper - lower) / (f_upper - f_lower)
-    return jnp.where(jnp.isfinite(x0), x0, 0.5 * (lower + upper))
 
 
 def bracket_root(

@@ -27,14 +27,13 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
-from ._api import _pad_modes, canonical_scene, check_modes, solve_point
+from ._api import canonical_scene, check_modes, critical_modes, solve_point, solve_points
 from ._base_state import base_state_at
-from ._critical import critical_modes, extreme
 from ._energies import energy_of, parameters_of
 from ._kinematics import path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
 from ._programs import _configure, prepare, run
-from ._results import RESULTS, status_code
+from ._results import CODES, RESULTS, status_code
 from ._scene import Scene, make_scene
 from ._search import GrowthSearch
 from ._settings import replace
@@ -58,6 +57,14 @@ def _forward(scene: Scene, m, method, search):
     return c.eta[0], c.lam_i[0], c.result[0]
 
 
+def _jacobian_method(method):
+    """The method the Jacobian at the root is evaluated with: the given one, else the reference
+    `OuterRiccati` (the root itself comes from the search's default method; the derivative
+    -g_theta/g_eta is that of the residual, to the accuracy of either method)."""
+    return OuterRiccati() if method is None else method
+
+
+@eqx.filter_jit
 def _root_jacobian(scene: Scene, m, eta, lam, method):
     """(dg/d eta, dg/d scene) of the bifurcation residual g at the critical state (forward mode,
     a primal computation: nothing here differentiates the solver's iterations).
@@ -99,7 +106,7 @@ def _eta_cr_jvp(primals, tangents):
     scene, m, method, search = primals
     dscene = tangents[0]
     eta, lam, code = _forward(scene, m, method, search)
-    g_eta, g_sc = _root_jacobian(scene, m, eta, lam, method)
+    g_eta, g_sc = _root_jacobian(scene, m, eta, lam, _jacobian_method(method))
     leaves_j = jax.tree.leaves(eqx.filter(g_sc, eqx.is_inexact_array))
     leaves_t = jax.tree.leaves(eqx.filter(dscene, eqx.is_inexact_array))
     dg = sum(jnp.sum(a * b) for a, b in zip(leaves_j, leaves_t, strict=True))
@@ -107,11 +114,13 @@ def _eta_cr_jvp(primals, tangents):
     return (eta, lam, code), (deta, jnp.zeros_like(lam), jax.custom_derivatives.zero_from_primal(code))
 
 
-def critical_eta(scene: Scene, m, *, method=OuterRiccati(), search: GrowthSearch | None = None, **settings):
+def critical_eta(scene: Scene, m, *, method=None, search: GrowthSearch | None = None, **settings):
     """(eta_cr, lambda_i, status) of mode m; differentiable in the scene's array leaves.
 
     Only eta_cr carries derivatives (lambda_i is returned for information). The derivative is the
-    implicit-function-theorem rule of the module docstring (forward and reverse mode)."""
+    implicit-function-theorem rule of the module docstring (forward and reverse mode). `method`:
+    the search's method (default: that of `critical_ratios`); the Jacobian at the root is taken
+    with it, or with `OuterRiccati` by default (`_jacobian_method`)."""
     search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     method = jax.tree.map(jax.lax.stop_gradient, method)
     search = jax.tree.map(jax.lax.stop_gradient, search)
@@ -147,12 +156,14 @@ def _ratio_derivatives(scene: Scene, m, eta, lam, method) -> dict:
 
 
 def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5, convention="consistent",
-                material=None, electric=None, scene: Scene | None = None, method=OuterRiccati(),
+                material=None, electric=None, scene: Scene | None = None, method=None,
                 search: GrowthSearch | None = None, progress=None, **settings):
     """Critical ratio of mode m and its derivatives with respect to every parameter of the scene.
 
-    Two compiled programs, cached like every egjax program (`_programs.py`): the critical-ratio
-    program of `critical_ratios` and the Jacobian at the root, compiled side by side. The scene is
+    The search of `critical_ratios` (its kernels, shared with every job of the scene's structure)
+    and one compiled program for the Jacobian at the root, compiled side by side. `method`: the
+    search's (default: that of `critical_ratios`); the Jacobian is taken with it, or with
+    `OuterRiccati` by default. The scene is
     `scene` if given (the flat parameters are then not used), else `make_scene` of the flat
     parameters, electric even at V = 0 so that the coupling's derivatives exist: `material` (an
     `AbstractMaterial`, replacing `Jm`) and `electric` (an `AbstractDielectric`, replacing `alpha`,
@@ -172,19 +183,22 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
     scene = canonical_scene(scene)
     if float(m) != int(m):
         raise ValueError(f"m must be an integer >= 2; got {m!r}")
-    mp, act = _pad_modes(check_modes([int(m)]))
+    check_modes([int(m)])
     mf = jnp.asarray(float(m))
+    jac_method = _jacobian_method(method)
     # Two programs: the critical-ratio program (shared with `egjax cgr` and every other job of this
     # scene structure and mode bucket) and the Jacobian at the root. A cold start compiles the
     # second on another thread while the first compiles and runs (two cores: about half the wait).
     _configure()
     with ThreadPoolExecutor(1) as pool:
-        jac = pool.submit(prepare, "ratio_jacobian", _ratio_derivatives, scene, mf, jnp.ones(()), jnp.ones(()), method)
+        jac = pool.submit(prepare, "ratio_jacobian", _ratio_derivatives, scene, mf, jnp.ones(()), jnp.ones(()),
+                          jac_method)
         crit = solve_point(scene, [int(m)], method=method, search=search, progress=progress)
         jac.result()
     eta, lam, code = crit["eta"][0], crit["lam_i"][0], crit["result"][0]
     ok = code == status_code(RESULTS.ok)
-    out = run("ratio_jacobian", _ratio_derivatives, scene, mf, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0), method)
+    out = run("ratio_jacobian", _ratio_derivatives, scene, mf, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0),
+              jac_method)
     order = [k for k in PARAMETERS if f"d_{k}" in out] + sorted(k[2:] for k in out if k.startswith("d_")
                                                                 and k[2:] not in PARAMETERS and k != "d_Gv")
     grad = {k: jnp.where(ok, out[f"d_{k}"], jnp.nan) for k in order}
@@ -208,46 +222,59 @@ class ExtremeSensitivity(eqx.Module):
     grad: dict  # parameter name -> d(extreme ratio)/d(parameter); NaN where result is not ok
 
 
-def _extreme_job(scene, modes, active, method, search, tie_rtol) -> dict:
-    crit = critical_modes(scene, modes, method=method, search=search, active=active)
-    ext = extreme(scene, crit, modes, active=active)
-    ok = ext.result == status_code(RESULTS.ok)
-    i = jnp.argmax(jnp.where(ok, (modes == ext.m) & active, jnp.arange(modes.shape[0]) == 0))
-    eta, lam, m = crit.eta[i], crit.lam_i[i], modes[i].astype(jnp.float64)
-    d = _ratio_derivatives(scene, m, jnp.where(ok, eta, 1.5), jnp.where(ok, lam, 1.0), method)
-    out = dict(ratio=ext.ratio, m=ext.m, result=ext.result, gap=ext.gap,
-               near_tie=ok & (ext.gap < tie_rtol * jnp.abs(ext.ratio)))
-    out.update({k: jnp.where(ok, v, jnp.nan) for k, v in d.items()})
-    return out
-
-
 def _extreme(scene, modes, method, search, tie_rtol, progress=None) -> dict:
+    """The extreme over `modes` by the host search, and the derivatives of the critical ratio of
+    m_cr at its root (the Jacobian program)."""
+    return _extremes([scene], modes, method, search, tie_rtol, progress)[0]
+
+
+def _extremes(scenes, modes, method, search, tie_rtol, progress=None) -> list[dict]:
+    """`_extreme` of several scenes of one structure: one batched search, a Jacobian per scene."""
     m = check_modes(modes)
-    mp, act = _pad_modes(m)
-    return run("extreme_sensitivity", _extreme_job, canonical_scene(scene), mp, act, method, search,
-               jnp.asarray(tie_rtol, jnp.float64), progress=progress)
+    scenes = [canonical_scene(sc) for sc in scenes]
+    jac_method = _jacobian_method(method)
+    with ThreadPoolExecutor(1) as pool:  # the Jacobian compiles while the search runs
+        jac = pool.submit(prepare, "ratio_jacobian", _ratio_derivatives, scenes[0], jnp.ones(()), jnp.ones(()),
+                          jnp.ones(()), jac_method)
+        crit = solve_points(scenes, m, method=method, search=search, progress=progress)
+        jac.result()
+    rows = []
+    for i, sc in enumerate(scenes):
+        code, m_cr = int(crit["extreme_result"][i]), int(crit["extreme_m"][i])
+        ok = code == CODES.ok
+        j = int(np.flatnonzero(m == m_cr)[0]) if ok else 0
+        eta, lam = float(crit["eta"][i, j]), float(crit["lam_i"][i, j])
+        ratio, gap = crit["extreme_ratio"][i], crit["extreme_gap"][i]
+        d = run("ratio_jacobian", _ratio_derivatives, sc, jnp.asarray(float(m[j])), jnp.asarray(eta if ok else 1.5),
+                jnp.asarray(lam if ok else 1.0), jac_method)
+        out = dict(ratio=ratio, m=crit["extreme_m"][i], result=np.int32(code), gap=gap,
+                   near_tie=bool(ok and gap < tie_rtol * abs(ratio)))
+        out.update({k: (np.asarray(v) if ok else np.nan) for k, v in d.items()})
+        rows.append(out)
+    return rows
 
 
 def extreme_sensitivity(
     scene: Scene,
     modes,
     *,
-    method: AbstractImpedanceMethod = OuterRiccati(),
+    method: AbstractImpedanceMethod | None = None,
     search: GrowthSearch | None = None,
     tie_rtol: float = 1e-3,
     progress=None,
     **settings,
 ) -> ExtremeSensitivity:
-    """Extreme CGR over `modes` and its derivatives (all scene parameters), in one compiled call.
+    """Extreme CGR over `modes` and its derivatives (all scene parameters).
 
-    The critical states of all modes come from `critical_modes`; the derivative is taken at m_cr
-    by the implicit function theorem (module docstring). See `ExtremeSensitivity` for `near_tie`.
+    The critical states of all modes come from the search of `critical_ratios` (`method`, default
+    its default method); the derivative is taken at m_cr by the implicit function theorem (module
+    docstring), with `method` or by default `OuterRiccati`. See `ExtremeSensitivity` for `near_tie`.
     """
     search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     out = _extreme(scene, modes, method, search, tie_rtol, progress)
-    grad = {k[2:]: out[k] for k in out if k.startswith("d_")}
-    return ExtremeSensitivity(ratio=out["ratio"], m=out["m"], result=out["result"], gap=out["gap"],
-                              near_tie=out["near_tie"], grad=grad)
+    grad = {k[2:]: jnp.asarray(out[k]) for k in out if k.startswith("d_")}
+    a = {k: jnp.asarray(out[k]) for k in ("ratio", "m", "result", "gap", "near_tie")}
+    return ExtremeSensitivity(**a, grad=grad)
 
 
 class SensitivityMap(eqx.Module):
@@ -270,7 +297,7 @@ def sensitivity_map(
     betas,
     Jms,
     *,
-    method: AbstractImpedanceMethod = OuterRiccati(),
+    method: AbstractImpedanceMethod | None = None,
     search: GrowthSearch | None = None,
     tie_rtol: float = 1e-3,
     progress=None,
@@ -295,11 +322,9 @@ def sensitivity_map(
     if not bool(np.all(Jms > 0)):
         raise ValueError(f"Jms must be > 0; got {Jms}")
     search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
-    rows = []
-    for b in betas:
-        for J in Jms:
-            sc = eqx.tree_at(lambda s: (s.electric.beta, s.material.Jm), scene, (jnp.asarray(b), jnp.asarray(J)))
-            rows.append(_extreme(sc, modes, method, search, tie_rtol, progress if not rows else None))
+    scenes = [eqx.tree_at(lambda s: (s.electric.beta, s.material.Jm), scene, (jnp.asarray(b), jnp.asarray(J)))
+              for b in betas for J in Jms]
+    rows = _extremes(scenes, modes, method, search, tie_rtol, progress)
     shape = (betas.size, Jms.size)
     grid = lambda k: jnp.asarray(np.array([np.asarray(r[k]) for r in rows]).reshape(shape))  # noqa: E731
     return SensitivityMap(beta=jnp.asarray(betas), Jm=jnp.asarray(Jms), ratio=grid("ratio"), m=grid("m"),

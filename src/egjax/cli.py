@@ -393,7 +393,7 @@ def cmd_cgr(args) -> int:
     t0 = time.perf_counter()
     sol = critical_ratios(scene, modes, Vs, method=settings.impedance_method([scene]), search=settings.growth_search(),
                           progress=_progress(args))
-    build = programs.build_summary("critical")
+    build = programs.build_summary()
     stats = dict(sol.stats)
     stats.update({"compile_s": build.get("compile_s", 0.0) + build.get("trace_s", 0.0),
                   "trace_s": build.get("trace_s", 0.0), "compiled_from": build.get("source", ""),
@@ -438,12 +438,12 @@ def cmd_sensitivity(args) -> int:
     # electric even at V = 0, so that the coupling's derivatives exist (none without a field)
     scene = _scene(args, V=V, electric=True)
     _start()
-    from . import GrowthSearch, OuterRiccati, sensitivity
+    from . import GrowthSearch, sensitivity
 
     t0 = time.perf_counter()
-    method, search = OuterRiccati(), GrowthSearch()  # sensitivity's own defaults
-    out = sensitivity(m[0], scene=scene, method=method, search=search, progress=_progress(args))
-    rec = records.sensitivity_record(scene, out, m[0], method, search, seconds=time.perf_counter() - t0)
+    # the API's defaults (`egjax.sensitivity`): the default method and search, which `SolverSettings()` name
+    out = sensitivity(m[0], scene=scene, search=GrowthSearch(), progress=_progress(args))
+    rec = records.sensitivity_record(scene, out, m[0], SolverSettings(), seconds=time.perf_counter() - t0)
     _emit(args, rec)
     return 0 if rec["status"] == "ok" else 1
 
@@ -460,11 +460,11 @@ def _sensitivity_map(args, material: str, dielectric: str) -> int:
     png = _output(args, "--out", args.out)
     scene = _scene(args, V=_value(args, "--V"), electric=True)
     _start()
-    from . import GrowthSearch, OuterRiccati, sensitivity_map
+    from . import sensitivity_map
 
     t0 = time.perf_counter()
     smap = sensitivity_map(scene, modes, betas, Jms, progress=_progress(args))
-    rec = records.sensitivity_map_record(scene, smap, modes, OuterRiccati(), GrowthSearch(), png=png,
+    rec = records.sensitivity_map_record(scene, smap, modes, SolverSettings(), png=png,
                                          seconds=time.perf_counter() - t0)
     if png:
         from . import plot

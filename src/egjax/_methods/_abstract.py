@@ -102,32 +102,34 @@ class AbstractImpedanceMethod(eqx.Module):
                                     self.integrator.tolerance(scan), active)
         return sol, bound
 
-    def prepare_batch(self, scenes: Scene, states: BaseState, used):
-        """What `residual_prepared` needs of B base states (`scenes`, `states`: array leaves with a
-        leading axis B; `used`: (B,) the states that will be evaluated). By default the scenes
-        and states themselves; `TabulatedRiccati`: their Stroh tables. A search prepares each state
-        once and evaluates several residuals of it."""
-        return scenes, states
+    def prepare_batch(self, scenes: Scene, states: BaseState, used) -> dict:
+        """What `residual_prepared` needs of B base states besides the states themselves
+        (`scenes`, `states`: array leaves with a leading axis B; `used`: (B,) the states that will
+        be evaluated), as a dict of arrays: nothing by default; `TabulatedRiccati`: their Stroh
+        tables. A search prepares each state once (a kernel of its own, `_kernels.prepare`) and
+        evaluates residuals of it for the modes it needs."""
+        return {}
 
-    def residual_prepared(self, prepared, m, active, *, scan=False) -> Residual:
-        """Residuals of prepared base states for modes `m` and `active` (B, M): per-mode fields
-        (B, M), `num_steps` the largest of the batch. By default each state is its own `residual`
-        solve, vmapped (each with its own steps); `TabulatedRiccati` integrates the whole batch as
-        one ODE."""
-        scenes, states = prepared
+    def prepared_like(self, scenes: Scene, B: int) -> dict:
+        """Zero arrays shaped like `prepare_batch`'s output for B states of `scenes`' structure (to
+        build the residual's program before any state is prepared)."""
+        return {}
+
+    def residual_prepared(self, scenes: Scene, states: BaseState, prepared: dict, m, active, *,
+                          scan=False) -> Residual:
+        """Residuals of B base states (and what `prepare_batch` made of them) for modes `m` and
+        `active` (B, M): per-mode fields (B, M), `num_steps` the largest of the batch. By default each
+        state is its own `residual` solve, vmapped (each with its own steps); `TabulatedRiccati`
+        integrates the whole batch as one ODE."""
+        del prepared
         one = lambda sc, st, mm, act: self.residual(sc, st, mm, scan=scan, active=act)  # noqa: E731
         r = jax.vmap(one)(scenes, states, m, active)
         return Residual(r.value, r.ok, jnp.max(r.num_steps), r.result)
 
     def residual_batch(self, scenes: Scene, states: BaseState, m, active, *, scan=False) -> Residual:
         """`residual_prepared` of `prepare_batch`: the residuals of B base states at once."""
-        return self.residual_prepared(self.prepare_batch(scenes, states, jnp.any(active, axis=1)), m, active, scan=scan)
-
-    @staticmethod
-    def skipped_batch(B: int, M: int) -> Residual:
-        """The record of a batch not evaluated (zeros)."""
-        z = jnp.zeros((B, M))
-        return Residual(z, z.astype(bool), jnp.zeros((), jnp.int32), z.astype(jnp.int32))
+        prepared = self.prepare_batch(scenes, states, jnp.any(active, axis=1))
+        return self.residual_prepared(scenes, states, prepared, m, active, scan=scan)
 
     def residual(self, scene: Scene, state: BaseState, m, *, scan: bool = False, active=None) -> Residual:
         """det of the boundary impedance mismatch for modes `m` (1-D array).

@@ -28,11 +28,12 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from .. import _chebyshev as cheb
 from .._results import CODES
-from .._stroh import REDUCED, riccati_symmetric, stroh_lists
-from .._stroh_table import stroh_table
+from .._stroh import N_MECHANICAL, REDUCED, riccati_symmetric, stroh_lists
+from .._stroh_table import StrohTable, stroh_table
 from ._abstract import AbstractImpedanceMethod, Residual
 from ._integrator import succeeded
 
@@ -152,18 +153,21 @@ class TabulatedRiccati(AbstractImpedanceMethod):
         return stroh_table(scene, state, self.nodes)
 
     def prepare_batch(self, scenes, states, used):
-        """The Stroh tables of the states and their inner pressures. Unused lanes may hold any
-        state (an empty slot of a search): their table is replaced by a harmless one, so that no
-        NaN enters the shared step-size control."""
-        tables = jax.vmap(self.table)(scenes, states)
-        tables = eqx.tree_at(lambda t: (t.coef, t.half, t.stiffness, t.tail), tables,
-                             (jnp.where(used[:, None, None], tables.coef, 0.0), jnp.where(used, tables.half, 1.0),
-                              jnp.where(used, tables.stiffness, 1.0), jnp.where(used, tables.tail, 0.0)))
-        return scenes.P, tables
+        """The Stroh tables of the states (their coefficients, half-widths in ln r, stiffness and
+        tail). Unused lanes may hold any state (an empty slot of a search): their table is replaced
+        by a harmless one, so that no NaN enters the shared step-size control."""
+        t = jax.vmap(self.table)(scenes, states)
+        return dict(coef=jnp.where(used[:, None, None], t.coef, 0.0), half=jnp.where(used, t.half, 1.0),
+                    stiffness=jnp.where(used, t.stiffness, 1.0), tail=jnp.where(used, t.tail, 0.0))
 
-    def residual_prepared(self, prepared, m, active, *, scan=False):
-        P, tables = prepared
-        return solve_tables(self, P, tables, jnp.asarray(m, jnp.float64), active, scan)
+    def prepared_like(self, scenes, B):
+        F = N_MECHANICAL if scenes.electric is None else len(REDUCED)
+        return dict(coef=np.zeros((B, self.nodes, F)), half=np.ones(B), stiffness=np.ones(B), tail=np.zeros(B))
+
+    def residual_prepared(self, scenes, states, prepared, m, active, *, scan=False):
+        del states
+        tables = StrohTable(pressure=jnp.zeros_like(prepared["half"]), **prepared)
+        return solve_tables(self, scenes.P, tables, jnp.asarray(m, jnp.float64), active, scan)
 
     def residual(self, scene, state, m, *, scan=False, active=None):
         m = jnp.asarray(m, jnp.float64)
