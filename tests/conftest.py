@@ -53,4 +53,6 @@ def pytest_sessionfinish(session):
         import json
         import pathlib
 
-        (pathlib.Path(d) / f"{os.getpid()}.json").write_text(json.dumps(dict(events=_TIMES)))
+        built = [dict(name=p["name"], key=p["key"], source=p.get("source", ""), trace_s=p.get("trace_s", 0.0),
+                      compile_s=p.get("compile_s", 0.0), shapes=p.get("shapes", 0)) for p in _programs.programs()]
+        (pathlib.Path(d) / f"{os.getpid()}.json").write_text(json.dumps(dict(events=_TIMES, programs=built)))

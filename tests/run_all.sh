@@ -44,13 +44,33 @@ done
 echo "ran $total test files in $(( $(date +%s) - start )) s with $jobs jobs; exit $status"
 python - "$EGJAX_TEST_TIMES" <<'PY' || true
 import json, pathlib, sys
-tot = {}
+tot, progs = {}, {}
 for f in pathlib.Path(sys.argv[1]).glob("*.json"):
-    for k, v in json.loads(f.read_text())["events"].items():
+    data = json.loads(f.read_text())
+    for k, v in data["events"].items():
         tot[k] = tot.get(k, 0.0) + v
+    for p in data.get("programs", []):
+        q = progs.setdefault((p["name"], p["key"]), dict(files=0, traced=0, trace_s=0.0, compile_s=0.0, shapes=0))
+        q["files"] += 1
+        q["traced"] += p["source"] == "traced"
+        q["trace_s"] += p["trace_s"]
+        q["compile_s"] += p["compile_s"]
+        q["shapes"] += p["shapes"]
 keys = {"trace": "/jax/core/compile/jaxpr_trace_duration", "lower": "/jax/core/compile/jaxpr_to_mlir_module_duration",
         "compile": "/jax/core/compile/backend_compile_duration"}
 print("JAX in all files (CPU seconds): " + ", ".join(f"{n} {tot.get(k, 0.0):.0f}" for n, k in keys.items()))
+names = {}
+for (name, _), q in progs.items():
+    n = names.setdefault(name, dict(structures=0, traced=0, files=0, trace_s=0.0, compile_s=0.0, shapes=0))
+    n["structures"] += 1
+    for k in ("traced", "files", "trace_s", "compile_s", "shapes"):
+        n[k] += q[k]
+print(f"egjax programs: {len(progs)} distinct (name and structure), "
+      f"{sum(q['traced'] for q in progs.values())} traces, {sum(q['shapes'] for q in progs.values())} executables "
+      f"built or loaded; build seconds {sum(q['trace_s'] + q['compile_s'] for q in progs.values()):.0f}")
+for name, n in sorted(names.items(), key=lambda x: -(x[1]["trace_s"] + x[1]["compile_s"])):
+    print(f"  {name:22s} {n['structures']:3d} structures, traced {n['traced']:3d} times in {n['files']:3d} file "
+          f"processes, {n['shapes']:3d} executables, trace {n['trace_s']:6.1f} s, compile/load {n['compile_s']:6.1f} s")
 PY
 rm -rf "$logs"
 exit $status

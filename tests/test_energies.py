@@ -476,7 +476,7 @@ def test_programs_with_user_code_are_never_saved_to_or_loaded_from_disk():
     before = set(_programs._MEMO)
     egjax.critical_ratios(egjax.Scene(**THICK, material=user), [8])
     new = [p for k, p in _programs._MEMO.items() if k not in before]  # the search's kernels
-    assert {p.name for p in new} >= {"base_step", "stroh_tables", "residual_scan", "residual_refine"}
+    assert {p.name for p in new} >= {"base_step", "stroh_tables", "residual"}
     assert new and all(not p.disk and p.info.get("source") == "traced" for p in new), \
         [(p.name, p.disk, p.info.get("source")) for p in new]
     # and no program kept off the disk, built by any earlier test of this process, came from it

@@ -41,19 +41,21 @@ def expected_extreme(singles, modes):
 @pytest.mark.parametrize("n", range(1, 7))
 def test_extreme_over_every_list_length_across_the_first_bucket_boundary(singles, n):
     """Mode lists of 1 ... 6 modes (bucket 4 up to 4 modes, 24 beyond), m_cr the last listed:
-    per-mode results, the extreme ratio, m_cr and the gap equal a loop of single-mode calls."""
+    per-mode results, the extreme ratio, m_cr and the gap equal a loop of single-mode calls (to the
+    solver's tolerance: a point's brackets are refined side by side and share the Riccati solve's
+    steps, so a mode's root moves at 1e-11 with the other modes listed)."""
     modes = RISING[:n]
     sol = egjax.critical_ratios(egjax.make_scene(**THICK), modes)
     assert np.asarray(sol.critical.ratio).shape == (1, n)
     for j, m in enumerate(modes):
         for k in ("ratio", "eta", "lam_i"):
             got, want = float(np.asarray(getattr(sol.critical, k))[0, j]), float(singles[m][k])
-            assert abs(got - want) <= 1e-12 * abs(want), (m, k, got, want)
+            assert abs(got - want) <= 1e-10 * abs(want), (m, k, got, want)
         assert int(sol.critical.result[0, j]) == int(singles[m]["result"]) == 0
     ratio, m_cr, gap = expected_extreme(singles, modes)
     assert m_cr == modes[-1]
     assert egjax.status_name(sol.extreme.result[0]) == "ok" and int(sol.extreme.m[0]) == m_cr
-    assert abs(float(sol.extreme.ratio[0]) - ratio) <= 1e-12 * ratio
+    assert abs(float(sol.extreme.ratio[0]) - ratio) <= 1e-10 * ratio
     if n == 1:
         assert not np.isfinite(float(sol.extreme.gap[0]))  # no runner-up
     else:
@@ -66,9 +68,10 @@ def test_the_order_of_the_listed_modes_does_not_matter(singles):
     sol = egjax.critical_ratios(egjax.make_scene(**THICK), modes)
     ratio, m_cr, gap = expected_extreme(singles, modes)
     assert int(sol.extreme.m[0]) == m_cr == 8
-    assert abs(float(sol.extreme.ratio[0]) - ratio) <= 1e-12 * ratio
+    assert abs(float(sol.extreme.ratio[0]) - ratio) <= 1e-10 * ratio
     assert abs(float(sol.extreme.gap[0]) - gap) <= 1e-9 * ratio
-    np.testing.assert_allclose(np.asarray(sol.critical.ratio[0]), [singles[m]["ratio"] for m in modes], rtol=1e-12)
+    # (to the solver's tolerance: the modes of a list share their Riccati solves)
+    np.testing.assert_allclose(np.asarray(sol.critical.ratio[0]), [singles[m]["ratio"] for m in modes], rtol=1e-10)
 
 
 @pytest.mark.parametrize("store", ["nc", "zarr"])

@@ -149,8 +149,9 @@ def test_labels_with_unsorted_modes_and_several_structures(tmp_path):
                 one = egjax.critical_ratios(sc, [m])
                 pt = ds.sel(V=V, Jm=Jm, m=m)
                 assert int(pt.status) == int(one.critical.result[0, 0]) == 0
-                np.testing.assert_allclose(float(pt.ratio), float(one.critical.ratio[0, 0]), rtol=1e-12)
-                np.testing.assert_allclose(float(pt.lambda_o), float(one.critical.lam_o[0, 0]), rtol=1e-12)
+                # (a sweep point's modes share their Riccati solves: agreement to the solver's tolerance)
+                np.testing.assert_allclose(float(pt.ratio), float(one.critical.ratio[0, 0]), rtol=1e-10)
+                np.testing.assert_allclose(float(pt.lambda_o), float(one.critical.lam_o[0, 0]), rtol=1e-10)
             ext = egjax.critical_ratios(sc, [3, 4, 5]).extreme
             assert int(ds.m_cr.sel(V=V, Jm=Jm)) == int(ext.m[0])
             np.testing.assert_allclose(float(ds.extreme_ratio.sel(V=V, Jm=Jm)), float(ext.ratio[0]), rtol=1e-12)

@@ -25,6 +25,7 @@ _EXPORTS = {
     "RANGES": "_checks",
     "solve_point": "_api",
     "default_method": "_methods._choice",
+    "Auto": "_methods._choice",
     "solve_points": "_api",
     "CGRSolution": "_api",
     "critical_ratios": "_api",
@@ -197,7 +198,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         OuterRiccati as OuterRiccati,
         TabulatedRiccati as TabulatedRiccati,
     )
-    from ._methods._choice import default_method as default_method
+    from ._methods._choice import Auto as Auto, default_method as default_method
     from ._modes import ModeShape as ModeShape, mode_shape as mode_shape
     from ._profiles import base_profile as base_profile
     from ._results import (

@@ -32,9 +32,8 @@ from jaxtyping import Array, Float, Int
 
 from ._critical import Critical, Extreme, extreme
 from ._methods import AbstractImpedanceMethod, TabulatedRiccati
-from ._methods._choice import default_method, fallbacks
+from ._methods._choice import Auto
 from ._programs import mode_bucket
-from ._results import CODES
 from ._scene import Scene, require_electric
 from ._search import GrowthSearch, search_points
 from ._settings import replace
@@ -209,9 +208,9 @@ def solve_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod 
     """Scenes of one structure, all modes each: a dict of arrays with a leading point axis
     (per-mode fields (points, modes), the extreme's fields (points,), summed statistics).
 
-    `method=None`: the default fast method (`default_method`); a `TabulatedRiccati` (the default
-    or given) falls back to finer tables and the reference method where its table does not resolve
-    a point (module docstring); `batch`: the most points in one program call (default
+    `method=None`: the default, `Auto()` (the table size from the shells; a `TabulatedRiccati`,
+    chosen or given, falls back to finer tables and the reference method where its table does not
+    resolve a point: `Auto.solve`); `batch`: the most points in one program call (default
     `MAX_BATCH` on a CPU, all points elsewhere: the batches are the same for any number of cores);
     `devices` (several): each batch sharded over them along the point axis; `share`: one program
     for both conventions (`canonical_scene`)."""
@@ -219,27 +218,15 @@ def solve_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod 
     if batch is None:
         batch = MAX_BATCH if jax.default_backend() == "cpu" else len(scenes)
     if method is None:
-        method = default_method(scenes)
+        method = Auto()
+    if isinstance(method, Auto):
+        method = method.choose(scenes)
     if not isinstance(method, TabulatedRiccati):
         return _solve(scenes, m, method, search, share, progress, on_point, batch, devices)
-    out = _solve(scenes, m, method, search, share, progress, on_point, batch, devices)
-    fallback = []
-    for nxt in fallbacks(method):
-        coarse = np.flatnonzero(np.any(out["result"] == CODES.coarse_table, axis=1))
-        fallback.append(int(coarse.size))
-        if coarse.size == 0:
-            break
-        if progress:
-            progress(f"{coarse.size} points need a finer table: {type(nxt).__name__}"
-                     f"{'' if not isinstance(nxt, TabulatedRiccati) else f' ({nxt.nodes} nodes)'}")
-        again = _solve([scenes[i] for i in coarse], m, nxt, search, share, progress, None, batch, devices)
-        for k, v in again.items():
-            if k.startswith("stats_"):
-                out[k] = out[k] + v
-            else:
-                out[k][coarse] = v
-    out["stats_fallback"] = np.asarray(fallback + [0] * (len(fallbacks(method)) - len(fallback)))
-    return out
+    # a table (the default's or a given one) and its fallbacks where it does not resolve a point
+    return Auto.solve(method, len(scenes), lambda meth, idx: _solve(
+        [scenes[i] for i in idx], m, meth, search, share, progress, on_point if len(idx) == len(scenes) else None,
+        batch, devices), progress)
 
 
 def solve_point(scene: Scene, modes, *, method: AbstractImpedanceMethod | None = None,

@@ -1,27 +1,31 @@
-"""The compiled kernels of the host-driven searches: small programs of fixed shape, compiled once per
-scene structure, method and lane count, and shared by every job that needs them.
+"""The compiled kernels of the host-driven searches: three small programs, each traced once per
+scene structure and method and shared by every lane count and mode bucket.
 
-A search (`_search.py`) keeps its state on the host (NumPy) and calls three kernels per iteration,
-each on a batch of L lanes (one lane per point of the batch):
+A search (`_search.py`) keeps its state on the host (NumPy) and calls the kernels on *lanes*,
+each lane one task:
 
-- `step`: one continuation step of every lane's base state (`_continuation.advance`, vmapped):
-  towards the lane's next grid point along the growth path, or a trial point of a root finder
-  from the left end of its bracket;
-- `prepare`: what the method needs of those states besides the states (`prepare_batch`: the Stroh
-  tables of `TabulatedRiccati`);
-- `residual`: the bifurcation residual of the lanes' states for modes (L, M) at the scan tolerance,
-  or for one mode per lane (L, 1) at the refinement tolerance (`residual_prepared`).
+- `base_step`: one continuation step of every lane's base state (`_continuation.advance`,
+  vmapped): towards a point's next grid point along the growth path, or to the trial point of a
+  bracket's root finder from the left end of its bracket;
+- `stroh_tables`: what the method needs of those states besides the states (`prepare_batch`: the
+  Stroh tables of `TabulatedRiccati`; nothing for the other methods, which have no such kernel);
+- `residual`: the bifurcation residual of T states for modes (T, M), at the scan tolerance or
+  the refinement tolerance (an argument), and the root finder's step (`_bracket.ChandrupatlaRule`)
+  for lanes that refine a bracket (M = 1: one bracket per lane).
 
-Each kernel is a `_programs` program: keyed by its name, the tree structure of its arguments (the
-scene's structure, the method's static fields) and the shapes of its array leaves, so every number
-(loads, material parameters, tolerances, the trial points) is an argument and never recompiles,
-exported to disk and loaded from XLA's cache by a later process. None of them holds a loop over
-the search's iterations, a second copy of another, or a vmapped loop inside a loop (the corrector's
-Newton iteration is the only loop under vmap, at the top level of its kernel): that is what kept
-a single fused search program at ~15 000 primitives and 12-15 s of tracing and compilation.
+**Shapes.** Every array argument's leading axis is symbolic in the exported program (`_programs`,
+`poly`): the lane count L of `base_step` and `stroh_tables`, the state count T and the mode count
+M of `residual`. One trace serves every batch size and mode bucket; each concrete shape is one XLA
+compilation (cached on disk by XLA). A batch of P points uses two lane sets (`Lanes`): the *point
+lanes* (P: the path steps, the tables of the points on a grid point, the scan's residual (P, M))
+and the *bracket lanes* (B = P M: every bracket refined at once, one per lane, and the root-pair
+searches); a single point uses the bracket lanes for everything (its path in lane 0, its scan as
+one mode per lane), so that it compiles three executables, not six.
 
-Outputs are plain dicts of arrays (the exported programs carry no custom pytree nodes); the
-host rebuilds its objects from them.
+None of the kernels holds a loop over the search's iterations, a second copy of another, or a
+vmapped loop inside a loop (the corrector's Newton iteration is the only loop under vmap, at the
+top level of its kernel): a single fused search program that held all of it took 12-15 s to trace
+and compile. Outputs are plain dicts of arrays (exported programs carry no custom pytree nodes).
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._base_state import BaseState
+from ._bracket import ChandrupatlaRule, ChandrupatlaState
 from ._continuation import Path, Tracker, advance
 from ._methods import AbstractImpedanceMethod
 from ._programs import Bound
@@ -74,66 +79,195 @@ def _step_job(scenes: Scene, path: Path, trackers: HostTracker, goals, active):
     return dict(tracker=fields(tr), state=fields(st), reached=reached)
 
 
-def _prepare_job(method: AbstractImpedanceMethod, scenes: Scene, states: HostState, used):
+def _tables_job(method: AbstractImpedanceMethod, scenes: Scene, states: HostState, used):
     return method.prepare_batch(scenes, BaseState(**states._asdict()), used)
 
 
-def _residual_scan_job(method, scenes, states, prepared, m, active):
+def _residual_job(method, root_rtol, scenes, states, prepared, m, active, scan, root, xt, base_ok):
+    """The residuals of T states for modes (T, M) (`scan`: a boolean array, the scan's tolerance or
+    the refinement's) and, for a refinement (M = 1), the root finder's step on each lane's residual
+    (inside the program: a few dozen operations on (T,) arrays, which on the host would be as many
+    dispatched NumPy calls; a scan ignores it)."""
     st = BaseState(**states._asdict())
-    return fields(method.residual_prepared(scenes, st, prepared, m, active, scan=True))
+    res = method.residual_prepared(scenes, st, prepared, m, active, scan=scan)
+    value = res.value[:, 0]
+    f = jnp.where(base_ok & res.ok[:, 0] & jnp.isfinite(value), value, jnp.nan)
+    stepped = ChandrupatlaRule(root_rtol, 0.0).update(ChandrupatlaState(*root), xt, f, (st.lam_i, st.lam_o))
+    return dict(residual=fields(res), root=tuple(stepped))
 
 
-def _residual_refine_job(method, scenes, states, prepared, m, active):
-    st = BaseState(**states._asdict())
-    return fields(method.residual_prepared(scenes, st, prepared, m, active, scan=False))
+_L, _LM = ("L",), ("L", "M")
+_STEP_POLY = (_L, (), _L, _L, _L)  # scenes, path, trackers, goals, active
+_TABLES_POLY = ((), _L, _L, _L)  # method, scenes, states, used
+_RESIDUAL_POLY = ((), (), _L, _L, _L, _LM, _LM, (), _L, _L, _L)  # method, root_rtol, scenes, ..., base_ok
+
+
+def _root_record(root) -> ChandrupatlaState:
+    return ChandrupatlaState(*(np.asarray(v) for v in root[:-1]), tuple(np.asarray(v) for v in root[-1]))
+
+
+def _blank_root(n: int) -> ChandrupatlaState:
+    one = np.ones(n)
+    return ChandrupatlaRule(1e-11, 0.0).start(1.5 * one, one, 2.0 * one, -one, one, (one, one), xp=np)
 
 
 class Kernels:
-    """The kernels of one search: a batch's scenes, its path and the method bound once
-    (`_programs.Bound`), so that each call flattens only what changes per iteration. `build`
-    compiles (or loads) all of them before the search starts, side by side (`build`)."""
+    """The kernels of one batch's search on its lanes (module docstring): the batch's scenes, path
+    and method bound once (`_programs.Bound`), so that a call flattens only what changes.
 
-    def __init__(self, method: AbstractImpedanceMethod, scenes: Scene, path: Path, *, in_memory: bool = False,
-                 progress=None):
-        self.method, self.progress = method, progress
-        self._step = Bound("base_step", _step_job, scenes, path, in_memory=in_memory)
+    **Arguments:** `method`; `scenes` (P points, device arrays) and `host` (the same as NumPy
+    arrays, gathered per bracket lane); `path`; `root_rtol` (the root finder's); `M` (the modes);
+    `in_memory` (points sharded over devices: plain `jax.jit`, no export)."""
+
+    def __init__(self, method: AbstractImpedanceMethod, scenes: Scene, host: Scene, path: Path, root_rtol, M: int, *,
+                 in_memory: bool = False, progress=None):
+        self.method, self.host, self.path, self.progress = method, host, path, progress
+        self.P, self.M = int(np.shape(host.Gv)[0]), M
+        self.B = self.P * M  # bracket lanes: every bracket of the batch at once
+        self.single = self.P == 1  # one point: the bracket lanes serve its path and scan too
         self.tabulated = type(method).prepare_batch is not AbstractImpedanceMethod.prepare_batch
-        self._prepare = Bound("stroh_tables", _prepare_job, method, scenes, in_memory=in_memory)
-        self._scan = Bound("residual_scan", _residual_scan_job, method, scenes, in_memory=in_memory)
-        self._refine = Bound("residual_refine", _residual_refine_job, method, scenes, in_memory=in_memory)
+        kw = dict(in_memory=in_memory)
+        rtol = np.asarray(root_rtol, np.float64)
+        self._step_p = Bound("base_step", _step_job, scenes, path, poly=_STEP_POLY, **kw)
+        self._tables_p = Bound("stroh_tables", _tables_job, method, scenes, poly=_TABLES_POLY, **kw)
+        self._residual_p = Bound("residual", _residual_job, method, rtol, scenes, poly=_RESIDUAL_POLY, **kw)
+        self._step_b = Bound("base_step", _step_job, poly=_STEP_POLY, **kw)
+        self._tables_b = Bound("stroh_tables", _tables_job, method, poly=_TABLES_POLY, **kw)
+        self._residual_b = Bound("residual", _residual_job, method, rtol, poly=_RESIDUAL_POLY, **kw)
+        self.calls = 0
+        self.diffrax_steps = 0
 
-    def step(self, trackers: HostTracker, goals, active):
-        """One continuation step of every lane: (trackers, states, reached), NumPy on the host."""
-        out = self._step(trackers, goals, active, progress=self.progress)
+    # ------------------------------------------------------------------------------ bracket lanes
+    def _lanes(self, p):
+        """The scenes of bracket lanes serving points `p` (padded to B lanes with point 0)."""
+        idx = np.zeros(self.B, np.int64)
+        idx[: len(p)] = p
+        return jax.tree.map(lambda x: x[idx], self.host)
+
+    def _pad(self, x, fill):
+        x = np.asarray(x)
+        out = np.full((self.B,) + x.shape[1:], fill, x.dtype)
+        out[: len(x)] = x
+        return out
+
+    def probe(self, p, trackers: HostTracker, goals, m, roots: ChandrupatlaState, *, scan: bool = False):
+        """One trial of every task on the bracket lanes: task i serves point p[i] with the tracker
+        `trackers[i]` towards `goals[i]`, and evaluates mode m[i] (at the scan's tolerance if
+        `scan`); `roots[i]` its root finder (any state for a task that refines nothing). Returns
+        (states, residual (n, 1), roots after the step), NumPy (n,) arrays."""
+        n = len(p)
+        scenes = self._lanes(p)
+        act = self._pad(np.ones(n, bool), False)
+        tr = HostTracker(*(self._pad(v, v[0] if len(v) else 0) for v in trackers))
+        out = self._step_b(scenes, self.path, tr, self._pad(goals, 1.0), act, progress=self.progress)
+        st = HostState(**_host(out["state"]))
+        base_ok = act & (st.result == 0)
+        res, stepped = self._residual_lanes(scenes, st, base_ok, self._pad(m, 2.0)[:, None], base_ok[:, None],
+                                            roots, self._pad(goals, 1.0), scan)
+        cut = lambda v: v[:n]  # noqa: E731
+        return (HostState(*(cut(v) for v in st)), HostResidual(cut(res.value), cut(res.ok), res.num_steps,
+                                                               cut(res.result)),
+                ChandrupatlaState(*(cut(v) for v in stepped[:-1]), tuple(cut(v) for v in stepped[-1])))
+
+    def _residual_lanes(self, scenes, st: HostState, used, m, active, roots, xt, scan):
+        self.calls += 2
+        st_used = _where_state(used, st)
+        prep = self._tables_b(scenes, st_used, used, progress=self.progress) if self.tabulated else {}
+        if roots is None:
+            roots = _blank_root(self.B)
+        else:
+            roots = ChandrupatlaState(*(self._pad(v, 1.0) for v in roots[:-1]),
+                                      tuple(self._pad(v, 1.0) for v in roots[-1]))
+        out = self._residual_b(scenes, st_used, prep, m, active, np.asarray(scan), tuple(roots), xt, used,
+                               progress=self.progress)
+        res = HostResidual(**_host(out["residual"]))
+        self.diffrax_steps += int(res.num_steps)
+        return res, _root_record(out["root"])
+
+    # -------------------------------------------------------------------------------- point lanes
+    def path_step(self, trackers: HostTracker, goals, active):
+        """One continuation step of every point on its path: (trackers, states, reached), (P,)."""
+        self.calls += 1
+        if self.single:  # the path of the one point in bracket lane 0
+            out = self._step_b(self._lanes(np.zeros(1, np.int64)), self.path,
+                               HostTracker(*(self._pad(v, v[0]) for v in trackers)), self._pad(goals, 1.0),
+                               self._pad(active, False), progress=self.progress)
+            cut = lambda d: {k: np.asarray(v)[:1] for k, v in d.items()}  # noqa: E731
+            return HostTracker(**cut(out["tracker"])), HostState(**cut(out["state"])), np.asarray(out["reached"])[:1]
+        out = self._step_p(trackers, goals, active, progress=self.progress)
         return HostTracker(**_host(out["tracker"])), HostState(**_host(out["state"])), np.asarray(out["reached"])
 
-    def prepare(self, states: HostState, used) -> dict:
-        """`method.prepare_batch` of the lanes' states (device arrays: they go straight to `residual`)."""
-        return self._prepare(states, used, progress=self.progress) if self.tabulated else {}
+    def scan(self, st: HostState, mask, m_all) -> HostResidual:
+        """The scan's residuals (P, M) of the points' states for the open modes `mask`."""
+        if self.single:  # one mode per bracket lane, every lane the point's state
+            M = mask.shape[1]
+            lanes = HostState(*(np.repeat(v, M) for v in st))
+            res, _ = self._residual_lanes(self._lanes(np.zeros(M, np.int64)), HostState(*(self._pad(v, v[0])
+                                                                                           for v in lanes)),
+                                          self._pad(mask[0], False), self._pad(m_all[0], 2.0)[:, None],
+                                          self._pad(mask[0], False)[:, None], None, np.ones(self.B), True)
+            return HostResidual(res.value[:M, 0][None], res.ok[:M, 0][None], res.num_steps, res.result[:M, 0][None])
+        self.calls += 2
+        used = np.any(mask, axis=1)
+        st_used = _where_state(used, st)
+        prep = self._tables_p(st_used, used, progress=self.progress) if self.tabulated else {}
+        P = self.P
+        out = self._residual_p(st_used, prep, m_all, mask, np.asarray(True), tuple(_blank_root(P)), np.ones(P),
+                               used, progress=self.progress)
+        res = HostResidual(**_host(out["residual"]))
+        self.diffrax_steps += int(res.num_steps)
+        return res
 
-    def residual(self, states: HostState, prepared: dict, m, active, *, scan: bool) -> HostResidual:
-        """The residuals of the lanes' states for modes `m` and `active` (L, M), NumPy on the host."""
-        out = (self._scan if scan else self._refine)(states, prepared, m, active, progress=self.progress)
-        return HostResidual(**_host(out))
-
-    def build(self, trackers: HostTracker, states: HostState, M: int) -> None:
-        """Compile (or load) the four kernels for lanes like `trackers` and M modes before the
-        search needs them: the tracing is Python (one at a time), the XLA compilations run on other
-        threads while the next kernel is traced (a cold start waits for about the tracing plus the
-        longest compilation, not the sum)."""
-        L = np.shape(trackers.s)[0]
-        goals, used = np.ones(L), np.ones(L, bool)
-        prepared = self.method.prepared_like(self._prepare.fixed[1], L) if self.tabulated else {}
-        builds = [(self._step, (trackers, goals, used))]
+    # ------------------------------------------------------------------------------------ builds
+    def build(self) -> None:
+        """Compile (or load) every executable of the search before it needs them, side by side
+        (the tracing is Python, one at a time; the XLA compilations run on another thread while
+        the next kernel is traced)."""
+        jobs = []
+        B, P, M = self.B, self.P, self.M
+        st_b, tr_b = _blank_lanes(B)
+        scenes_b = self._lanes(np.zeros(B, np.int64))
+        ones_b = np.ones(B, bool)
+        prep_b = self.method.prepared_like(scenes_b, B) if self.tabulated else {}
+        scan = np.asarray(True)
+        jobs.append((self._step_b, (scenes_b, self.path, tr_b, np.ones(B), ones_b)))
         if self.tabulated:
-            builds.append((self._prepare, (states, used)))
-        builds += [(self._scan, (states, prepared, np.ones((L, M)), np.ones((L, M), bool))),
-                   (self._refine, (states, prepared, np.ones((L, 1)), np.ones((L, 1), bool)))]
+            jobs.append((self._tables_b, (scenes_b, st_b, ones_b)))
+        jobs.append((self._residual_b, (scenes_b, st_b, prep_b, np.ones((B, 1)), ones_b[:, None], scan,
+                                        tuple(_blank_root(B)), np.ones(B), ones_b)))
+        if not self.single:
+            st_p, tr_p = _blank_lanes(P)
+            ones_p = np.ones(P, bool)
+            prep_p = self.method.prepared_like(self.host, P) if self.tabulated else {}
+            jobs.append((self._step_p, (tr_p, np.ones(P), ones_p)))
+            if self.tabulated:
+                jobs.append((self._tables_p, (st_p, ones_p)))
+            jobs.append((self._residual_p, (st_p, prep_p, np.ones((P, M)), np.ones((P, M), bool), scan,
+                                            tuple(_blank_root(P)), np.ones(P), ones_p)))
+        # Tracing is Python (the GIL: two at once are slower than one after the other), XLA's
+        # compilation is not: trace one kernel after another here while the ones traced compile on
+        # two other threads.
         with ThreadPoolExecutor(2) as pool:
-            for f in [pool.submit(self._build, bound, *args) for bound, args in builds]:
+            futures = []
+            for bound, args in jobs:
+                prog, shapes = bound.program(*args)
+                prog.ensure_exported(shapes, self.progress)
+                futures.append(pool.submit(prog.executable, shapes, self.progress))
+            for f in futures:
                 f.result()
 
-    def _build(self, bound: Bound, *args) -> None:
-        from ._programs import _program
 
-        _program(bound.name, bound.fn, bound.fixed + args, bound.in_memory, self.progress)
+def _blank_lanes(n: int):
+    one, zero, zi = np.ones(n), np.zeros(n), np.zeros(n, np.int32)
+    st = HostState(lam_i=one, lam_o=one, gamma=one, eta=one, c=zero, locking=zero, result=zi)
+    tr = HostTracker(s=zero, lam=one, dlam=zero, sign=zero, ds=np.full(n, 0.125), locking=zero, result=zi, steps=zi)
+    return st, tr
+
+
+_BLANK = (1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0)  # lam_i, lam_o, gamma, eta, c, locking, result: the unloaded shell
+
+
+def _where_state(used, st: HostState) -> HostState:
+    """The states of the used lanes, the unloaded shell elsewhere (a valid state: no NaN enters the
+    shared step-size control of a batched solve)."""
+    return HostState(*(np.where(used, v, b) for v, b in zip(st, _BLANK, strict=True)))

@@ -46,7 +46,7 @@ __all__ = ["Bound", "cache_dir", "mode_bucket", "prepare", "run", "stats", "TRAC
 # name -> number of times the Python function of that program was traced (tests read this)
 TRACES: dict[str, int] = {}
 _MEMO: dict[str, Any] = {}
-_FAST: dict[tuple, Any] = {}  # (name, treedef, leaf shapes, in_memory) -> the program of `_MEMO`
+_FAST: dict[tuple, Any] = {}  # (name, treedefs, leaf shapes, in_memory) -> an executable of a `_MEMO` program
 _LOCK = threading.Lock()
 _STATE = {"configured": False}
 BUCKETS = (4, 24, 64, 128, 256, 512, 1024)
@@ -57,6 +57,34 @@ BUCKETS = (4, 24, 64, 128, 256, 512, 1024)
 # critical-ratio program (13.6 -> 7.6 s on a busy core) for the same run time to noise (0.40 vs
 # 0.34 s for 12 points x 19 modes). Part of XLA's cache key; edit or clear to change.
 CPU_COMPILER_OPTIONS: dict[str, Any] = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 1}
+
+
+class _BuildClock:
+    """Wall-clock seconds during which at least one program was being built (traced, compiled or
+    loaded) in this process: builds run side by side on several threads, so their own durations
+    add up to more than the time a user waited for them."""
+
+    def __init__(self):
+        self.lock, self.active, self.since, self.total = threading.Lock(), 0, 0.0, 0.0
+
+    def __enter__(self):
+        with self.lock:
+            if self.active == 0:
+                self.since = time.perf_counter()
+            self.active += 1
+
+    def __exit__(self, *exc):
+        with self.lock:
+            self.active -= 1
+            if self.active == 0:
+                self.total += time.perf_counter() - self.since
+
+    def seconds(self) -> float:
+        with self.lock:
+            return self.total + (time.perf_counter() - self.since if self.active else 0.0)
+
+
+BUILD_CLOCK = _BuildClock()
 
 
 def mode_bucket(n: int) -> int:
@@ -161,68 +189,118 @@ def _foreign(obj, depth: int = 0) -> bool:
 
 
 class _Program:
+    """One program: traced (or loaded from disk) once, compiled once per concrete shape.
+
+    `specs` are the argument shapes the program is traced for; with symbolic dimensions (`poly` of
+    `_program`: the lane and mode axes of a search's kernels) one exported module serves every
+    lane count and mode bucket, and each concrete shape is only an XLA compilation (itself cached
+    on disk by XLA's persistent cache)."""
+
     def __init__(self, name, fn, treedef, specs, key, disk: bool = True):
         self.name, self.fn, self.treedef, self.specs, self.key = name, fn, treedef, specs, key
         self.disk = disk
         self.lock = threading.Lock()  # one build per program; different programs build side by side
-        self.compiled = None
-        self.info: dict[str, Any] = {}
+        self.exported = None
+        self.traced = False
+        self.executables: dict[tuple, Any] = {}  # concrete (shape, dtype) of every leaf -> compiled
+        self.info: dict[str, Any] = {"trace_s": 0.0, "compile_s": 0.0, "shapes": 0}
+
+    @property
+    def compiled(self):
+        """The executable of the program's own specs (non-symbolic programs), or None."""
+        return self.executables.get(tuple((s.shape, s.dtype) for s in self.specs))
 
     def _flat(self, *leaves):
         TRACES[self.name] = TRACES.get(self.name, 0) + 1
         return self.fn(*jax.tree.unflatten(self.treedef, leaves))
 
-    def build(self, progress: Callable[[str], None] | None):
+    def ensure_exported(self, shapes, progress=None) -> None:
+        """Trace (or load) the exported module, so that `executable` only compiles (a build can
+        trace one program on this thread while others compile on other threads)."""
+        with self.lock, BUILD_CLOCK:
+            if not self.traced and shapes not in self.executables:
+                self._export(progress)
+
+    def _export(self, progress):
+        """Trace (or load) the exported module, once."""
         t0 = time.perf_counter()
         d = cache_dir() if self.disk else None
         path = None if d is None else d / "programs" / f"{self.name}-{self.key}.exported"
-        exported = None
         if path is not None and path.exists():
             try:
-                exported = jax.export.deserialize(bytearray(path.read_bytes()))
+                self.exported = jax.export.deserialize(bytearray(path.read_bytes()))
                 self.info["source"] = "disk"
             except Exception:  # a damaged or foreign file: trace again
-                exported = None
-        if exported is None:
+                self.exported = None
+        if self.exported is None:
             if progress:
                 progress(f"tracing {self.name}")
-            if path is not None:
-                try:
-                    exported = jax.export.export(jax.jit(self._flat))(*self.specs)
+            try:
+                self.exported = jax.export.export(jax.jit(self._flat))(*self.specs)
+                if path is not None:
                     path.parent.mkdir(parents=True, exist_ok=True)
                     tmp = path.with_suffix(f".tmp{os.getpid()}")
-                    tmp.write_bytes(exported.serialize())
+                    tmp.write_bytes(self.exported.serialize())
                     os.replace(tmp, path)
-                except Exception:  # not exportable here: compile in memory only
-                    exported = None
+            except Exception:  # not exportable here: compile per shape with jax.jit
+                self.exported = None
             self.info["source"] = "traced"
-        t1 = time.perf_counter()
-        if progress:
-            progress(f"compiling {self.name}" if self.info["source"] == "traced" else f"loading {self.name}")
-        target = jax.jit(exported.call) if exported is not None else jax.jit(self._flat)
-        lowered = target.lower(*self.specs)
-        options = CPU_COMPILER_OPTIONS if jax.default_backend() == "cpu" else {}
-        try:
-            self.compiled = lowered.compile(compiler_options=dict(options) or None)
-        except jax.errors.JaxRuntimeError:  # an XLA without these options: its defaults
-            self.compiled = lowered.compile()
-        t2 = time.perf_counter()
-        self.info.update(trace_s=t1 - t0, compile_s=t2 - t1)
+        self.traced = True
+        self.info["trace_s"] += time.perf_counter() - t0
+
+    def executable(self, shapes: tuple, progress: Callable[[str], None] | None):
+        """The compiled program for concrete leaf shapes `shapes` ((shape, dtype) per leaf)."""
+        with self.lock, BUILD_CLOCK:  # held while building: a second caller waits for this build, others go on
+            ex = self.executables.get(shapes)
+            if ex is not None:
+                return ex
+            if not self.traced:
+                self._export(progress)
+            t0 = time.perf_counter()
+            if progress:
+                progress(f"compiling {self.name}" if self.info["source"] == "traced" else f"loading {self.name}")
+            target = jax.jit(self.exported.call) if self.exported is not None else jax.jit(self._flat)
+            lowered = target.lower(*(jax.ShapeDtypeStruct(s, d) for s, d in shapes))
+            options = CPU_COMPILER_OPTIONS if jax.default_backend() == "cpu" else {}
+            try:
+                ex = lowered.compile(compiler_options=dict(options) or None)
+            except jax.errors.JaxRuntimeError:  # an XLA without these options: its defaults
+                ex = lowered.compile()
+            self.info["compile_s"] += time.perf_counter() - t0
+            self.info["shapes"] += 1
+            self.executables[shapes] = ex
+            return ex
 
 
-def _program(name: str, fn: Callable, args, in_memory: bool, progress):
-    """The built program for (name, structure and shapes of args) and the flat array arguments."""
+def _symbolic(poly, args, leaves_per_arg):
+    """The specs of `args` with symbolic leading dimensions: `poly[i]` names the leading axes of
+    every array leaf of argument i (e.g. ("L",) for a lane axis, ("L", "M") for lanes x modes),
+    one shared scope of names for the whole program."""
+    names = sorted({n for p in poly for n in p})
+    dims = dict(zip(names, jax.export.symbolic_shape(", ".join(names)), strict=True)) if names else {}
+    specs = []
+    for names_i, leaves in zip(poly, leaves_per_arg, strict=True):
+        for x in leaves:
+            shape = tuple(np.shape(x))
+            k = min(len(names_i), len(shape))
+            specs.append(jax.ShapeDtypeStruct(tuple(dims[n] for n in names_i[:k]) + shape[k:], x.dtype))
+    return tuple(specs)
+
+
+def _program(name: str, fn: Callable, args, in_memory: bool, progress, poly=None):
+    """The program for (name, structure and shapes of args), the flat array arguments and their
+    concrete shapes. `poly`: per argument, the names of its leaves' symbolic leading axes (the
+    program is then shared by every size of those axes)."""
     _configure()
     leaves, treedef = jax.tree.flatten(args)
     leaves = [x if in_memory and isinstance(x, jax.Array) else _canonical(x) for x in leaves]
     shapes = tuple((np.shape(x), x.dtype) for x in leaves)
-    # the hot path of a host-driven search (a few kernel calls per iteration): one dict lookup
-    fast = (name, treedef, shapes, in_memory)
-    prog = _FAST.get(fast)
-    if prog is not None and prog.compiled is not None:
-        return prog, leaves
-    specs = tuple(jax.ShapeDtypeStruct(s, d) for s, d in shapes)
-    ident = "|".join([name, str(treedef), repr([(s.shape, str(s.dtype)) for s in specs]), _versions(),
+    if poly is not None and not in_memory:
+        per_arg = [[_canonical(x) for x in jax.tree.leaves(a)] for a in args]
+        specs = _symbolic(poly, args, per_arg)
+    else:
+        specs = tuple(jax.ShapeDtypeStruct(s, d) for s, d in shapes)
+    ident = "|".join([name, str(treedef), repr([(str(s.shape), str(s.dtype)) for s in specs]), _versions(),
                       _source_hash(), jax.default_backend(), str(jax.config.jax_enable_x64), str(in_memory)])
     key = hashlib.sha256(ident.encode()).hexdigest()[:20]
     with _LOCK:
@@ -233,23 +311,21 @@ def _program(name: str, fn: Callable, args, in_memory: bool, progress):
             except Exception:  # noqa: BLE001 - when in doubt, keep the program off the disk
                 disk = False
             prog = _MEMO[key] = _Program(name, fn, treedef, specs, key, disk=disk)
-    with prog.lock:  # held while building: a second caller waits for this build, others go on
-        if in_memory:
-            if prog.compiled is None:
-                prog.compiled = jax.jit(prog._flat)
+    if in_memory:
+        with prog.lock:
+            if shapes not in prog.executables:
+                prog.executables[shapes] = jax.jit(prog._flat)
                 prog.info["source"] = "jit"
-        elif prog.compiled is None:
-            prog.build(progress)
-    _FAST[fast] = prog
-    return prog, leaves
+    return prog, leaves, shapes
 
 
-def prepare(name: str, fn: Callable, *args, progress: Callable[[str], None] | None = None) -> None:
+def prepare(name: str, fn: Callable, *args, progress: Callable[[str], None] | None = None, poly=None) -> None:
     """Build (trace, compile or load) the program `run(name, fn, *args)` would use, without running it.
 
     Only the structure and shapes of `args` matter, so a job can compile a program it needs later
     while another program compiles or runs on a second thread (XLA releases the GIL)."""
-    _program(name, fn, args, False, progress)
+    prog, _, shapes = _program(name, fn, args, False, progress, poly)
+    prog.executable(shapes, progress)
 
 
 def run(name: str, fn: Callable, *args, progress: Callable[[str], None] | None = None,
@@ -259,10 +335,10 @@ def run(name: str, fn: Callable, *args, progress: Callable[[str], None] | None =
     Every leaf of `args` becomes an array argument; the tree structure (which holds the static
     fields of scenes, methods and searches) and the leaf shapes select the program.
     `in_memory=True` (sharded arguments) uses `jax.jit` only: no export, placement as given."""
-    prog, leaves = _program(name, fn, args, in_memory, progress)
+    prog, leaves, shapes = _program(name, fn, args, in_memory, progress)
+    ex = prog.executable(shapes, progress) if not in_memory else prog.executables[shapes]
     t0 = time.perf_counter()
-    out = prog.compiled(*leaves)
-    out = jax.block_until_ready(out)
+    out = jax.block_until_ready(ex(*leaves))
     prog.info["run_s"] = time.perf_counter() - t0
     return out
 
@@ -271,40 +347,75 @@ class Bound:
     """`run(name, fn, *fixed, *args)` for many calls with the same leading arguments `fixed` (a
     search's scenes and method): those are flattened and converted once, so that a call costs one
     flatten of `args` and a dict lookup (the kernels of a host-driven search are called a few
-    times per iteration). The outputs are not waited for (a caller that reads them on the host
+    times per iteration). `poly`: the symbolic leading axes of every argument (fixed ones first),
+    as for `_program`. The outputs are not waited for (a caller that reads them on the host
     waits then; one that passes them to the next kernel does not)."""
 
-    def __init__(self, name: str, fn: Callable, *fixed, in_memory: bool = False):
-        self.name, self.fn, self.fixed, self.in_memory = name, fn, fixed, in_memory
+    def __init__(self, name: str, fn: Callable, *fixed, in_memory: bool = False, poly=None):
+        self.name, self.fn, self.fixed, self.in_memory, self.poly = name, fn, fixed, in_memory, poly
         leaves, self.tree = jax.tree.flatten(fixed)
         self.leaves = [x if in_memory and isinstance(x, jax.Array) else _canonical(x) for x in leaves]
         self.shapes = tuple((np.shape(x), x.dtype) for x in self.leaves)
 
-    def __call__(self, *args, progress: Callable[[str], None] | None = None):
+    def program(self, *args):
+        """(the program, the concrete leaf shapes) a call with `args` would run (nothing built)."""
+        prog, _, shapes = _program(self.name, self.fn, self.fixed + args, self.in_memory, None, self.poly)
+        return prog, shapes
+
+    def _get(self, args, progress):
         leaves, tree = jax.tree.flatten(args)
         leaves = [x if self.in_memory and isinstance(x, jax.Array) else _canonical(x) for x in leaves]
         key = (self.name, self.tree, tree, self.shapes, tuple((np.shape(x), x.dtype) for x in leaves), self.in_memory)
-        prog = _FAST.get(key)
-        if prog is None or prog.compiled is None:
-            prog = _program(self.name, self.fn, self.fixed + args, self.in_memory, progress)[0]
-            _FAST[key] = prog
-        return prog.compiled(*self.leaves, *leaves)
+        ex = _FAST.get(key)
+        if ex is None:
+            prog, _, shapes = _program(self.name, self.fn, self.fixed + args, self.in_memory, progress, self.poly)
+            ex = _FAST[key] = prog.executable(shapes, progress) if not self.in_memory else prog.executables[shapes]
+        return ex, leaves
+
+    def build(self, *args, progress: Callable[[str], None] | None = None) -> None:
+        """Compile (or load) the program for arguments like `args`, without running it."""
+        self._get(args, progress)
+
+    def __call__(self, *args, progress: Callable[[str], None] | None = None):
+        ex, leaves = self._get(args, progress)
+        return ex(*self.leaves, *leaves)
 
 
 def stats(name: str | None = None) -> dict:
-    """Build information of the programs used in this process (trace/compile seconds, source):
-    all, or those of one kind (`name`, e.g. "residual": `residual_scan` and `residual_refine`)."""
-    return {p.name: dict(p.info) for p in _MEMO.values()
-            if name is None or p.name == name or p.name.startswith(name + "_")}
+    """Build information of the programs used in this process (trace/compile seconds, source, the
+    number of shapes compiled): all, or those of one kind (`name`, e.g. "residual"), by name (the
+    programs of one name for several scene structures are summed)."""
+    out: dict[str, dict] = {}
+    for p in _selected(name):
+        info = out.setdefault(p.name, {"trace_s": 0.0, "compile_s": 0.0, "shapes": 0, "structures": 0})
+        info["structures"] += 1
+        for k, v in p.info.items():
+            if k == "source":
+                info["source"] = ",".join(sorted(set(filter(None, info.get("source", "").split(","))) | {v}))
+            elif isinstance(v, (int, float)):
+                info[k] = info.get(k, 0) + v
+    return out
+
+
+def _selected(name):
+    return [p for p in list(_MEMO.values()) if name is None or p.name == name or p.name.startswith(name + "_")]
+
+
+def programs() -> list[dict]:
+    """Every program of this process: name, key (the structure it was built for), source, seconds."""
+    return [dict(name=p.name, key=p.key, **p.info) for p in list(_MEMO.values())]
 
 
 def build_summary(name: str | None = None) -> dict:
     """The programs of one kind (all by default) together: summed `trace_s` and `compile_s` (XLA's
-    compilation, as `stats` reports it), `source` their origins ("traced", "disk", ..., joined by
-    commas) and `programs` their number."""
-    info = stats(name).values()
+    compilation, as `stats` reports it; builds run side by side, so these add up to more than the
+    wait), `source` their origins ("traced", "disk", ..., joined by commas), `programs` and
+    `executables` their numbers, and `wall_s` the wall-clock seconds of all builds of the process
+    (`BUILD_CLOCK`)."""
+    info = [p.info for p in _selected(name)]
     return dict(trace_s=sum(v.get("trace_s", 0.0) for v in info), compile_s=sum(v.get("compile_s", 0.0) for v in info),
-                source=",".join(sorted({v.get("source", "") for v in info})), programs=len(info))
+                source=",".join(sorted({v.get("source", "") for v in info})), programs=len(info),
+                executables=sum(v.get("shapes", 0) for v in info), wall_s=BUILD_CLOCK.seconds())
 
 
 def say(msg: str) -> None:

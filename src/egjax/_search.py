@@ -212,8 +212,12 @@ def accept_root(f_best, scale, pole_factor):
 
 
 def _where(c, a, b):
-    """`np.where` leaf by leaf, the condition broadcast from the leading axes."""
-    return jax.tree.map(lambda x, y: np.where(c.reshape(c.shape + (1,) * (np.ndim(x) - c.ndim)), x, y), a, b)
+    """`np.where(c, a, b)` field by field of two records of (P,) arrays (NamedTuples, possibly
+    holding tuples: a root finder's auxiliary output)."""
+    if isinstance(a, tuple):
+        return type(a)(*(_where(c, x, y) for x, y in zip(a, b, strict=True))) if hasattr(a, "_fields") else \
+            tuple(_where(c, x, y) for x, y in zip(a, b, strict=True))
+    return np.where(c, a, b)
 
 
 def _at(a, j):
@@ -239,7 +243,8 @@ class Bracket:
 
     def pick(self, j):
         """The brackets of modes j[p] of the points p: a `Bracket` of (P,) arrays."""
-        return Bracket(*(_at(getattr(self, f.name), j) for f in dataclasses.fields(self)))
+        idx = (np.arange(self.lo.shape[0]), np.maximum(j, 0))
+        return Bracket(self.lo[idx], self.hi[idx], self.f_lo[idx], self.f_hi[idx], self.lam_lo[idx], self.lam_hi[idx])
 
     def set(self, mask, new: Bracket) -> Bracket:
         """Where `mask` (P, M): the brackets of `new` ((P, M) or (P, 1) arrays)."""
@@ -278,10 +283,10 @@ class Scan:
 
 @dataclasses.dataclass(frozen=True)
 class Refine:
-    """Per point (P): the root finder of the bracket being refined (mode j)."""
+    """Per point and mode (P, M): the root finder of every bracket, all refined at once."""
 
-    j: np.ndarray
-    root: ChandrupatlaState
+    active: np.ndarray  # being refined
+    root: ChandrupatlaState  # (P, M) fields
     steps: np.ndarray
     fail: np.ndarray  # the status of a failed solve inside the bracket (0: none)
 
@@ -387,54 +392,87 @@ class ScanPhase:
 
 
 class RefinePhase:
-    """The refinement of one bracket per point by Chandrupatla's rule."""
+    """The refinement of every bracket of a point at once by Chandrupatla's rule, one trial point
+    per bracket and iteration (each bracket on a lane of its own, `_kernels.Kernels.probe`)."""
 
-    def __init__(self, search: GrowthSearch):
+    def __init__(self, search):
         self.rule = ChandrupatlaRule(rtol=float(search.rtol), atol=0.0)
         self.search = search
 
-    def init(self, P: int) -> Refine:
-        one = np.ones(P)
+    def init(self, P: int, M: int) -> Refine:
+        one = np.ones((P, M))
         root = self.rule.start(1.5 * one, one, 2.0 * one, -one, one, (0.0 * one, 0.0 * one), xp=np)
-        zeros = np.zeros(P, np.int32)
-        return Refine(j=np.full(P, -1, np.int32), root=root, steps=zeros, fail=zeros)
+        zeros = np.zeros((P, M), np.int32)
+        return Refine(active=np.zeros((P, M), bool), root=root, steps=zeros, fail=zeros)
 
-    def start(self, rf: Refine, md: Modes, start_at, j_new) -> Refine:
-        """Where `start_at`: the root finder of bracket j_new from its secant estimate."""
-        b = md.bracket.pick(j_new)
+    def start(self, rf: Refine, md: Modes, points) -> Refine:
+        """The root finders of every bracket of the points `points` (a (P,) mask), each from its
+        secant estimate."""
+        b = md.bracket
+        at = points[:, None] & md.found
         fresh = self.rule.start(secant(b.lo, b.hi, b.f_lo, b.f_hi, xp=np), b.lo, b.hi, b.f_lo, b.f_hi,
                                 (np.zeros_like(b.lo), np.zeros_like(b.lo)), xp=np)
         zero = np.zeros_like(rf.steps)
-        return Refine(j=np.where(start_at, j_new, rf.j), root=_where(start_at, fresh, rf.root),
-                      steps=np.where(start_at, zero, rf.steps), fail=np.where(start_at, zero, rf.fail))
+        return Refine(active=rf.active | at, root=_where(at, fresh, rf.root), steps=np.where(at, zero, rf.steps),
+                      fail=np.where(at, zero, rf.fail))
 
-    def update(self, s: Search, xt, st: HostState, res: HostResidual, b: Bracket):
-        """After one trial point of every refining point: (refine, found, finished); `b` the
-        brackets being refined (their residuals at the ends scale the pole test)."""
-        rf, md, search = s.refine, s.modes, self.search
-        refining = s.phase == _REFINE
+    def tasks(self, rf: Refine, md: Modes, tr: HostTracker):
+        """The trial of every bracket being refined: (p, j, trial point, tracker at the bracket's
+        left end with the secant of lambda_i across the bracket as tangent, root finder)."""
+        p, j = np.nonzero(rf.active)
+        root = ChandrupatlaState(*(v[p, j] for v in rf.root[:-1]), tuple(v[p, j] for v in rf.root[-1]))
+        xt = ChandrupatlaRule.next_point(root)
+        b = md.bracket
+        lo, lam_lo = b.lo[p, j], b.lam_lo[p, j]
+        slope = (b.lam_hi[p, j] - lam_lo) / (b.hi[p, j] - lo)
+        return p, j, xt, _trial(tr, p, lo, lam_lo, slope, xt), root
+
+    def update(self, rf: Refine, found: Found, md: Modes, p, j, xt, st: HostState, res: HostResidual,
+               stepped: ChandrupatlaState):
+        """After one trial point of the brackets (p, j): `stepped` their root finders after it (the
+        rule's step on the residual where it is usable, NaN where not: the residual kernel takes
+        that step). Returns (refine, found)."""
+        search = self.search
         value, ok, code = res.value[:, 0], res.ok[:, 0], res.result[:, 0]
         base_ok = st.result == 0
         usable = base_ok & ok & np.isfinite(value)
-        f = np.where(usable, value, np.nan)
-        stepped = self.rule.update(rf.root, xt, f, (st.lam_i, st.lam_o), xp=np)
         # a failed solve inside the bracket is the method's failure, reported as such, never a value
-        fail = np.where(refining & ~usable & (rf.fail == 0),
-                        np.where(base_ok & (code != 0), code, CODES.root_failed), rf.fail)
-        steps = rf.steps + refining
-        finished = refining & (stepped.done | (steps >= search.max_refine))
-        scale = np.maximum(np.abs(b.f_lo), np.abs(b.f_hi))
-        converged = stepped.done & accept_root(stepped.f_best, scale, float(search.pole_factor)) & (fail == 0)
+        fail0 = rf.fail[p, j]
+        fail = np.where(~usable & (fail0 == 0), np.where(base_ok & (code != 0), code, CODES.root_failed), fail0)
+        steps = rf.steps[p, j] + 1
+        finished = stepped.done | (steps >= search.max_refine)
+        scale = np.maximum(np.abs(md.bracket.f_lo[p, j]), np.abs(md.bracket.f_hi[p, j]))
+        converged = stepped.done & accept_root(stepped.f_best, scale, search.pole_factor) & (fail == 0)
         code_j = np.where(converged, CODES.ok, np.where(fail != 0, fail, CODES.root_failed))
-        at_j = finished[:, None] & (np.arange(md.found.shape[1])[None, :] == rf.j[:, None])
-        fd = s.found
-        found = Found(result=np.where(at_j, code_j[:, None], fd.result),
-                      eta=np.where(at_j, stepped.x_best[:, None], fd.eta),
-                      lam_i=np.where(at_j, stepped.aux_best[0][:, None], fd.lam_i),
-                      lam_o=np.where(at_j, stepped.aux_best[1][:, None], fd.lam_o),
-                      eta_end=np.where(at_j & ~converged[:, None], xt[:, None], fd.eta_end))
-        refine = Refine(j=rf.j, root=_where(refining, stepped, rf.root), steps=steps, fail=fail)
-        return refine, found, finished
+        f, fp, fj = finished, p[finished], j[finished]
+        result, eta, lam_i, lam_o, eta_end = (v.copy() for v in (found.result, found.eta, found.lam_i, found.lam_o,
+                                                                   found.eta_end))
+        result[fp, fj] = code_j[f]
+        eta[fp, fj] = stepped.x_best[f]
+        lam_i[fp, fj], lam_o[fp, fj] = stepped.aux_best[0][f], stepped.aux_best[1][f]
+        bad = f & ~converged
+        eta_end[p[bad], j[bad]] = xt[bad]
+        root = ChandrupatlaState(*(_scatter(v, p, j, n) for v, n in zip(rf.root[:-1], stepped[:-1], strict=True)),
+                                 tuple(_scatter(v, p, j, n) for v, n in zip(rf.root[-1], stepped[-1], strict=True)))
+        active = rf.active.copy()
+        active[fp, fj] = False
+        return (Refine(active=active, root=root, steps=_scatter(rf.steps, p, j, steps),
+                       fail=_scatter(rf.fail, p, j, fail)),
+                Found(result=result, eta=eta, lam_i=lam_i, lam_o=lam_o, eta_end=eta_end))
+
+
+def _scatter(a, p, j, v):
+    out = a.copy()
+    out[p, j] = v
+    return out
+
+
+def _trial(tr: HostTracker, p, lo, lam_lo, slope, xt) -> HostTracker:
+    """The trackers of trial points of points p: at `lo` (the left end of their bracket or pair
+    interval) with lambda_i `lam_lo` and the tangent `slope`, one step to `xt`; the branch's sign,
+    locking fraction and step count those of the point's path."""
+    return HostTracker(s=lo, lam=lam_lo, dlam=slope, sign=tr.sign[p], ds=xt - lo, locking=tr.locking[p],
+                       result=np.zeros(len(p), np.int32), steps=tr.steps[p])
 
 
 class PairPhase:
@@ -542,8 +580,8 @@ def _blank_states(P: int) -> HostState:
     return HostState(lam_i=one, lam_o=one, gamma=one, eta=one, c=zero, locking=zero, result=np.zeros(P, np.int32))
 
 
-_STATS = ("riccati_solves", "mode_solves", "diffrax_steps", "refine_steps", "iterations", "pair_searches",
-          "pair_steps", "pairs_found", "kernel_calls")
+_STATS = ("riccati_solves", "mode_solves", "refine_steps", "iterations", "pair_searches", "pair_steps",
+          "pairs_found")
 
 
 def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, search: GrowthSearch, *,
@@ -562,8 +600,10 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
     M = m.shape[0]
     no_growth = host.Gv == 1.0
     # the scenes as the kernels take them (array leaves, the Gv = 1 points given a stand-in growth path)
-    sc = eqx.tree_at(lambda q: q.Gv, scenes, jnp.asarray(np.where(no_growth, 0.5, host.Gv)))
-    etas = search.grid(types.SimpleNamespace(Gv=np.where(no_growth, 0.5, host.Gv)))
+    Gv = np.where(no_growth, 0.5, host.Gv)
+    sc = eqx.tree_at(lambda q: q.Gv, scenes, jnp.asarray(Gv))
+    host = eqx.tree_at(lambda q: q.Gv, host, Gv)
+    etas = search.grid(types.SimpleNamespace(Gv=Gv))
     path_obj = Path(gamma_t=np.ones(()), eta_t=np.ones(()), on_path=True, quadrature=method.quadrature)
     search = _numbers(search)  # the settings as plain numbers (an eqx.Module's attributes are slow to read)
     refine_phase, pair_phase = RefinePhase(search), PairPhase(search)
@@ -577,25 +617,23 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
     zeros_i = np.zeros(P, np.int32)
     one = np.ones(P)
     tr0 = HostTracker(s=np.zeros(P), lam=one, dlam=np.zeros(P), sign=np.zeros(P), ds=np.full(P, 0.125),
-                  locking=np.zeros(P), result=zeros_i, steps=zeros_i)
+                      locking=np.zeros(P), result=zeros_i, steps=zeros_i)
     scan = Scan(tr=tr0, k=zeros_i, lam_k=one, lam_k1=one, lam_k2=one, steps=zeros_i)
     found = Found(result=np.zeros((P, M), np.int32), eta=f64(np.nan), lam_i=f64(np.nan), lam_o=f64(np.nan),
                   eta_end=f64(np.nan))
     phase = np.where(np.all(resolved0, axis=1), _DONE, _SCAN).astype(np.int32)
-    s = Search(phase=phase, scan=scan, modes=modes, refine=refine_phase.init(P), pair=pair_phase.init(P),
+    s = Search(phase=phase, scan=scan, modes=modes, refine=refine_phase.init(P, M), pair=pair_phase.init(P),
                found=found, stats={k: 0 for k in _STATS})
     m_all = np.broadcast_to(m, (P, M))
-    blank = _blank_states(P)
-    rows = np.arange(P)
     # Every point's path is bounded by `max_path` steps and each refinement by `max_refine`, so this
     # limit only guards against a loop that would not end.
     limit = search.max_path + M * (search.max_refine + search.max_pair) + 2
-    kernels = Kernels(method, sc, path_obj, in_memory=in_memory, progress=progress)
+    kernels = Kernels(method, sc, host, path_obj, search.rtol, M, in_memory=in_memory, progress=progress)
     if not in_memory and np.any(s.phase != _DONE):
-        kernels.build(tr0, blank, M)  # all four side by side before the first iteration needs them
+        kernels.build()  # every executable side by side before the first iteration needs them
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         while np.any(s.phase != _DONE) and s.stats["iterations"] < limit:
-            s = _iteration(s, kernels, search, refine_phase, pair_phase, etas, m, m_all, blank, rows)
+            s = _iteration(s, kernels, search, refine_phase, pair_phase, etas, m, m_all)
     md, fd = s.modes, s.found
     code = np.where(md.found, fd.result, md.result)
     eta_end = np.where(md.found, fd.eta_end, md.eta_end)
@@ -610,89 +648,111 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
     code = np.where(no_growth[:, None], CODES.no_differential_growth, code)
     good = code == CODES.ok
     nan = lambda v: np.where(good, v, np.nan)  # noqa: E731
-    stats = dict(s.stats, scan_points=int(np.sum(s.scan.k)), path_steps=int(np.sum(s.scan.steps)))
+    stats = dict(s.stats, scan_points=int(np.sum(s.scan.k)), path_steps=int(np.sum(s.scan.steps)),
+                 kernel_calls=kernels.calls, diffrax_steps=kernels.diffrax_steps)
     return dict(eta=nan(fd.eta), lam_i=nan(fd.lam_i), lam_o=nan(fd.lam_o), result=code.astype(np.int32),
                 eta_end=np.where(good | no_growth[:, None], np.nan, eta_end), stats=stats)
 
 
-def _iteration(s: Search, kernels: Kernels, search, refine_phase, pair_phase, etas, m, m_all, blank,
-               rows) -> Search:
-    """One iteration of the search: the kernels on every point of the batch, then the phase updates."""
+def _iteration(s: Search, kernels: Kernels, search, refine_phase: RefinePhase, pair_phase: PairPhase, etas, m,
+               m_all) -> Search:
+    """One iteration of the search: the kernels on the point lanes (the path steps and the scan)
+    and on the bracket lanes (a trial point of every bracket being refined and of every root-pair
+    search), then the phase updates."""
     P, n = etas.shape
-    on_path, refining, pairing = s.phase == _SCAN, s.phase == _REFINE, s.phase == _PAIRS
+    M = m_all.shape[1]
+    on_path, pairing = s.phase == _SCAN, s.phase == _PAIRS
     md, pa, rf, pr = s.modes, s.scan, s.refine, s.pair
-    # The task of every point this iteration: a continuation step towards its next grid point
-    # (scan phase), or a trial point of its root finder (refinement or pair phase): both are one
-    # continuation step (one base-state solve per point, the same kernel). For a trial point the
-    # tracker stands at the bracket's left end with the secant of lambda_i across the bracket as
-    # tangent: its predictor is the linear interpolation.
-    xt = ChandrupatlaRule.next_point(rf.root)
-    b = md.bracket.pick(rf.j)
-    xp_ = PairPhase.trial(pr)
-    pa_lo, pa_hi = pr.x[0], pr.x[2]
-    xt = np.where(pairing, xp_, xt)
-    lo = np.where(pairing, pa_lo, b.lo)
-    slope = np.where(pairing, (pr.lam[2] - pr.lam[0]) / (pa_hi - pa_lo), (b.lam_hi - b.lam_lo) / (b.hi - b.lo))
-    trial = HostTracker(s=lo, lam=np.where(pairing, pr.lam[0], b.lam_lo), dlam=slope, sign=pa.tr.sign, ds=xt - lo,
-                    locking=pa.tr.locking, result=np.zeros(P, np.int32), steps=pa.tr.steps)
-    probing = refining | pairing
-    tr_in = _where(probing, trial, pa.tr)
-    goal = np.where(probing, xt, etas[rows, np.minimum(pa.k, n - 1)])
-    tr_out, st, reached = kernels.step(tr_in, goal, on_path | probing)
-    calls = 1
-    # the states that need a residual: prepared once (the Stroh tables), then the scan's residual
-    # of every open mode and the refinement's residual of one mode per point
-    base_ok = st.result == 0
-    scan_mask = (on_path & reached)[:, None] & ~md.resolved
-    ref_mask = (probing & base_ok)[:, None]
-    used = np.any(scan_mask, axis=1) | ref_mask[:, 0]
-    if np.any(used):
-        st_used = _where(used, st, blank)
-        prep = kernels.prepare(st_used, used)
-        calls += 1
-    res_scan, res_ref = _skipped(P, m_all.shape[1]), _skipped(P, 1)
-    if np.any(scan_mask):
-        res_scan = kernels.residual(st_used, prep, m_all, scan_mask, scan=True)
-        calls += 1
-    if np.any(ref_mask):
-        m_j = m[np.maximum(np.where(pairing, pr.j, rf.j), 0)][:, None]
-        res_ref = kernels.residual(st_used, prep, m_j, ref_mask, scan=False)
-        calls += 1
-    # --- the scan phase (each phase's update only where some point is in it)
     none = np.zeros(P, bool)
+    # --- the point lanes: a continuation step of every point on its path towards its next grid
+    # point, and the scan's residual of the open modes of the points that reached it
+    res_scan, scan_mask = _skipped(P, M), np.zeros((P, M), bool)
+    if np.any(on_path):
+        goal = etas[np.arange(P), np.minimum(pa.k, n - 1)]
+        tr_out, st_path, reached = kernels.path_step(pa.tr, goal, on_path)
+        scan_mask = (on_path & reached)[:, None] & ~md.resolved
+        if np.any(scan_mask):
+            res_scan = kernels.scan(st_path, scan_mask, m_all)
+    # --- the bracket lanes: one base-state solve at the trial point of each task, from the left end
+    # of its bracket (or pair interval) with the secant of lambda_i as predictor, and its residual
+    rp, rj, rxt, rtr, rroot = refine_phase.tasks(rf, md, pa.tr)
+    pp = np.flatnonzero(pairing)
+    nr = len(rp)
+    if len(pp):
+        a, b = pr.x[0][pp], pr.x[2][pp]
+        pxt = PairPhase.trial(pr)[pp]
+        ptr = _trial(pa.tr, pp, a, pr.lam[0][pp], (pr.lam[2][pp] - pr.lam[0][pp]) / (b - a), pxt)
+        tp = np.concatenate([rp, pp])
+        ttr = HostTracker(*(np.concatenate([x, y]) for x, y in zip(rtr, ptr, strict=True)))
+        txt = np.concatenate([rxt, pxt])
+        tm = np.concatenate([m[rj], m[pr.j[pp]]])
+        blank = _blank_root(len(pp))
+        troot = ChandrupatlaState(*(np.concatenate([x, y]) for x, y in zip(rroot[:-1], blank[:-1], strict=True)),
+                                  tuple(np.concatenate([x, y]) for x, y in zip(rroot[-1], blank[-1], strict=True)))
+    else:
+        tp, ttr, txt, tm, troot = rp, rtr, rxt, m[rj], rroot
+    if len(tp):
+        st_t, res_t, stepped_t = kernels.probe(tp, ttr, txt, tm, troot)
+    # --- the scan phase (each phase's update only where some point is in it)
     scan, modes, path_done = s.scan, s.modes, none
     if np.any(on_path):
-        scan, modes, path_done = ScanPhase.update(s, tr_out, st, reached, res_scan, etas, search)
-    # --- the refinement phase
-    refine, found, finished = s.refine, s.found, none
-    if np.any(refining):
-        refine, found, finished = refine_phase.update(s, xt, st, res_ref, b)
+        scan, modes, path_done = ScanPhase.update(s, tr_out, st_path, reached, res_scan, etas, search)
+    # --- the refinement of every bracket
+    refine, found = rf, s.found
+    if nr:
+        cut = lambda x: x[:nr]  # noqa: E731
+        refine, found = refine_phase.update(
+            rf, s.found, md, rp, rj, rxt, HostState(*(cut(v) for v in st_t)),
+            HostResidual(cut(res_t.value), cut(res_t.ok), res_t.num_steps, cut(res_t.result)),
+            ChandrupatlaState(*(cut(v) for v in stepped_t[:-1]), tuple(cut(v) for v in stepped_t[-1])))
     # --- the pair phase (it reads the modes as the scan left them: a point is in one phase)
     pair, pair_done, hit = s.pair, none, none
-    if np.any(pairing):
-        pair, modes, pair_done, hit = pair_phase.update(_replace(s, modes=modes, scan=scan), xt, st, res_ref, etas)
-    # --- next phase: a dip waiting for its pair search, then the scan goes on; then the brackets
+    if len(pp):
+        xt_p, st_p, res_p = _per_point(P, pp, txt[nr:], st_t, res_t, nr)
+        pair, modes, pair_done, hit = pair_phase.update(_replace(s, modes=modes, scan=scan), xt_p, st_p, res_p, etas)
+    # --- next phase: a dip waiting for its pair search, then the scan goes on; then all brackets
     all_res = np.all(modes.resolved, axis=1)
     j_dip = _next(modes.dip, np.full(P, -1))
     to_pair = (on_path | pair_done) & (j_dip >= 0)
     if np.any(to_pair):
         pair = PairPhase.start(pair, modes, scan, etas, to_pair, j_dip)
     to_path = pair_done & (j_dip < 0) & ~all_res
-    start_at = (path_done & ~to_pair) | finished | (pair_done & (j_dip < 0) & all_res)
-    j_new = np.where(finished, _next(modes.found, refine.j), _next(modes.found, np.full(P, -1)))
-    if np.any(start_at & (j_new >= 0)):
-        refine = refine_phase.start(refine, modes, start_at & (j_new >= 0), j_new)
-    phase = np.where(start_at, np.where(j_new >= 0, _REFINE, _DONE), s.phase)
+    start_at = (path_done & ~to_pair) | (pair_done & (j_dip < 0) & all_res)
+    if np.any(start_at):
+        refine = refine_phase.start(refine, modes, start_at)
+    busy = np.any(refine.active, axis=1)
+    phase = np.where(start_at, np.where(busy, _REFINE, _DONE), s.phase)
+    phase = np.where((phase == _REFINE) & ~busy, _DONE, phase)
     phase = np.where(to_pair, _PAIRS, np.where(to_path, _SCAN, phase)).astype(np.int32)
-    n_scan, n_ref = int(np.sum(scan_mask)), int(np.sum(ref_mask))
     st_ = s.stats
+    n_tasks = len(tp)
     stats = dict(
-        riccati_solves=st_["riccati_solves"] + int(np.sum(np.any(scan_mask, axis=1))) + n_ref,
-        mode_solves=st_["mode_solves"] + n_scan + n_ref,
-        diffrax_steps=st_["diffrax_steps"] + (int(res_scan.num_steps) if n_scan else 0)
-        + (int(res_ref.num_steps) if n_ref else 0),
-        refine_steps=st_["refine_steps"] + int(np.sum(refining)), iterations=st_["iterations"] + 1,
-        pair_searches=st_["pair_searches"] + int(np.sum(to_pair)), pair_steps=st_["pair_steps"] + int(np.sum(pairing)),
-        pairs_found=st_["pairs_found"] + int(np.sum(hit)), kernel_calls=st_["kernel_calls"] + calls)
+        st_, riccati_solves=st_["riccati_solves"] + int(np.sum(np.any(scan_mask, axis=1))) + n_tasks,
+        mode_solves=st_["mode_solves"] + int(np.sum(scan_mask)) + n_tasks, refine_steps=st_["refine_steps"] + nr,
+        iterations=st_["iterations"] + 1, pair_searches=st_["pair_searches"] + int(np.sum(to_pair)),
+        pair_steps=st_["pair_steps"] + len(pp), pairs_found=st_["pairs_found"] + int(np.sum(hit)))
     return Search(phase=phase, scan=scan, modes=modes, refine=refine, pair=pair, found=found, stats=stats)
 
+
+def _per_point(P: int, pp, xt, st_t: HostState, res_t: HostResidual, offset: int):
+    """The pair trials' results (tasks offset.. of the bracket lanes) as (P,) arrays at the points `pp`."""
+    sl = slice(offset, offset + len(pp))
+    xt_p = np.full(P, np.nan)
+    xt_p[pp] = xt
+    st_p = _blank_states(P)
+    st_p = HostState(*(_put(v, pp, w[sl]) for v, w in zip(st_p, st_t, strict=True)))
+    z = np.zeros((P, 1))
+    res_p = HostResidual(_put(z, pp, res_t.value[sl]), _put(z.astype(bool), pp, res_t.ok[sl]), res_t.num_steps,
+                         _put(z.astype(np.int32), pp, res_t.result[sl]))
+    return xt_p, st_p, res_p
+
+
+def _put(a, idx, v):
+    out = a.copy()
+    out[idx] = v
+    return out
+
+
+def _blank_root(n: int) -> ChandrupatlaState:
+    one = np.ones(n)
+    return ChandrupatlaRule(1e-11, 0.0).start(1.5 * one, one, 2.0 * one, -one, one, (one, one), xp=np)

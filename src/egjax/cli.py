@@ -390,13 +390,15 @@ def cmd_cgr(args) -> int:
     _start()
     from . import METHOD_FAILURES, critical_ratios
 
-    t0 = time.perf_counter()
+    t0, built0 = time.perf_counter(), programs.build_summary()["wall_s"]
     sol = critical_ratios(scene, modes, Vs, method=settings.impedance_method([scene]), search=settings.growth_search(),
                           progress=_progress(args))
     build = programs.build_summary()
     stats = dict(sol.stats)
-    stats.update({"compile_s": build.get("compile_s", 0.0) + build.get("trace_s", 0.0),
-                  "trace_s": build.get("trace_s", 0.0), "compiled_from": build.get("source", ""),
+    # compile_s: the wall-clock time of the builds (traced, compiled or loaded side by side), so
+    # that run_s is the rest of the command's time
+    stats.update({"compile_s": build["wall_s"] - built0, "trace_s": build["trace_s"], "compiled_from": build["source"],
+                  "programs": build["programs"], "executables": build["executables"],
                   "seconds": time.perf_counter() - t0, "device": _device()})
     stats["run_s"] = stats["seconds"] - stats["compile_s"]
     rec = records.cgr_record(scene, sol, settings, stats=stats, png=png)
