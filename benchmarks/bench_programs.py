@@ -3,10 +3,11 @@
 For each job's scene structure (`jobs.py`: the demo's Section 5.2 table, one `egjax cgr` point,
 the Fig. Perturbation-1a map, the default scene of `egjax cgr`) this builds every executable the
 search needs, in a fresh process without any cache (`EGJAX_CACHE=""`), and measures per kernel:
-its primitives (the equations of its jaxpr, nested ones counted), the seconds of tracing
-(`jax.make_jaxpr`), of lowering to StableHLO, and of XLA's compilation of each lane shape the job
-uses (point lanes P, bracket lanes B = P x M; a single point uses the bracket lanes only), one
-after another on one thread (the search itself builds them side by side: `_kernels.Kernels.build`).
+its primitives (the equations of its jaxpr, nested ones counted), the seconds of its
+shape-polymorphic export (tracing and lowering to StableHLO, once per structure) and, for each
+lane shape the job uses (point lanes P, bracket lanes B = P x M; a single point uses the bracket
+lanes only), of lowering the exported call and of XLA's compilation: as `_programs` builds them,
+one after another on one thread (the search builds them side by side: `_kernels.Kernels.build`).
 
     python benchmarks/bench_programs.py [--only demo,cgr]     # -> results/programs.json
 
@@ -45,7 +46,7 @@ share = job.get("share", False)
 sc = jax.tree.map(lambda *x: jnp.stack(x), *([_api.canonical_scene(scenes[0], share)] * P))
 host = jax.tree.map(np.asarray, sc)
 path = Path(gamma_t=np.ones(()), eta_t=np.ones(()), on_path=True, quadrature=method.quadrature)
-k = _kernels.Kernels(method, sc, host, path, 1e-11, M)
+k = _kernels.Kernels(method, sc, host, path, 1e-11, M, min(len(scenes), _api.MAX_BATCH) * len(modes))
 B = k.B
 
 
@@ -80,6 +81,7 @@ shapes = {"base_step": [B] + ([] if k.single else [P]), "stroh_tables": [B] + ([
           "residual": [(B, 1)] + ([] if k.single else [(P, M)])}
 if not k.tabulated:
     shapes.pop("stroh_tables")
+POLY = {"base_step": _kernels._STEP_POLY, "stroh_tables": _kernels._TABLES_POLY, "residual": _kernels._RESIDUAL_POLY}
 rows = []
 for name, lanes in shapes.items():
     L0, M0 = (lanes[0], 1) if isinstance(lanes[0], int) else lanes[0]
@@ -87,18 +89,23 @@ for name, lanes in shapes.items():
     leaves, tree = jax.tree.flatten(a)
     leaves = [_programs._canonical(x) for x in leaves]
     flat = lambda *l, tree=tree, fn=fn: fn(*jax.tree.unflatten(tree, l))
+    # as `_programs` builds it: one shape-polymorphic export (trace and lowering), then per shape
+    # the exported call's lowering and XLA's compilation
+    specs = _programs._symbolic(POLY[name], a, [[_programs._canonical(x) for x in jax.tree.leaves(v)] for v in a])
     t0 = time.perf_counter()
-    jp = jax.make_jaxpr(flat)(*leaves)
+    exported = jax.export.export(jax.jit(flat))(*specs)
     t1 = time.perf_counter()
-    row = dict(program=name, primitives=count(jp.jaxpr), trace_s=t1 - t0, executables=[])
+    jp = jax.make_jaxpr(flat)(*leaves)
+    row = dict(program=name, primitives=count(jp.jaxpr), export_s=t1 - t0, executables=[])
     for lane in lanes:
         L_, M_ = (lane, 1) if isinstance(lane, int) else lane
         fn, a = args_for(name, L_, M_)
-        leaves = [_programs._canonical(x) for x in jax.tree.leaves(a)]
+        leaves_c = [_programs._canonical(y) for y in jax.tree.leaves(a)]
+        concrete = [jax.ShapeDtypeStruct(np.shape(x), x.dtype) for x in leaves_c]
         t1 = time.perf_counter()
-        low = jax.jit(flat).lower(*leaves)
+        low = jax.jit(exported.call).lower(*concrete)
         t2 = time.perf_counter()
-        low.compile(compiler_options=_programs.CPU_COMPILER_OPTIONS)
+        low.compile(compiler_options=_programs.cpu_options(name, [(np.shape(x), x.dtype) for x in leaves_c]))
         t3 = time.perf_counter()
         row["executables"].append(dict(lanes=L_, modes=M_, lower_s=t2 - t1, xla_s=t3 - t2,
                                        stablehlo_kchars=len(low.as_text()) // 1000))
@@ -145,7 +152,8 @@ def main(argv=None):
         for r in res["programs"]:
             ex = ", ".join(f"{e['lanes']}x{e['modes']}: lower {e['lower_s']:.2f} s, XLA {e['xla_s']:.2f} s"
                            for e in r["executables"])
-            print(f"  {r['program']:13s} {r['primitives']:6d} primitives, trace {r['trace_s']:.2f} s; {ex}")
+            print(f"  {r['program']:13s} {r['primitives']:6d} primitives, export (trace + lowering) "
+                  f"{r['export_s']:.2f} s; {ex}")
     os.makedirs(RESULTS, exist_ok=True)
     if not only:
         with open(os.path.join(RESULTS, "programs.json"), "w") as f:

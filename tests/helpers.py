@@ -43,3 +43,34 @@ def principal_closed_form(W1, W2, l):
 
     return dict(A1111=l[0] ** 2 * W2[0, 0], A1122=l[0] * l[1] * W2[0, 1], A2222=l[1] ** 2 * W2[1, 1],
                 A2233=l[1] * l[2] * W2[1, 2], A1212=shear(0, 1), A2121=shear(1, 0), A1221=shear(0, 1) - lW[0])
+
+
+def run_cli(argv, env=None, *, process=False, close_stdout=False):
+    """`egjax ARGV`: (exit code, stdout, stderr). In this process (`egjax.cli.main` with its
+    output captured: the compiled kernels this process holds serve it) unless `process` or `env`
+    (variables for the command: a fresh process, as a user's shell starts it)."""
+    import contextlib
+    import io
+    import os
+    import subprocess
+    import sys
+
+    if process or env or close_stdout:
+        p = subprocess.Popen([sys.executable, "-m", "egjax.cli", *argv], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, env=dict(os.environ, **(env or {})))
+        if close_stdout:  # the reader goes away before anything is written (`egjax base | head -c 0`)
+            p.stdout.close()
+            err = p.stderr.read().decode()
+            p.wait(timeout=900)
+            return p.returncode, "", err
+        out, err = p.communicate(timeout=900)
+        return p.returncode, out.decode(), err.decode()
+    from egjax import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = cli.main(list(argv))
+        except SystemExit as e:  # argparse's own refusals
+            rc = e.code
+    return rc, out.getvalue(), err.getvalue()

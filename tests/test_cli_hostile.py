@@ -10,12 +10,10 @@ existing file without --force), an unusable program cache, and a reader that clo
 not a permission bit.)
 """
 
-import os
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
+from helpers import run_cli
 
 
 @pytest.fixture(scope="module")
@@ -72,16 +70,7 @@ def cases(d):
 
 
 def _run(argv, env, close_stdout=False):
-    full = dict(os.environ, **env)
-    p = subprocess.Popen([sys.executable, "-m", "egjax.cli", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         env=full)
-    if close_stdout:  # the reader goes away before anything is written (`egjax base | head -c 0`)
-        p.stdout.close()
-        err = p.stderr.read().decode()
-        p.wait(timeout=900)
-        return p.returncode, "", err
-    out, err = p.communicate(timeout=900)
-    return p.returncode, out.decode(), err.decode()
+    return run_cli(argv, env, close_stdout=close_stdout)
 
 
 def _check(argv, words, rc, out, err):
@@ -94,11 +83,18 @@ def _check(argv, words, rc, out, err):
 
 
 def test_bad_input_and_hostile_environments_end_in_one_line_and_exit_2(files):
+    """Each case in this process (`egjax.cli.main`), the hostile environments and every fifth case
+    also as a fresh process (the entry point a shell runs)."""
     todo = cases(files)
     assert len(todo) >= 20
-    with ThreadPoolExecutor(4) as pool:
-        results = list(pool.map(lambda c: _run(c[0], c[2]), todo))
-    for (argv, words, _), (rc, out, err) in zip(todo, results, strict=True):
+    with ThreadPoolExecutor(2) as pool:
+        fresh = [c for i, c in enumerate(todo) if c[2] or i % 5 == 0]
+        futures = [pool.submit(run_cli, c[0], c[2], process=True) for c in fresh]
+        results = [_run(c[0], {}) for c in todo if not c[2]]
+        processes = [f.result() for f in futures]
+    for (argv, words, _), (rc, out, err) in zip([c for c in todo if not c[2]], results, strict=True):
+        _check(argv, words, rc, out, err)
+    for (argv, words, _), (rc, out, err) in zip(fresh, processes, strict=True):
         _check(argv, words, rc, out, err)
     # refused before anything was written
     assert not (files / "good.nc").exists() and (files / "taken.png").read_bytes() == b"a user's picture"

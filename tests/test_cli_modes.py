@@ -7,6 +7,7 @@ import sys
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import run_cli
 
 import egjax
 from egjax import cli
@@ -117,12 +118,12 @@ def test_mode_shape_at_critical_state():
     assert float(off.smallest_singular_value) > 1e2 * float(ms.smallest_singular_value)
 
 
-def _run_json(args, env):
-    p = subprocess.run([sys.executable, "-m", "egjax.cli", *args], capture_output=True, text=True, timeout=900,
-                       env=env)
-    assert p.returncode == 0, p.stderr[-2000:]
-    assert all(line.startswith("egjax: ") for line in p.stderr.splitlines() if line.strip())  # progress only
-    return json.loads(p.stdout.strip().splitlines()[-1])
+def _run_json(args, env=None):
+    """A subcommand's JSON: in this process (`env` None) or in a fresh one with the variables `env`."""
+    rc, out, err = run_cli(args, env, process=env is not None)
+    assert rc == 0, err[-2000:]
+    assert all(line.startswith("egjax: ") for line in err.splitlines() if line.strip())  # progress only
+    return json.loads(out.strip().splitlines()[-1])
 
 
 @pytest.fixture(scope="module")
@@ -136,21 +137,22 @@ def test_cgr_in_a_second_process_loads_instead_of_compiling(cache_env):
     args = ["cgr", "--scene", "section52", "--modes", "3-5", "--json", "-q"]
     first = _run_json(args, cache_env)
     second = _run_json(args, cache_env)
+    # the first process traced and compiled its kernels; the second traced nothing (the exported
+    # kernels from disk) and compiled nothing (every executable from XLA's cache)
     assert first["stats"]["compiled_from"] == "traced" and second["stats"]["compiled_from"] == "disk"
-    assert second["stats"]["trace_s"] < 0.1 and second["stats"]["compile_s"] < 0.25 * first["stats"]["compile_s"]
+    assert first["stats"]["xla_compiled"] == first["stats"]["executables"] >= 3
+    assert second["stats"]["xla_compiled"] == 0 and second["stats"]["xla_loaded"] == second["stats"]["executables"]
     assert second["results"] == first["results"]
 
 
 def test_success_paths_agree_with_the_api(tmp_path):
     """Every subcommand's JSON against the same computation through the Python API. The API runs
-    first, in this process; the subcommands run in fresh processes with this process's program
-    cache (`tests/run_all.sh` shares one per run), so they load what the API compiled - the cold
-    path is timed by `test_cgr_in_a_second_process_loads_instead_of_compiling` and the benchmark."""
-    import os
-
+    first; the subcommands run in this process (`egjax.cli.main`), on the kernels the API built - a
+    fresh process is `test_cgr_in_a_second_process_loads_instead_of_compiling`'s and
+    `test_bad_input_in_a_subprocess`'s."""
     import xarray as xr
 
-    env = dict(os.environ)
+    env = None
     sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
     api_sens = egjax.sensitivity(4, Gv=0.5, V=0.8, P=-0.001, beta=0.1, Jm=20.0, Ro=1.1, convention="paper")
     from egjax._api import solve_points
@@ -158,8 +160,8 @@ def test_success_paths_agree_with_the_api(tmp_path):
 
     demo_api = {conv: solve_points([egjax.make_scene(Ro=1.1, P=-0.001, V=V, Gv=Gv, Jm=20.0, beta=0.1, convention=conv)
                                     for Gv, V, _, _ in PAPER_TABLE], [3, 4, 5, 6],
-                                   method=egjax.OuterRiccati(rtol=1e-10), search=egjax.GrowthSearch(rtol=1e-11),
-                                   share=True)  # the demo's own program (`_report`): the subprocess loads it
+                                   search=egjax.GrowthSearch(rtol=1e-11),
+                                   share=True)  # the demo's own kernels and batches (`_report`)
                 for conv in ("paper", "consistent")}
     sol = egjax.critical_ratios(sc, [4, 5], [0.7, 0.8])
     st = egjax.base_state(egjax.make_scene(Ro=1.5, P=0.05, V=0.05, Jm=20.0, beta=0.1), 1.2, 1.1)

@@ -35,10 +35,11 @@ from ._methods import AbstractImpedanceMethod, TabulatedRiccati
 from ._methods._choice import Auto
 from ._programs import mode_bucket
 from ._scene import Scene, require_electric
-from ._search import GrowthSearch, search_points
+from ._search import GrowthSearch, build_kernels, search_points
 from ._settings import replace
 
-__all__ = ["CGRSolution", "check_modes", "critical_modes", "critical_ratios", "solve_point", "solve_points"]
+__all__ = ["CGRSolution", "check_modes", "critical_modes", "critical_ratios", "prepare_points", "solve_point",
+           "solve_points"]
 
 
 class CGRSolution(eqx.Module):
@@ -58,8 +59,9 @@ _CRIT = ("eta", "gamma", "ratio", "lam_i", "lam_o", "result", "eta_end")
 _EXT = ("ratio", "m", "result", "gap")
 _STATS = ("riccati_solves", "mode_solves", "diffrax_steps", "scan_points", "refine_steps", "iterations", "path_steps",
           "pair_searches", "pair_steps", "pairs_found", "kernel_calls")
-# point batch sizes of the compiled programs (a batch is padded up to the next one)
-POINT_BUCKETS = (1, 2, 4, 8, 12, 16, 24, 32, 48, 64)
+# point batch sizes of the compiled kernels (a batch is padded up to the next one): few, since each
+# lane shape is an XLA compilation of every kernel (one to two seconds), and padding lanes is cheap
+POINT_BUCKETS = (1, 4, 8, 12, 16, 32, 64)
 # The most points in one batch on a CPU (benchmarks/README.md: larger batches gain little per
 # point and leave a core idle). The batches depend on the number of points only, never on the
 # number of threads, so that a point's numbers do not depend on the machine: the points of a
@@ -227,6 +229,24 @@ def solve_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod 
     return Auto.solve(method, len(scenes), lambda meth, idx: _solve(
         [scenes[i] for i in idx], m, meth, search, share, progress, on_point if len(idx) == len(scenes) else None,
         batch, devices), progress)
+
+
+def prepare_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMethod | None = None,
+                   search: GrowthSearch = GrowthSearch(), batch: int | None = None, share: bool = False,
+                   progress: Callable[[str], None] | None = None) -> None:
+    """Compile (or load) the kernels that `solve_points(scenes, modes, ...)` runs on its first
+    method (the batches of `batch` points and fewer), without solving anything."""
+    m = check_modes(modes)
+    if batch is None:
+        batch = MAX_BATCH if jax.default_backend() == "cpu" else len(scenes)
+    method = Auto().choose(scenes) if method is None else method.choose(scenes) if isinstance(method, Auto) else method
+    mp, _ = _pad_modes(m)
+    for n in sorted({len(c) for c in _batches(len(scenes), batch)}):
+        b = _point_bucket(n)
+        group = [canonical_scene(sc, share) for sc in scenes[:n]]
+        group += [group[-1]] * (b - n)
+        build_kernels(jax.tree.map(lambda *x: jnp.stack(x), *group), np.asarray(mp, np.float64), method, search,
+                      n * m.size, progress=progress)
 
 
 def solve_point(scene: Scene, modes, *, method: AbstractImpedanceMethod | None = None,

@@ -116,14 +116,16 @@ class Kernels:
     and method bound once (`_programs.Bound`), so that a call flattens only what changes.
 
     **Arguments:** `method`; `scenes` (P points, device arrays) and `host` (the same as NumPy
-    arrays, gathered per bracket lane); `path`; `root_rtol` (the root finder's); `M` (the modes);
-    `in_memory` (points sharded over devices: plain `jax.jit`, no export)."""
+    arrays, gathered per bracket lane); `path`; `root_rtol` (the root finder's); `M` (the modes of
+    the point lanes, padded); `brackets` (the most brackets at once: the real points times their
+    real modes); `in_memory` (points sharded over devices: plain `jax.jit`, no export)."""
 
-    def __init__(self, method: AbstractImpedanceMethod, scenes: Scene, host: Scene, path: Path, root_rtol, M: int, *,
-                 in_memory: bool = False, progress=None):
+    def __init__(self, method: AbstractImpedanceMethod, scenes: Scene, host: Scene, path: Path, root_rtol, M: int,
+                 brackets: int | None = None, *, in_memory: bool = False, progress=None):
         self.method, self.host, self.path, self.progress = method, host, path, progress
         self.P, self.M = int(np.shape(host.Gv)[0]), M
-        self.B = self.P * M  # bracket lanes: every bracket of the batch at once
+        # bracket lanes: every bracket of the batch at once (a few sizes: each is an XLA compilation)
+        self.B = lane_bucket(self.P * M if brackets is None else brackets)
         self.single = self.P == 1  # one point: the bracket lanes serve its path and scan too
         self.tabulated = type(method).prepare_batch is not AbstractImpedanceMethod.prepare_batch
         kw = dict(in_memory=in_memory)
@@ -199,14 +201,18 @@ class Kernels:
 
     def scan(self, st: HostState, mask, m_all) -> HostResidual:
         """The scan's residuals (P, M) of the points' states for the open modes `mask`."""
-        if self.single:  # one mode per bracket lane, every lane the point's state
+        if self.single:  # one open mode per bracket lane, every lane the point's state
+            j = np.flatnonzero(mask[0])
+            n = len(j)
+            lanes = HostState(*(self._pad(np.repeat(v, n), v[0]) for v in st))
+            on = self._pad(np.ones(n, bool), False)
+            res, _ = self._residual_lanes(self._lanes(np.zeros(n, np.int64)), lanes, on,
+                                          self._pad(m_all[0][j], 2.0)[:, None], on[:, None], None, np.ones(self.B),
+                                          True)
             M = mask.shape[1]
-            lanes = HostState(*(np.repeat(v, M) for v in st))
-            res, _ = self._residual_lanes(self._lanes(np.zeros(M, np.int64)), HostState(*(self._pad(v, v[0])
-                                                                                           for v in lanes)),
-                                          self._pad(mask[0], False), self._pad(m_all[0], 2.0)[:, None],
-                                          self._pad(mask[0], False)[:, None], None, np.ones(self.B), True)
-            return HostResidual(res.value[:M, 0][None], res.ok[:M, 0][None], res.num_steps, res.result[:M, 0][None])
+            value, ok, result = np.zeros((1, M)), np.zeros((1, M), bool), np.zeros((1, M), np.int32)
+            value[0, j], ok[0, j], result[0, j] = res.value[:n, 0], res.ok[:n, 0], res.result[:n, 0]
+            return HostResidual(value, ok, res.num_steps, result)
         self.calls += 2
         used = np.any(mask, axis=1)
         st_used = _where_state(used, st)
@@ -255,6 +261,17 @@ class Kernels:
                 futures.append(pool.submit(prog.executable, shapes, self.progress))
             for f in futures:
                 f.result()
+
+
+LANES = (4, 8, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024)
+
+
+def lane_bucket(n: int) -> int:
+    """The bracket lanes for n brackets at once (a few sizes; powers of two and 1.5 times them)."""
+    for b in LANES:
+        if n <= b:
+            return b
+    return int(2 ** np.ceil(np.log2(n)))
 
 
 def _blank_lanes(n: int):

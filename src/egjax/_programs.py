@@ -1,24 +1,26 @@
-"""Compiled programs: one per job, scene structure and shape bucket, reused across commands,
-calls and processes.
+"""Compiled programs: traced once per scene structure, compiled once per shape, reused across
+commands, calls and processes.
 
 A user times egjax from pressing enter to the answer, so compilation counts. Three layers keep
 it off the critical path:
 
-1. **In memory.** A program is keyed by its name, the tree structure of its arguments (the
-   scene's structure: material, electric coupling or none, convention; the method and search
-   settings that are compile-time constants) and the shapes of the array leaves. Every number
-   (P, V, J_m, tolerances, ...) is an array leaf, so new values never recompile, and the mode
-   axis is padded to a few bucket sizes (`mode_bucket`) so that different mode ranges share a
-   program.
+1. **In memory.** A program is keyed by its name and the tree structure of its arguments (the
+   scene's structure: material, electric coupling or none, convention; the method's static
+   fields). Every number (P, V, J_m, tolerances, ...) is an array leaf, so new values never
+   recompile. With `poly` (the search's kernels, `_kernels.py`) the leading axes of the arguments
+   are symbolic: one trace serves every number of lanes and modes, and each concrete shape is one
+   XLA compilation (`_Program.executable`); other programs are keyed by their shapes too.
 2. **Exported programs on disk.** On first use the program is traced once and saved with
    `jax.export` (StableHLO, `<cache>/programs/`); a later process deserializes it instead of
    tracing the Python code again (tracing a solver program takes seconds).
 3. **XLA's persistent compilation cache** (`<cache>/xla/`) holds the compiled executables, so
    a later process loads instead of compiling.
 
-On a CPU every program is compiled with `CPU_COMPILER_OPTIONS` (XLA's classic emitter and LLVM
-optimisation level 1: about half the compilation of XLA's defaults for the same run time).
-`prepare` builds a program without running it, so a job can compile two programs side by side (`egjax.sensitivity`).
+On a CPU the programs are compiled with `CPU_COMPILER_OPTIONS` (XLA's classic emitter and LLVM
+optimisation level 1: about half the compilation of XLA's defaults for the same run time), the
+continuation step and the Stroh tables on few lanes at level 0 (`CPU_OPT_LEVEL`). `prepare` builds a program
+without running it, so a job can compile a program while another runs (`egjax.sensitivity`);
+`BUILD_CLOCK` is the wall time spent building, however many builds ran side by side.
 
 The cache directory is `$EGJAX_CACHE`, default `~/.cache/egjax`; `EGJAX_CACHE=""` switches
 layers 2 and 3 off. Keys include the egjax, JAX and jaxlib versions, a hash of egjax's source
@@ -57,6 +59,14 @@ BUCKETS = (4, 24, 64, 128, 256, 512, 1024)
 # critical-ratio program (13.6 -> 7.6 s on a busy core) for the same run time to noise (0.40 vs
 # 0.34 s for 12 points x 19 modes). Part of XLA's cache key; edit or clear to change.
 CPU_COMPILER_OPTIONS: dict[str, Any] = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 1}
+# Programs whose LLVM optimisation barely matters for their run time on few lanes compile at level
+# 0 there (about half of level 1's XLA seconds): the continuation step (0.48 against 0.32 ms per
+# call for 16 lanes; its results agree to one unit in the last place) and the Stroh tables (0.60 ms
+# both, bitwise equal). On many lanes level 0 does not vectorise and runs several times slower
+# (384 lanes: 12.1 against 3.3 ms and 7.5 against 2.9 ms), and the residual's Diffrax loop runs
+# 5.8x slower at 0 on any: those stay at 1. Measured on the Section 5.2 scene's kernels
+# (benchmarks/README.md): a program name and the most lanes compiled at level 0.
+CPU_OPT_LEVEL: dict[str, int] = {"base_step": 32, "stroh_tables": 32}
 
 
 class _BuildClock:
@@ -86,6 +96,27 @@ class _BuildClock:
 
 BUILD_CLOCK = _BuildClock()
 
+# XLA persistent-cache hits seen by this thread (JAX records the event in the compiling thread):
+# an executable whose `compile` saw one was loaded, any other was compiled
+_HITS = threading.local()
+
+
+def _count_hit(event: str, **_) -> None:
+    if event == "/jax/compilation_cache/cache_hits":
+        _HITS.n = getattr(_HITS, "n", 0) + 1
+
+
+jax.monitoring.register_event_listener(_count_hit)
+
+
+def cpu_options(name: str, shapes=()) -> dict[str, Any]:
+    """The XLA options a program of this name is compiled with on a CPU, for leaf shapes `shapes`
+    ((shape, dtype) pairs: their largest leading axis is the program's lane count)."""
+    lanes = max((s[0][0] for s in shapes if len(s[0])), default=0)
+    if name in CPU_OPT_LEVEL and lanes <= CPU_OPT_LEVEL[name]:
+        return dict(CPU_COMPILER_OPTIONS, xla_backend_optimization_level=0)
+    return dict(CPU_COMPILER_OPTIONS)
+
 
 def mode_bucket(n: int) -> int:
     """Padded length of a mode axis of n modes (a few sizes, so programs are shared)."""
@@ -113,7 +144,9 @@ def _configure() -> None:
         return
     (d / "xla").mkdir(parents=True, exist_ok=True)
     jax.config.update("jax_compilation_cache_dir", str(d / "xla"))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    # (every kernel: one at LLVM optimisation level 0 compiles in 0.3-0.4 s; tiny programs of a few
+    # operations stay out)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
@@ -261,11 +294,15 @@ class _Program:
                 progress(f"compiling {self.name}" if self.info["source"] == "traced" else f"loading {self.name}")
             target = jax.jit(self.exported.call) if self.exported is not None else jax.jit(self._flat)
             lowered = target.lower(*(jax.ShapeDtypeStruct(s, d) for s, d in shapes))
-            options = CPU_COMPILER_OPTIONS if jax.default_backend() == "cpu" else {}
+            options = cpu_options(self.name, shapes) if jax.default_backend() == "cpu" else {}
+            hits = getattr(_HITS, "n", 0)
             try:
                 ex = lowered.compile(compiler_options=dict(options) or None)
             except jax.errors.JaxRuntimeError:  # an XLA without these options: its defaults
                 ex = lowered.compile()
+            loaded = getattr(_HITS, "n", 0) > hits
+            self.info["xla_loaded" if loaded else "xla_compiled"] = self.info.get(
+                "xla_loaded" if loaded else "xla_compiled", 0) + 1
             self.info["compile_s"] += time.perf_counter() - t0
             self.info["shapes"] += 1
             self.executables[shapes] = ex
@@ -410,12 +447,15 @@ def build_summary(name: str | None = None) -> dict:
     """The programs of one kind (all by default) together: summed `trace_s` and `compile_s` (XLA's
     compilation, as `stats` reports it; builds run side by side, so these add up to more than the
     wait), `source` their origins ("traced", "disk", ..., joined by commas), `programs` and
-    `executables` their numbers, and `wall_s` the wall-clock seconds of all builds of the process
-    (`BUILD_CLOCK`)."""
+    `executables` their numbers, `xla_compiled` and `xla_loaded` how many of those executables XLA
+    compiled and how many it loaded from its persistent cache, and `wall_s` the wall-clock seconds
+    of all builds of the process (`BUILD_CLOCK`)."""
     info = [p.info for p in _selected(name)]
     return dict(trace_s=sum(v.get("trace_s", 0.0) for v in info), compile_s=sum(v.get("compile_s", 0.0) for v in info),
                 source=",".join(sorted({v.get("source", "") for v in info})), programs=len(info),
-                executables=sum(v.get("shapes", 0) for v in info), wall_s=BUILD_CLOCK.seconds())
+                executables=sum(v.get("shapes", 0) for v in info),
+                xla_compiled=sum(v.get("xla_compiled", 0) for v in info),
+                xla_loaded=sum(v.get("xla_loaded", 0) for v in info), wall_s=BUILD_CLOCK.seconds())
 
 
 def say(msg: str) -> None:

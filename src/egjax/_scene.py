@@ -11,6 +11,7 @@ of the shear modulus `mu`, electric displacements in units of `sqrt(eps mu)` and
 
 from __future__ import annotations
 
+import abc
 import math
 from typing import ClassVar
 
@@ -50,14 +51,14 @@ class AbstractConvention(eqx.Module):
 
     name: eqx.AbstractClassVar[str]
 
+    @abc.abstractmethod
     def field_constant(self, scene: Scene, lam_i, gamma, eta, rule=None):
         """c for the scene's voltage at the state (lam_i, gamma, eta); `rule`: the quadrature of
         its through-thickness integrals (`_quadrature`), if it has any."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def moduli_displacement(self, D, lam):
         """The displacement the moduli see at a point of Eulerian D and hoop stretch lam."""
-        raise NotImplementedError
 
     def check(self, scene: Scene) -> None:
         """Refuse a scene this convention is not defined for (a clear ValueError)."""

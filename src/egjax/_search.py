@@ -68,8 +68,8 @@ from ._methods import AbstractImpedanceMethod
 from ._results import CODES
 from ._scene import Scene
 
-__all__ = ["Bracket", "GrowthSearch", "accept_root", "dip_rule", "path_eta", "path_gamma", "scan_brackets",
-           "scan_rule", "search_points"]
+__all__ = ["Bracket", "GrowthSearch", "accept_root", "build_kernels", "dip_rule", "path_eta", "path_gamma",
+           "scan_brackets", "scan_rule", "search_points"]
 
 
 def _xp(x):
@@ -628,7 +628,10 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
     # Every point's path is bounded by `max_path` steps and each refinement by `max_refine`, so this
     # limit only guards against a loop that would not end.
     limit = search.max_path + M * (search.max_refine + search.max_pair) + 2
-    kernels = Kernels(method, sc, host, path_obj, search.rtol, M, in_memory=in_memory, progress=progress)
+    # the most brackets at once: the real points times their real modes (padding lanes are computed too)
+    act = np.broadcast_to(np.asarray(active, bool), (P, M))
+    brackets = max(1, int(np.sum(np.any(act, axis=1))) * int(np.max(np.sum(act, axis=1), initial=1)))
+    kernels = Kernels(method, sc, host, path_obj, search.rtol, M, brackets, in_memory=in_memory, progress=progress)
     if not in_memory and np.any(s.phase != _DONE):
         kernels.build()  # every executable side by side before the first iteration needs them
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -652,6 +655,15 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
                  kernel_calls=kernels.calls, diffrax_steps=kernels.diffrax_steps)
     return dict(eta=nan(fd.eta), lam_i=nan(fd.lam_i), lam_o=nan(fd.lam_o), result=code.astype(np.int32),
                 eta_end=np.where(good | no_growth[:, None], np.nan, eta_end), stats=stats)
+
+
+def build_kernels(scenes: Scene, m, method: AbstractImpedanceMethod, search: GrowthSearch, brackets: int, *,
+                  progress=None) -> None:
+    """Compile (or load) every executable `search_points(scenes, m, ...)` would use for `brackets`
+    brackets at once (real points times real modes), without searching (`egjax warmup`)."""
+    host = _host(scenes)
+    path_obj = Path(gamma_t=np.ones(()), eta_t=np.ones(()), on_path=True, quadrature=method.quadrature)
+    Kernels(method, scenes, host, path_obj, search.rtol, np.shape(m)[0], brackets, progress=progress).build()
 
 
 def _iteration(s: Search, kernels: Kernels, search, refine_phase: RefinePhase, pair_phase: PairPhase, etas, m,

@@ -399,6 +399,7 @@ def cmd_cgr(args) -> int:
     # that run_s is the rest of the command's time
     stats.update({"compile_s": build["wall_s"] - built0, "trace_s": build["trace_s"], "compiled_from": build["source"],
                   "programs": build["programs"], "executables": build["executables"],
+                  "xla_compiled": build["xla_compiled"], "xla_loaded": build["xla_loaded"],
                   "seconds": time.perf_counter() - t0, "device": _device()})
     stats["run_s"] = stats["seconds"] - stats["compile_s"]
     rec = records.cgr_record(scene, sol, settings, stats=stats, png=png)

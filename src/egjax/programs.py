@@ -43,12 +43,13 @@ def check_cache() -> None:
                          "or to \"\" for no cache") from None
 
 
-def warmup(modes, *, progress=None) -> list[str]:
-    """Compile (or load) the critical-ratio programs of the common kinds of scene into the cache:
-    both conventions (one program serves both where both are defined), Gent and neo-Hookean, with
+def warmup(modes, *, points: int | None = None, progress=None) -> list[str]:
+    """Compile (or load) the search's kernels for the common kinds of scene into the cache, for
+    a single point and for batches of `points` (default: the batch of a CPU sweep chunk, 16): both
+    conventions (one set of kernels serves both where both are defined), Gent and neo-Hookean, with
     and without the field, for the mode range of `modes` (any mode range of the same padded size
-    reuses them). Returns the kinds prepared, e.g. `paper/Gent/electric`."""
-    from ._api import solve_point
+    reuses them). Nothing is solved. Returns the kinds prepared, e.g. `paper/Gent/electric`."""
+    from ._api import MAX_BATCH, prepare_points
     from ._scenes import DEFAULT_SCENE
     from ._settings import SolverSettings
 
@@ -61,7 +62,9 @@ def warmup(modes, *, progress=None) -> list[str]:
                 if conv == "paper" and not electric:
                     continue  # without a field the two conventions are one model
                 sc = DEFAULT_SCENE.scene(Jm=Jm, V=DEFAULT_SCENE["V"] if electric else 0.0, convention=conv)
-                solve_point(sc, modes, method=settings.impedance_method([sc]), search=search, progress=progress)
+                method = settings.impedance_method([sc])
+                for n in sorted({1, MAX_BATCH if points is None else points}):
+                    prepare_points([sc] * n, modes, method=method, search=search, progress=progress)
                 material = "neo-Hookean" if Jm is None else "Gent"
                 kinds.append(f"{conv}/{material}/{'electric' if electric else 'no field'}")
     return kinds

@@ -3,6 +3,7 @@ fields plus one `Integrator`), the pole bound and the end-of-solve bookkeeping."
 
 from __future__ import annotations
 
+import abc
 from typing import ClassVar
 
 import equinox as eqx
@@ -131,6 +132,7 @@ class AbstractImpedanceMethod(eqx.Module):
         prepared = self.prepare_batch(scenes, states, jnp.any(active, axis=1))
         return self.residual_prepared(scenes, states, prepared, m, active, scan=scan)
 
+    @abc.abstractmethod
     def residual(self, scene: Scene, state: BaseState, m, *, scan: bool = False, active=None) -> Residual:
         """det of the boundary impedance mismatch for modes `m` (1-D array).
 
@@ -138,7 +140,6 @@ class AbstractImpedanceMethod(eqx.Module):
         are not integrated (their value is meaningless), which lets a batched scan skip modes it
         has already resolved.
         """
-        raise NotImplementedError
 
 
 def codes(ok, failure: int):
