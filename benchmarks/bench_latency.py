@@ -24,7 +24,9 @@ Jobs (scenes and grids from `jobs.py`, shared with both baseline scripts): `egja
 = 0.8, modes 2-12); the Fig. Perturbation-1a map (20 voltages x modes 2-20 = 380 critical solves,
 rtol 1e-8); one `egjax sensitivity` (mode 4, six derivatives; SciPy: central differences); a
 40-point `egjax sweep` (Gv x Vbar = 4 x 10, modes 3-8); `sweep1000`, an `egjax sweep` of 1000 points
-(Gv x Vbar = 10 x 100, modes 2-20, rtol 1e-8); `egjax base`. For cgr, map and the sweeps the
+(Gv x Vbar = 10 x 100, modes 2-20, rtol 1e-8); `egjax base`; and egjax alone (no peer script):
+`cgr_default` (`egjax cgr --modes 2-20` on the default scene), `limits` (`egjax limits --along V`,
+the default scene's pull-in) and `events` (`egjax events`, its default 5 x 3 map). For cgr, map and the sweeps the
 ratios and statuses of egjax, Numba and SciPy are compared (`agreement`).
 
 Writes `results/latency.json` (best of `--repeat` runs per cell, every run listed; `sweep1000`
@@ -70,6 +72,10 @@ JOBS = {
     "sweep1000": (["sweep", "{config}", "--json", "--no-progress", "--force"], "sweep1000"),
     "base": (["base", "--gamma", "1.2", "--eta", "1.1", "--Ro", "1.5", "--P", "0.05", "--V", "0.05", "--beta", "0.1",
               "--json", "-q"], "base"),
+    # egjax alone (no peer script): the default scene's point, its pull-in trace, the events map
+    "cgr_default": (["cgr", "--modes", "2-20", "--json", "-q"], None),
+    "limits": (["limits", "--along", "V", "--json", "-q"], None),
+    "events": (["events", "--json", "-q"], None),
 }
 NUMBA_JOBS = ("cgr", "map", "sweep", "sweep1000")
 LONG_JOBS = ("sweep1000",)  # run --repeat-long times
@@ -341,9 +347,9 @@ def main():
             if name == "sweep1000":
                 sp = scipy_runs(sp_job, repeat, points=args.scipy_points) if args.scipy_points else []
             else:
-                sp = scipy_runs(sp_job, repeat)
+                sp = scipy_runs(sp_job, repeat) if sp_job else []
             mbm = None
-            if name in ("demo", "cgr", "map", "sweep"):
+            if sp_job and name in ("demo", "cgr", "map", "sweep"):
                 mbm = scipy_runs(sp_job, 1, mode_by_mode=True, voltages=args.mode_voltages if name == "map" else None)
             nb, nb_last = numba_runs(name, tmp, repeat) if name in NUMBA_JOBS else ([], None)
             d = {

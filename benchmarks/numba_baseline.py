@@ -536,10 +536,14 @@ def riccati_residual(li, g, e, V, modes, rtol, par, stats):
 # ------------------------------------------------------------------ the search
 @jit
 def grid(Gv, n=48, c=0.1, margin=0.01):
-    """egjax's grid: to within `margin` of the eta/gamma asymptote Gv, uniform in log(x + c),
-    x = (eta/gamma - Gv)/(1 - Gv) (scipy_baseline's `grid` with eta_max = inf)."""
-    eta_end = (Gv + margin * (1.0 - Gv)) / margin
+    """egjax's grid (`GrowthSearch.grid`): x = (eta/gamma - Gv)/(1 - Gv) from 1 down to
+    d = margin * s, s = min(Gv, |1 - Gv|)/|1 - Gv| (within margin * min(Gv, |1 - Gv|) of the
+    asymptote Gv), uniform in log(x + c s) (scipy_baseline's `grid` with eta_max = inf)."""
+    s = min(Gv, abs(1.0 - Gv)) / abs(1.0 - Gv)
+    d = margin * s
+    eta_end = (Gv + d * (1.0 - Gv)) / d
     x_end = (eta_end / gamma_of(eta_end, Gv) - Gv) / (1.0 - Gv)
+    c = c * s
     x = (1.0 + c) * ((x_end + c) / (1.0 + c)) ** np.linspace(0.0, 1.0, n) - c
     rho = Gv + x * (1.0 - Gv)
     etas = rho * (1.0 - Gv) / (rho - Gv)

@@ -193,10 +193,14 @@ class Shell:
 
     # ---------------------------------------------------------------- the search
     def grid(self, n=48, eta_max=math.inf, c=0.1, margin=0.01):
-        """egjax's grid (`GrowthSearch.grid`): to within `margin` of the eta/gamma asymptote Gv (or
-        eta_max), uniform in log(x + c), x = (eta/gamma - Gv)/(1 - Gv)."""
-        eta_end = min(eta_max, (self.Gv + margin * (1 - self.Gv)) / margin)
+        """egjax's grid (`GrowthSearch.grid`): x = (eta/gamma - Gv)/(1 - Gv) from 1 down to
+        d = margin * s, s = min(Gv, |1 - Gv|)/|1 - Gv| (within margin * min(Gv, |1 - Gv|) of the
+        asymptote Gv; or to eta_max), uniform in log(x + c s)."""
+        s = min(self.Gv, abs(1 - self.Gv)) / abs(1 - self.Gv)
+        d = margin * s
+        eta_end = min(eta_max, (self.Gv + d * (1 - self.Gv)) / d)
         x_end = (eta_end / self.gamma(eta_end) - self.Gv) / (1 - self.Gv)
+        c = c * s
         x = (1 + c) * ((x_end + c) / (1 + c)) ** np.linspace(0, 1, n) - c
         rho = self.Gv + x * (1 - self.Gv)
         etas = rho * (1 - self.Gv) / (rho - self.Gv)

@@ -27,6 +27,9 @@ LABELS = {
     "sweep1000": "`egjax sweep`, 1000 points, modes 2-20, rtol 1e-8",
     "sensitivity": "`egjax sensitivity` (six derivatives)",
     "base": "`egjax base`",
+    "cgr_default": "`egjax cgr --modes 2-20`, default scene (egjax alone)",
+    "limits": "`egjax limits --along V`, default scene (egjax alone)",
+    "events": "`egjax events`, 5 voltages x 3 radii, modes 2-12 (egjax alone)",
 }
 COLUMNS = [("egjax cold", "egjax_cold_s"), ("egjax warm", "egjax_warm_s"),
            ("egjax after compilation", "egjax_run_s"), ("Numba first call", "numba_first_call_s"),

@@ -102,3 +102,22 @@ def test_no_equilibrium_agrees(nb):
     sh = sb.Shell(Gv=0.5, V=0.8, convention="consistent")
     assert math.isnan(sh.follow(sh.gamma(3.0), 3.0, 0.8))
     assert math.isnan(nb.follow(sh.gamma(3.0), 3.0, 0.8, nb.make_par(0.5, "consistent")))
+
+
+@pytest.mark.parametrize("Gv", [0.05, 0.3, 0.5, 0.5778, 0.8, 1.3, 2.0])
+def test_both_peers_scan_egjax_s_grid(Gv):
+    """The peers search the same growth path as egjax: the same grid points up to the same end
+    (`GrowthSearch.grid`; for Gv < 1/2 the end lies within rho_margin Gv of the asymptote, not
+    rho_margin (1 - Gv): a peer with the latter stopped at eta = 30.7 where egjax searches to 70.7
+    at Gv = 0.3 and reported `no_bifurcation` for roots beyond)."""
+    import types
+
+    from egjax._search import GrowthSearch
+
+    ref = GrowthSearch().grid(types.SimpleNamespace(Gv=np.float64(Gv)))
+    np.testing.assert_allclose(sb.Shell(Gv=Gv).grid(), ref, rtol=1e-13)
+    try:
+        import numba_baseline as nbl
+    except ImportError:  # numba not installed: the SciPy script's grid is checked
+        return
+    np.testing.assert_allclose(nbl.grid(Gv), ref, rtol=1e-13)
