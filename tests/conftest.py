@@ -47,6 +47,23 @@ if os.environ.get("EGJAX_TEST_TIMES"):
     jax.monitoring.register_event_duration_secs_listener(_listen)
 
 
+# per test file: the tests selected to run and the seconds they took (setup, call and teardown), so
+# that `tests/run_all.sh`, which runs several files per process, reports each file and refuses a
+# file that contributes no test (what pytest's exit code 5 says of a whole process)
+_FILES: dict[str, dict] = {}
+
+
+def pytest_collection_finish(session):
+    for item in session.items:  # after deselection (-m, -k)
+        _FILES.setdefault(item.nodeid.split("::")[0], dict(selected=0, seconds=0.0, failed=0))["selected"] += 1
+
+
+def pytest_runtest_logreport(report):
+    f = _FILES.setdefault(report.nodeid.split("::")[0], dict(selected=0, seconds=0.0, failed=0))
+    f["seconds"] += report.duration
+    f["failed"] += report.failed
+
+
 def pytest_sessionfinish(session):
     d = os.environ.get("EGJAX_TEST_TIMES")
     if d:
@@ -55,4 +72,5 @@ def pytest_sessionfinish(session):
 
         built = [dict(name=p["name"], key=p["key"], source=p.get("source", ""), trace_s=p.get("trace_s", 0.0),
                       compile_s=p.get("compile_s", 0.0), shapes=p.get("shapes", 0)) for p in _programs.programs()]
-        (pathlib.Path(d) / f"{os.getpid()}.json").write_text(json.dumps(dict(events=_TIMES, programs=built)))
+        (pathlib.Path(d) / f"{os.getpid()}.json").write_text(json.dumps(dict(events=_TIMES, programs=built,
+                                                                              files=_FILES)))

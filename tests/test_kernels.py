@@ -51,18 +51,27 @@ def test_prepared_like_is_what_prepare_batch_makes(V):
         assert made[k].shape == like[k].shape and made[k].dtype == like[k].dtype, k
 
 
-def test_one_trace_per_kernel_serves_every_lane_count():
+def test_one_trace_per_kernel_serves_every_lane_count(monkeypatch):
     sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
     names = ("base_step", "stroh_tables", "residual")
     before = {k: _programs.TRACES.get(k, 0) for k in names}
-    shapes_before = _programs.build_summary()["executables"]
+    used: dict[str, set] = {k: set() for k in names}  # per kernel: the (program, lane shape) pairs the calls ran
+    call = _programs.Bound.__call__
+
+    def spy(self, *args, progress=None):
+        prog, shapes = self.program(*args)
+        used[self.name].add((prog.key, shapes))
+        return call(self, *args, progress=progress)
+
+    monkeypatch.setattr(_programs.Bound, "__call__", spy)
     one = egjax.critical_ratios(sc, [4, 5, 6], [0.8])
     three = egjax.critical_ratios(sc, [4, 5, 6], [0.7, 0.8, 0.9])
     for k in names:
         assert _programs.TRACES.get(k, 0) - before[k] <= 1, k  # traced here at most once (or loaded)
-    # the single point on 4 bracket lanes (a mode bucket of 4), the three points on 4 point lanes and
-    # 16 bracket lanes: more executables than traces
-    assert _programs.build_summary()["executables"] - shapes_before >= 4
+        # one program (one trace) per kernel ran every lane count: the single point on 4 bracket
+        # lanes (a mode bucket of 4), the three points on 4 point lanes and 16 bracket lanes
+        assert len({key for key, _ in used[k]}) == 1, k
+        assert len({shapes for _, shapes in used[k]}) >= 2, k
     np.testing.assert_array_equal(np.asarray(one.critical.result[0]), np.asarray(three.critical.result[1]))
     np.testing.assert_allclose(np.asarray(one.critical.ratio[0]), np.asarray(three.critical.ratio[1]), rtol=1e-10)
     assert int(one.extreme.m[0]) == int(three.extreme.m[1]) == 4
