@@ -28,9 +28,12 @@ import pytest  # noqa: E402
 
 @pytest.fixture(autouse=True, scope="module")
 def _fresh_compilation_caches():
-    """Drop compiled executables between test modules (they accumulate over a long run)."""
+    """With EGJAX_TEST_CLEAR_CACHES=1, drop JAX's in-memory executables after each test module (a
+    bound on a long process's memory). Off by default: the files of a `run_all.sh` process then
+    share the tests' own jitted functions as they share egjax's kernels."""
     yield
-    jax.clear_caches()
+    if os.environ.get("EGJAX_TEST_CLEAR_CACHES") == "1":
+        jax.clear_caches()
 
 
 # `EGJAX_TEST_TIMES=<dir>`: each test file's process writes the seconds JAX spent tracing, lowering

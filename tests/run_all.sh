@@ -3,7 +3,8 @@
 # each group one pytest process, the groups side by side. A group is a set of files balanced by
 # their measured seconds (tests/durations.txt; a file not listed there counts 30 s). Files of a
 # process share what it built: the kernels loaded once per process instead of once per file
-# (562 s against 714 s for one process per file, this 2-core machine). EGJAX_TEST_ISOLATE=1 runs
+# (539 s against 714 s for one process per file, this 2-core machine; JAX's in-memory
+# executables are kept across files, conftest.py). EGJAX_TEST_ISOLATE=1 runs
 # every file in its own process instead (slower; for a failure that depends on what ran before).
 # Exit code: non-zero if any test fails, or if a file contributes no test (pytest's 5, no tests
 # collected, counts as a failure per file). Extra arguments go to pytest (e.g. -m slow). All

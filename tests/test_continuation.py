@@ -84,6 +84,24 @@ def test_thin_shell_pressure_maximum_tends_to_the_membrane_value():
     assert errs[0] > 5 * errs[1] > 25 * errs[2] and errs[2] < 1e-4
 
 
+def test_pull_in_voltage_derivative_in_beta_is_its_scaling():
+    """Forward mode through the fold's implicit-function rule (`fold_value`) against a closed form:
+    with alpha = 0 (consistent) E_r = beta D_r, so the state depends on c sqrt(beta) (the stress
+    term beta D_r^2) and V = beta c (1/r_i - 1/r_o) = sqrt(beta) (c sqrt(beta)) (...): V_pull is
+    sqrt(beta) V_pull(beta = 1) and dV_pull/dbeta = V_pull/(2 beta) (+0.484 at beta = 0.5; a flipped
+    sign of the rule's solve gives -0.484). The reverse mode and the R_o derivative: the slow test
+    below."""
+    p = egjax.limit_points(egjax.make_scene(**PULL, V=1.0), "V")[0]
+
+    def V_pull(beta):
+        sc = egjax.make_scene(**dict(PULL, beta=beta, V=1.0))
+        return egjax.fold_value(sc, "V", p["lambda_i"], p["V"])[1]
+
+    V, dV = jax.jvp(V_pull, (0.5,), (1.0,))
+    assert abs(float(V) - p["V"]) < 1e-10
+    assert abs(float(dV) - float(V) / (2 * 0.5)) <= 1e-9 * float(V), float(dV)
+
+
 @pytest.mark.slow  # 93 s (a reverse-mode program of the fold); the fold itself is in the default suite
 def test_gradient_of_the_pull_in_voltage():
     """d V_pull / d(beta, Ro) by the implicit function theorem on the fold's extended system,
