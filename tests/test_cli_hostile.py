@@ -46,6 +46,13 @@ def cases(d):
         (["events", "--Ro-grid", "1.5,2", "--Gv-grid", "0.2,0.3"], ["--Ro-grid", "--Gv-grid"], {}),
         (["base", "--lambda-i", "1.1", "--V", "0.2"], ["--lambda-i", "--V"], {}),
         (["limits", "--along", "V", "--V", "0.3"], ["--V", "--along V"], {}),
+        # refused, never computed and never silently ignored (each was a planted bug that passed)
+        (["limits", "--along", "P", "--Gv", "0.3"], ["--Gv", "--along P"], {}),
+        (["limits", "--gamma", "inf"], ["--gamma", "> 0"], {}),
+        (["sensitivity", "--m", "8", "--Gv", "inf"], ["--Gv", "> 0"], {}),
+        (["events", "--V-grid", ","], ["--V-grid"], {}),
+        (["events", "--V-grid", "0:0.4:0"], ["--V-grid", "N >= 1"], {}),
+        (["cgr", "--eta-max", "0.5"], ["--eta-max", "> 1"], {}),
         (["sensitivity", "--map", "--m", "4"], ["--m", "--map"], {}),
         (["sweep", str(d / "good.toml"), "--workers", "2", "--scheduler", "tcp://localhost:1"],
          ["--workers", "--scheduler"], {}),

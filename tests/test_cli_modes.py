@@ -103,6 +103,7 @@ def test_cgr_json_paper_value(capsys):
     assert d["scene"] == dict(Ro=1.1, P=-0.001, V=[0.8], Gv=0.5, material=dict(name="gent", Jm=20.0),
                               dielectric=dict(name="paper", alpha=0.0, beta=0.1), convention="paper")
     assert d["egjax_version"] == egjax.__version__ and d["solver"] == egjax.SolverSettings().to_dict()
+    assert d["solver"]["rtol"] == 1e-10 and d["solver"]["root_rtol"] == 1e-10 / 10  # --rtol's help: min(rtol, 1e-9)/10
 
 
 def test_mode_shape_at_critical_state():
@@ -168,6 +169,8 @@ def test_success_paths_agree_with_the_api(tmp_path):
     # sensitivity
     d = _run_json(["sensitivity", "--scene", "section52", "--m", "4", "--json", "-q"], env)
     assert d["status"] == "ok" and abs(d["ratio"] - float(api_sens["ratio"])) < 1e-13
+    # the record's solver: the Riccati tolerance and the root's, refined to min(rtol, 1e-9)/10
+    assert d["solver"]["root_rtol"] == min(d["solver"]["rtol"], 1e-9) / 10 < d["solver"]["rtol"]
     for k, v in api_sens["grad"].items():
         assert abs(d["grad"][k] - float(v)) <= 1e-10 * max(1.0, abs(float(v))), k
     # demo (modes 3-6), both columns
@@ -198,3 +201,24 @@ def test_success_paths_agree_with_the_api(tmp_path):
     d = _run_json(["base", "--gamma", "1.2", "--eta", "1.1", "--Ro", "1.5", "--P", "0.05", "--V", "0.05", "--beta",
                    "0.1", "--json", "-q"], env)
     assert d["status"] == "ok" and abs(d["lambda_i"] - float(st.lam_i)) < 1e-13
+
+
+def test_an_extreme_at_an_end_of_the_modes_is_said_to_be_one(capsys):
+    """The default shell's extreme over modes 2-20 is at m = 8, inside the range; over 2-5 the
+    largest ratio is m = 5's, the last mode searched: the JSON marks it `at_edge`, the text says it
+    may lie beyond, and the ratio is indeed below the extreme over 2-20."""
+    out = {}
+    for modes in ("2-20", "2-5"):
+        assert cli.main(["cgr", "--modes", modes, "--json", "-q"]) == 0
+        out[modes] = json.loads(capsys.readouterr().out)["results"][0]["extreme"]
+    wide, narrow = out["2-20"], out["2-5"]
+    assert wide["m"] == 8 and not wide["at_edge"] and abs(wide["ratio"] - 0.41028) < 5e-6
+    assert narrow["m"] == 5 and narrow["at_edge"] and abs(narrow["ratio"] - 0.40199) < 5e-6
+    assert narrow["ratio"] < wide["ratio"]
+    assert cli.main(["cgr", "--modes", "2-5", "-q"]) == 0
+    text = capsys.readouterr().out
+    assert "at m = 5 (m = 5 is an end of the modes searched" in text and "widen --modes" in text
+    # m = 2 is the lowest mode there is: an extreme there is not at an open end
+    from egjax._results import at_edge
+
+    assert at_edge(2, [2, 3, 4]) is False and at_edge(3, [3, 4, 5]) and at_edge(5, [3, 4, 5])

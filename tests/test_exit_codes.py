@@ -141,6 +141,10 @@ def test_cgr_exit_codes(capsys, monkeypatch):
     assert rc == 0 and d["results"][0]["extreme"]["status"] == "ok" and d["results"][0]["extreme"]["m"] == 8
     rc, d, _ = main([*args, "--eta-max", "1.3"], capsys)
     assert rc == 0 and d["results"][0]["extreme"]["status"] == "no_bifurcation"
+    # each mode says where the search ended: at the user's end, and the ratio of the growth path there
+    for md in d["results"][0]["modes"]:
+        assert md["status"] == "no_bifurcation" and md["eta_end"] == 1.3, md
+        assert abs(md["ratio_end"] - 1.3 / ((1.3 - 1) / 0.2 + 1)) < 1e-15, md
     import egjax._search
 
     # the command line's search comes from `SolverSettings.growth_search`, which builds

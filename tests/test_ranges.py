@@ -89,6 +89,12 @@ def test_limits_command_reports_its_range_and_end(capsys):
     rec = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert rec["status"] == "no_fold" and rec["points"] == [] and rec["end"]["reason"] == "range_end"
     assert rec["end"]["mu_max"] == 2.0 and rec["end"]["P"] >= 2.0
+    # no --max: along P the range is unbounded (not the growth path's end): the thin neo-Hookean
+    # shell passes its pressure maximum and the trace ends at the stretch bound
+    assert cli.main([*args, "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rec["end"]["mu_max"] == "inf" and rec["end"]["reason"] == "stretch_bound", rec["end"]
+    assert [p["kind"] for p in rec["points"]] == ["fold"]
     assert cli.main([*args, "--max", "2"]) == 0
     text = capsys.readouterr().out
     assert "status no_fold" in text and "range_end" in text and "Pbar <= 2" in text

@@ -166,3 +166,14 @@ def test_changed_solver_at_an_existing_path_is_refused(tmp_path):
         egjax.sweep(other, progress=False)
     with pytest.raises(ConfigError, match="different sweep"):
         egjax.sweep(dict(cfg, solver=dict(chunk=2, rtol=1e-9)), progress=False)
+
+
+def test_a_store_of_another_egjax_version_is_not_taken_as_this_one_s(tmp_path, monkeypatch):
+    """The same config under another egjax version is another sweep (its numbers may differ): the
+    store of the first is refused, not resumed or reused."""
+    cfg = _cfg(tmp_path, "v.nc")
+    cfg["grid"] = dict(V=[0.8], m=[4])
+    egjax.sweep(cfg, progress=False)
+    monkeypatch.setattr(egjax, "__version__", egjax.__version__ + ".post1")
+    with pytest.raises(ConfigError, match="different sweep"):
+        egjax.sweep(cfg, progress=False)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ._energies import describe as describe_energy, record as energy_record
 from ._render import describe_record
-from ._results import status_name
+from ._results import at_edge, status_name
 from ._settings import SolverSettings
 
 __all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output",
@@ -128,9 +128,10 @@ def cgr_results(sol, Gv: float) -> list[dict[str, Any]]:
                        # the fold or locking point (no_equilibrium, gent_locking), or the failed point
                        "eta_end": end, "ratio_end": None if end is None else end / ((end - 1) / Gv + 1)})
         ok = status_name(e["result"][i]) == "ok"
-        res.append({"V": float(V), "modes": ms, "extreme": {"ratio": number(e["ratio"][i]),
-                                                             "m": int(e["m"][i]) if ok else None,
-                                                             "status": status_name(e["result"][i])}})
+        m_cr = int(e["m"][i]) if ok else None
+        res.append({"V": float(V), "modes": ms, "extreme": {"ratio": number(e["ratio"][i]), "m": m_cr,
+                                                             "status": status_name(e["result"][i]),
+                                                             "at_edge": at_edge(m_cr, sol.modes)}})
     return res
 
 

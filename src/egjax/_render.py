@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from ._energies import DIELECTRICS, MATERIALS
+from ._results import EDGE_NOTE
 from ._savefig import data_path
 
 __all__ = ["describe_record", "render"]
@@ -135,6 +136,8 @@ def _cgr(rec):
                          f"{_fmt(mm['lambda_i'], 10, 5)} {_fmt(mm['lambda_o'], 10, 5)}{tail}")
         ex = r["extreme"]
         ext = f"{ex['ratio']:.10f} at m = {ex['m']}" if ex["status"] == "ok" else ex["status"]
+        if ex.get("at_edge"):
+            ext += f" (m = {ex['m']} is {EDGE_NOTE}; widen --modes)"
         lines.append(f"  extreme CGR: {ext}")
     st = rec["stats"]
     how = {"disk": "loaded from the cache", "memory": "already in memory"}.get(st["compiled_from"], "compiled")
@@ -176,12 +179,17 @@ def _demo(rec):
     lines[1] += "; each row its (Gv, Vbar); both conventions"
     lines.append(f"  {'Gv':>5} {'Vbar':>5} {'printed':>9} {'m':>3} | {'paper convention':>16} {'m':>3} | "
                  "consistent model")
+    edge = False
     for row in rec["table"]:
         p, c = row["paper"], row["consistent"]
-        cons = f"{c['ratio']:.10f} (m = {c['m']})" if c["status"] == "ok" else c["status"]
+        cons = f"{c['ratio']:.10f} (m = {c['m']}{'*' if c.get('at_edge') else ''})" if c["status"] == "ok" \
+            else c["status"]
         rp = "nan" if p["ratio"] is None else f"{p['ratio']:16.10f}"
         lines.append(f"  {row['Gv']:5.1f} {row['V']:5.1f} {row['printed']:9.5f} {row['printed_m']:3d} | {rp:>16} "
-                     f"{p['m']:3d} | {cons}")
+                     f"{p['m']:3d}{'*' if p.get('at_edge') else ' '}| {cons}")
+        edge = edge or p.get("at_edge") or c.get("at_edge")
+    if edge:
+        lines.append(f"  *: m is {EDGE_NOTE} (widen --modes)")
     lines.append(f"  max relative deviation from the printed values: {rec['max_relative_deviation']:.2e} (printed to 5 "
                  f"digits); {rec['seconds']:.1f} s")
     return lines

@@ -19,7 +19,7 @@ from ._constitutive import elastic_moduli
 from ._continuation import base_state
 from ._limits import limit_points
 from ._records import number
-from ._results import status_name
+from ._results import at_edge, status_name
 from ._scene import make_scene
 from ._scenes import PAPER_TABLE, SECTION_52 as _SECTION_52
 from ._settings import SolverSettings
@@ -66,8 +66,10 @@ def section_52(modes=None, *, eta_max: float = math.inf, progress=None) -> dict:
                                        status_name(c["extreme_result"][i])) for c in (paper, consistent)]
         worst = max(worst, abs(rp - cgr) / cgr)
         rows.append({"Gv": Gv, "V": V, "printed": cgr, "printed_m": mcr,
-                     "paper": {"ratio": number(rp), "m": mp, "status": sp},
-                     "consistent": {"ratio": number(rc), "m": mc if sc == "ok" else None, "status": sc}})
+                     "paper": {"ratio": number(rp), "m": mp, "status": sp,
+                               "at_edge": sp == "ok" and at_edge(mp, modes)},
+                     "consistent": {"ratio": number(rc), "m": mc if sc == "ok" else None, "status": sc,
+                                    "at_edge": sc == "ok" and at_edge(mc, modes)}})
     return dict(rows=rows, max_relative_deviation=worst)
 
 

@@ -85,3 +85,17 @@ CODES = types.SimpleNamespace(**{name: i for i, name in enumerate(STATUS_NAMES)}
 METHOD_FAILURES = ("riccati_blowup", "root_failed", "singular_coordinate", "precision_loss", "ode_failed",
                    "budget_exhausted", "coarse_table")
 METHOD_FAILURE_CODES = np.asarray([STATUS_NAMES.index(n) for n in METHOD_FAILURES], np.int32)
+
+
+def at_edge(m_cr, modes) -> bool:
+    """Whether an extreme's mode m_cr is an end of the searched modes where more modes could change
+    it: the highest mode searched, or the lowest when it is above m = 2 (the lowest mode there is).
+    Such an m_cr is the extreme of the modes searched only, not necessarily of the shell: the
+    default shell's extreme over 2-20 is 0.41028 at m = 8, over 2-5 it would be 0.40199 at m = 5."""
+    if m_cr is None:
+        return False
+    ms = [int(m) for m in modes]
+    return int(m_cr) == max(ms) or (int(m_cr) == min(ms) and int(m_cr) > 2)
+
+
+EDGE_NOTE = "an end of the modes searched: the extreme over more modes may lie beyond it"
