@@ -70,6 +70,7 @@ def cases(d):
         (["cgr", "--plot", str(d / "x.pdf")], ["--plot", ".png"], {}),
         (["report", "--out", "/proc/egjax-report.md"], ["--out", "/proc"], {}),
         (["figures", "--out", str(d / "afile")], ["--out", "afile"], {}),
+        (["figures", "--out", str(d / "nowhere" / "figs")], ["--out", "nowhere", "does not exist"], {}),
         (["sweep", str(d / "good.toml"), "--export", str(d / "taken.png")], ["--export", ".nc"], {}),
         (["base", "-q"], ["EGJAX_CACHE", "afile"], {"EGJAX_CACHE": str(d / "afile")}),
         (["cgr", "-q"], ["EGJAX_CACHE", "/proc"], {"EGJAX_CACHE": "/proc/egjax-cache"}),
@@ -106,6 +107,7 @@ def test_bad_input_and_hostile_environments_end_in_one_line_and_exit_2(files):
     # refused before anything was written
     assert not (files / "good.nc").exists() and (files / "taken.png").read_bytes() == b"a user's picture"
     assert (files / "notastore.nc").read_text().startswith("a user's text")
+    assert not (files / "nowhere").exists()  # no folder made for an output that was refused
 
 
 def test_a_closed_pipe_is_one_line_and_exit_2():

@@ -585,6 +585,9 @@ def cmd_figures(args) -> int:
     dpi = None if args.dpi is None else int(_num("--dpi", args.dpi))
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise InputError(f"--out: {args.out} is a file, not a folder")
+    parent = os.path.dirname(os.path.abspath(args.out))
+    if not os.path.isdir(parent):  # like every other output: only the file (here the folder) is made
+        raise InputError(f"--out: the folder {parent} does not exist (egjax makes only the last folder of --out)")
     try:
         os.makedirs(args.out, exist_ok=True)
     except OSError as e:
