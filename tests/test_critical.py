@@ -35,8 +35,7 @@ def test_paper_convention_reproduces_section_5_2(Gv, V, cgr, mcr, ten):
     assert int(sol.extreme.m[0]) == mcr
 
 
-@pytest.mark.parametrize("Gv,V", [(0.5, 0.8), pytest.param(1.5, 0.3, marks=pytest.mark.slow),
-                                  pytest.param(0.9, 0.9, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("Gv,V", [(0.5, 0.8), (1.5, 0.3), (0.9, 0.9)])  # one structure: the same kernels
 def test_consistent_model_does_not_bifurcate_at_paper_settings(Gv, V):
     """With the consistent moduli none of the six settings bifurcates up to eta = 100, for
     either voltage definition. In the consistent convention the paper's field (Eq. 29 voltage V) is

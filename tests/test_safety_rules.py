@@ -149,7 +149,6 @@ def test_every_method_failure_voids_the_extreme(code, where):
         assert sn(ext.result) == "ok" and int(ext.m) == modes[best] and float(ext.ratio) == ratio_f[best]
 
 
-@pytest.mark.slow  # a program of its own; the synthetic case above is in the default suite
 def test_singular_coordinate_on_a_real_scene_voids_the_extreme():
     """The lambda form at the unloaded start (P = V = 0: lambda_i^3 = J_g, lambda constant
     through the shell) reports `singular_coordinate` for every mode; the extreme says so."""
