@@ -127,6 +127,13 @@ def canonical_scene(scene: Scene, share: bool = False) -> Scene:
                         and not isinstance(x, bool) else x, scene)
 
 
+def _stack(scenes: list[Scene], b: int, share: bool) -> Scene:
+    """The scenes as one Scene with a leading point axis of b lanes (padded with the last scene)."""
+    group = [canonical_scene(sc, share) for sc in scenes]
+    group += [group[-1]] * (b - len(group))
+    return jax.tree.map(lambda *x: jnp.stack(x), *group)
+
+
 def _run_batch(scenes: list[Scene], m: np.ndarray, method, search, share, progress, devices=None) -> dict:
     """One program call for up to a bucket of points (padded with copies of the last point, all of
     whose modes are inactive)."""
@@ -135,9 +142,7 @@ def _run_batch(scenes: list[Scene], m: np.ndarray, method, search, share, progre
     b = _point_bucket(n)
     if devices is not None and len(devices) > 1:  # the point axis is split evenly over the devices
         b = len(devices) * math.ceil(b / len(devices))
-    group = [canonical_scene(sc, share) for sc in scenes]
-    group += [group[-1]] * (b - n)
-    stacked = jax.tree.map(lambda *x: jnp.stack(x), *group)
+    stacked = _stack(scenes, b, share)
     active = jnp.asarray(np.arange(b)[:, None] < n) & act[None, :]
     in_memory = False
     if devices is not None and len(devices) > 1:
@@ -242,10 +247,7 @@ def prepare_points(scenes: list[Scene], modes, *, method: AbstractImpedanceMetho
     method = Auto().choose(scenes) if method is None else method.choose(scenes) if isinstance(method, Auto) else method
     mp, _ = _pad_modes(m)
     for n in sorted({len(c) for c in _batches(len(scenes), batch)}):
-        b = _point_bucket(n)
-        group = [canonical_scene(sc, share) for sc in scenes[:n]]
-        group += [group[-1]] * (b - n)
-        build_kernels(jax.tree.map(lambda *x: jnp.stack(x), *group), np.asarray(mp, np.float64), method, search,
+        build_kernels(_stack(scenes[:n], _point_bucket(n), share), np.asarray(mp, np.float64), method, search,
                       n * m.size, progress=progress)
 
 

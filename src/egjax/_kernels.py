@@ -106,7 +106,7 @@ def _root_record(root) -> ChandrupatlaState:
     return ChandrupatlaState(*(np.asarray(v) for v in root[:-1]), tuple(np.asarray(v) for v in root[-1]))
 
 
-def _blank_root(n: int) -> ChandrupatlaState:
+def blank_root(n: int) -> ChandrupatlaState:
     one = np.ones(n)
     return ChandrupatlaRule(1e-11, 0.0).start(1.5 * one, one, 2.0 * one, -one, one, (one, one), xp=np)
 
@@ -176,7 +176,7 @@ class Kernels:
         st_used = _where_state(used, st)
         prep = self._tables_b(scenes, st_used, used, progress=self.progress) if self.tabulated else {}
         if roots is None:
-            roots = _blank_root(self.B)
+            roots = blank_root(self.B)
         else:
             roots = ChandrupatlaState(*(self._pad(v, 1.0) for v in roots[:-1]),
                                       tuple(self._pad(v, 1.0) for v in roots[-1]))
@@ -218,7 +218,7 @@ class Kernels:
         st_used = _where_state(used, st)
         prep = self._tables_p(st_used, used, progress=self.progress) if self.tabulated else {}
         P = self.P
-        out = self._residual_p(st_used, prep, m_all, mask, np.asarray(True), tuple(_blank_root(P)), np.ones(P),
+        out = self._residual_p(st_used, prep, m_all, mask, np.asarray(True), tuple(blank_root(P)), np.ones(P),
                                used, progress=self.progress)
         res = HostResidual(**_host(out["residual"]))
         self.diffrax_steps += int(res.num_steps)
@@ -231,7 +231,7 @@ class Kernels:
         the next kernel is traced)."""
         jobs = []
         B, P, M = self.B, self.P, self.M
-        st_b, tr_b = _blank_lanes(B)
+        st_b, tr_b = blank_lanes(B)
         scenes_b = self._lanes(np.zeros(B, np.int64))
         ones_b = np.ones(B, bool)
         prep_b = self.method.prepared_like(scenes_b, B) if self.tabulated else {}
@@ -240,16 +240,16 @@ class Kernels:
         if self.tabulated:
             jobs.append((self._tables_b, (scenes_b, st_b, ones_b)))
         jobs.append((self._residual_b, (scenes_b, st_b, prep_b, np.ones((B, 1)), ones_b[:, None], scan,
-                                        tuple(_blank_root(B)), np.ones(B), ones_b)))
+                                        tuple(blank_root(B)), np.ones(B), ones_b)))
         if not self.single:
-            st_p, tr_p = _blank_lanes(P)
+            st_p, tr_p = blank_lanes(P)
             ones_p = np.ones(P, bool)
             prep_p = self.method.prepared_like(self.host, P) if self.tabulated else {}
             jobs.append((self._step_p, (tr_p, np.ones(P), ones_p)))
             if self.tabulated:
                 jobs.append((self._tables_p, (st_p, ones_p)))
             jobs.append((self._residual_p, (st_p, prep_p, np.ones((P, M)), np.ones((P, M), bool), scan,
-                                            tuple(_blank_root(P)), np.ones(P), ones_p)))
+                                            tuple(blank_root(P)), np.ones(P), ones_p)))
         # Tracing is Python (the GIL: two at once are slower than one after the other), XLA's
         # compilation is not: trace one kernel after another here while the ones traced compile on
         # two other threads.
@@ -274,7 +274,7 @@ def lane_bucket(n: int) -> int:
     return int(2 ** np.ceil(np.log2(n)))
 
 
-def _blank_lanes(n: int):
+def blank_lanes(n: int):
     one, zero, zi = np.ones(n), np.zeros(n), np.zeros(n, np.int32)
     st = HostState(lam_i=one, lam_o=one, gamma=one, eta=one, c=zero, locking=zero, result=zi)
     tr = HostTracker(s=zero, lam=one, dlam=zero, sign=zero, ds=np.full(n, 0.125), locking=zero, result=zi, steps=zi)

@@ -62,7 +62,7 @@ import numpy as np
 
 from ._bracket import ChandrupatlaRule, ChandrupatlaState, secant
 from ._continuation import Path
-from ._kernels import HostResidual, HostState, HostTracker, Kernels
+from ._kernels import HostResidual, HostState, HostTracker, Kernels, blank_lanes, blank_root
 from ._kinematics import path_eta, path_gamma
 from ._methods import AbstractImpedanceMethod
 from ._results import CODES
@@ -574,14 +574,13 @@ def _host(tree):
     return jax.tree.map(np.asarray, tree)
 
 
-def _blank_states(P: int) -> HostState:
-    """The unloaded, ungrown shell: valid states to stand in for unused lanes of a batch."""
-    one, zero = np.ones(P), np.zeros(P)
-    return HostState(lam_i=one, lam_o=one, gamma=one, eta=one, c=zero, locking=zero, result=np.zeros(P, np.int32))
-
-
 _STATS = ("riccati_solves", "mode_solves", "refine_steps", "iterations", "pair_searches", "pair_steps",
           "pairs_found")
+
+
+def _growth_path(method: AbstractImpedanceMethod) -> Path:
+    """The continuation's path object of a growth-path search (its growth set per lane by the goals)."""
+    return Path(gamma_t=np.ones(()), eta_t=np.ones(()), on_path=True, quadrature=method.quadrature)
 
 
 def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, search: GrowthSearch, *,
@@ -604,7 +603,7 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
     sc = eqx.tree_at(lambda q: q.Gv, scenes, jnp.asarray(Gv))
     host = eqx.tree_at(lambda q: q.Gv, host, Gv)
     etas = search.grid(types.SimpleNamespace(Gv=Gv))
-    path_obj = Path(gamma_t=np.ones(()), eta_t=np.ones(()), on_path=True, quadrature=method.quadrature)
+    path_obj = _growth_path(method)
     search = _numbers(search)  # the settings as plain numbers (an eqx.Module's attributes are slow to read)
     refine_phase, pair_phase = RefinePhase(search), PairPhase(search)
     f64 = lambda v: np.full((P, M), v, np.float64)  # noqa: E731
@@ -662,7 +661,7 @@ def build_kernels(scenes: Scene, m, method: AbstractImpedanceMethod, search: Gro
     """Compile (or load) every executable `search_points(scenes, m, ...)` would use for `brackets`
     brackets at once (real points times real modes), without searching (`egjax warmup`)."""
     host = _host(scenes)
-    path_obj = Path(gamma_t=np.ones(()), eta_t=np.ones(()), on_path=True, quadrature=method.quadrature)
+    path_obj = _growth_path(method)
     Kernels(method, scenes, host, path_obj, search.rtol, np.shape(m)[0], brackets, progress=progress).build()
 
 
@@ -698,7 +697,7 @@ def _iteration(s: Search, kernels: Kernels, search, refine_phase: RefinePhase, p
         ttr = HostTracker(*(np.concatenate([x, y]) for x, y in zip(rtr, ptr, strict=True)))
         txt = np.concatenate([rxt, pxt])
         tm = np.concatenate([m[rj], m[pr.j[pp]]])
-        blank = _blank_root(len(pp))
+        blank = blank_root(len(pp))
         troot = ChandrupatlaState(*(np.concatenate([x, y]) for x, y in zip(rroot[:-1], blank[:-1], strict=True)),
                                   tuple(np.concatenate([x, y]) for x, y in zip(rroot[-1], blank[-1], strict=True)))
     else:
@@ -751,7 +750,7 @@ def _per_point(P: int, pp, xt, st_t: HostState, res_t: HostResidual, offset: int
     sl = slice(offset, offset + len(pp))
     xt_p = np.full(P, np.nan)
     xt_p[pp] = xt
-    st_p = _blank_states(P)
+    st_p = blank_lanes(P)[0]  # the unloaded shell: valid states for the lanes of no pair trial
     st_p = HostState(*(_put(v, pp, w[sl]) for v, w in zip(st_p, st_t, strict=True)))
     z = np.zeros((P, 1))
     res_p = HostResidual(_put(z, pp, res_t.value[sl]), _put(z.astype(bool), pp, res_t.ok[sl]), res_t.num_steps,
@@ -763,8 +762,3 @@ def _put(a, idx, v):
     out = a.copy()
     out[idx] = v
     return out
-
-
-def _blank_root(n: int) -> ChandrupatlaState:
-    one = np.ones(n)
-    return ChandrupatlaRule(1e-11, 0.0).start(1.5 * one, one, 2.0 * one, -one, one, (one, one), xp=np)
