@@ -75,3 +75,36 @@ def test_one_trace_per_kernel_serves_every_lane_count(monkeypatch):
     np.testing.assert_array_equal(np.asarray(one.critical.result[0]), np.asarray(three.critical.result[1]))
     np.testing.assert_allclose(np.asarray(one.critical.ratio[0]), np.asarray(three.critical.ratio[1]), rtol=1e-10)
     assert int(one.extreme.m[0]) == int(three.extreme.m[1]) == 4
+
+
+def test_warmup_prepares_every_executable_the_solve_then_runs(monkeypatch):
+    """`prepare_points` (`egjax warmup`) builds, without solving, every (kernel program, lane shape)
+    that `solve_points` of the same scenes and modes then calls: a single point and a batch of
+    three points (point lanes and bracket lanes)."""
+    from egjax._api import prepare_points, solve_points
+
+    prepared, ran = set(), set()
+    program, call = _programs.Bound.program, _programs.Bound.__call__
+
+    def spy_program(self, *args):
+        prog, shapes = program(self, *args)
+        prepared.add((self.name, prog.key, shapes))
+        return prog, shapes
+
+    def spy_call(self, *args, progress=None):
+        prog, shapes = program(self, *args)
+        ran.add((self.name, prog.key, shapes))
+        return call(self, *args, progress=progress)
+
+    sc = [egjax.make_scene(Ro=1.1, P=-0.001, V=V, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+          for V in (0.7, 0.8, 0.9)]
+    for scenes in (sc[:1], sc):
+        prepared.clear()
+        ran.clear()
+        monkeypatch.setattr(_programs.Bound, "program", spy_program)
+        prepare_points(scenes, [4, 5, 6])
+        monkeypatch.setattr(_programs.Bound, "program", program)
+        monkeypatch.setattr(_programs.Bound, "__call__", spy_call)
+        solve_points(scenes, [4, 5, 6])
+        monkeypatch.setattr(_programs.Bound, "__call__", call)
+        assert ran and ran <= prepared, (len(scenes), ran - prepared)
