@@ -74,6 +74,7 @@ nav:
   - Critical search and statuses: statuses.md
   - Methods and accuracy: methods.md
   - Sensitivities: sensitivities.md
+  - Load paths: load-paths.md
   - Sweeps and scaling: sweeps.md
   - Your own energy: energies.md
   - Notebooks:
@@ -81,6 +82,7 @@ nav:
       - Phase diagram: notebooks/phase_diagram.ipynb
       - Sensitivity and inverse design: notebooks/sensitivity_inverse_design.ipynb
       - Your own energy: notebooks/your_own_energy.ipynb
+      - Load paths: notebooks/load_paths.ipynb
   - Figure gallery: gallery.md
   - Command line: cli.md
   - API reference: api.md

@@ -15,7 +15,7 @@ import pytest
 from nbclient import NotebookClient
 
 DIR = pathlib.Path(__file__).resolve().parent.parent / "notebooks"
-NAMES = ("quickstart", "phase_diagram", "sensitivity_inverse_design", "your_own_energy")
+NAMES = ("quickstart", "phase_diagram", "sensitivity_inverse_design", "your_own_energy", "load_paths")
 
 
 def _cells(nb):
@@ -121,7 +121,35 @@ def _check_your_own_energy(out: str):
         assert int(m) == int(sol.extreme.m[0]) and abs(r - float(sol.extreme.ratio[0])) <= 5e-9
 
 
-CHECKS = {"quickstart": _check_quickstart, "phase_diagram": _check_phase_diagram,
+def _check_load_paths(out: str):
+    import egjax
+
+    # picture 1, external-pressure buckling against the thickness: the printed first mode and
+    # pressure of each shell, the pressure as 4 (h/R)^2 times the printed factor
+    line = r"Ro = ([\d.]+): h/R = [\d.]+, first wrinkling m = (\d+) at Pbar = ([-\d.]+) = ([\d.]+) x"
+    for Ro, m, P, f in _num(line, out):
+        h, R = Ro - 1.0, (1.0 + Ro) / 2.0
+        path = egjax.critical_loads(egjax.make_scene(Ro=Ro, Jm=None), "P", [int(m) - 1, int(m), int(m) + 1],
+                                    load_max=-4.0 * 4.0 * (h / R) ** 2)
+        assert path.first["m"] == int(m) and abs(P - path.first["load"]) <= 5e-9, (Ro, path.first)
+        assert abs(f - path.first["load"] / (-4.0 * (h / R) ** 2)) <= 5e-7
+    # picture 2, the balloon: the printed pull-in is limit_points' fold, the first event m = 2
+    # before it is the reference method's root
+    sc = egjax.make_scene(Ro=2.0, Gv=0.2, Jm=20.0, beta=0.5, V=0.0)
+    (V_fold,), = _num(r"fold +Vbar = ([\d.]+) lambda_i = 1\.7", out)
+    assert abs(V_fold - egjax.limit_points(sc, "V")[0]["V"]) <= 5e-9
+    (m, V), = _num(r"first event: wrinkling m = (\d+) at Vbar = ([\d.]+)", out)
+    r = egjax.critical_loads(sc, "V", [int(m)], method=egjax.OuterRiccati()).results[0]
+    assert abs(V - r["load"]) <= 5e-9 and V < V_fold
+    # picture 3, the critical voltage of the grown shell: the growth search at the last printed
+    # voltage meets the same mode at that growth (the check the notebook prints)
+    *_, (eta, V, m) = _num(r"eta = ([\d.]+): first critical Vbar = ([\d.]+) \(m = (\d+)\)", out)
+    (e_check,), = _num(r"check: the growth search at Vbar = [\d.]+ finds m = \d+ at eta = ([\d.]+)", out)
+    c = egjax.critical_ratios(egjax.make_scene(Ro=2.0, Gv=0.2, Jm=20.0, beta=0.5, V=V), [int(m)]).critical
+    assert abs(float(c.eta[0, 0]) - eta) <= 1e-6 and abs(e_check - eta) <= 5e-8
+
+
+CHECKS = {"quickstart": _check_quickstart, "load_paths": _check_load_paths, "phase_diagram": _check_phase_diagram,
           "sensitivity_inverse_design": _check_sensitivity_inverse_design,
           "your_own_energy": _check_your_own_energy}
 

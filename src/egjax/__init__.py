@@ -19,6 +19,11 @@ _EXPORTS = {
     "branch": "_limits",
     "fold_value": "_limits",
     "first_events": "_events",
+    "critical_loads": "_load_path",
+    "critical_load": "_load_path",
+    "load_at": "_load_path",
+    "LoadPath": "_load_path",
+    "LoadSearch": "_load_path",
     "EVENTS": "_events",
     "METHOD_FAILURES": "_results",
     "CODES": "_results",
@@ -187,6 +192,13 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
     from ._impedance import inner_impedance as inner_impedance, stroh_matrix as stroh_matrix
     from ._kinematics import path_eta as path_eta, path_gamma as path_gamma
     from ._limits import Limits as Limits, branch as branch, fold_value as fold_value, limit_points as limit_points
+    from ._load_path import (
+        LoadPath as LoadPath,
+        LoadSearch as LoadSearch,
+        critical_load as critical_load,
+        critical_loads as critical_loads,
+        load_at as load_at,
+    )
     from ._methods import (
         METHOD_NAMES as METHOD_NAMES,
         AbstractImpedanceMethod as AbstractImpedanceMethod,

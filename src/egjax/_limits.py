@@ -22,12 +22,14 @@ the scene (the implicit function theorem on the extended system).
 growth path the end of the growth search, `GrowthSearch.eta_end`); at the **stretch bound**, where
 the elastic hoop stretch of the inner face lambda_i/eta reaches `stretch_max` (default 10: I1 of
 about 200, far past the range of any of the strain energies; a Gent material locks before it for
-J_m < 197); where the branch turns back to the start value (V = 0, eta = 1); after `n_folds`
+J_m < 197) or falls to `stretch_min` (default 1/4: I1 = 256, a shell compressed by external
+pressure); where the branch turns back to the start value (V = 0, eta = 1); after `n_folds`
 folds; next to Gent locking; where the corrector lost the branch; or at the step budget
 (`n_points` points, 4 `n_points` tries). So the default range is set by the scene's own material
 and geometry, not by a fixed load: the pressure maximum of a thick neo-Hookean shell (above 2 mu
 for Ro > 11) and the pull-in voltage of the paper convention (Eq. 29: of the scale of V / beta)
-lie inside it. `limit_points` returns the folds with that end and a status, `no_fold` where the
+lie inside it. Along P a negative `mu_max` traces towards external pressure (P < 0, the shell
+compressed) instead of inflation. `limit_points` returns the folds with that end and a status, `no_fold` where the
 traced part of the branch has none.
 """
 
@@ -44,18 +46,22 @@ from ._kinematics import path_gamma
 from ._results import RESULTS, status_code, status_name
 from ._scene import Scene, require_electric
 
-__all__ = ["ALONG", "Branch", "Limits", "STRETCH_MAX", "TRACE_ENDS", "default_mu_max", "trace", "limit_points",
+__all__ = ["ALONG", "Branch", "Limits", "STRETCH_MAX", "STRETCH_MIN", "TRACE_ENDS", "default_mu_max", "trace",
+           "limit_points",
            "fold_value"]
 
 ALONG = ("V", "P", "growth")
 NO_FOLD = -1  # the status of an unused fold slot (not a status code: the store's "no status" fill)
 RUNNING = -2  # `end` while the trace goes on
 STRETCH_MAX = 10.0  # default bound of the elastic hoop stretch lambda_i / eta at the inner face
+# default lower bound of that stretch (a trace that compresses the shell: external pressure, P < 0):
+# I1 = a^-4 + 2 a^2 = 256 at a = 1/4, the scale of I1 = 200 at the upper bound
+STRETCH_MIN = 0.25
 
 # Why a trace stopped (`Branch.stop` is the index of one of these): the name and what it means.
 TRACE_ENDS = {
     "range_end": "the traced parameter reached the end of the range (mu_max)",
-    "stretch_bound": "the elastic hoop stretch lambda_i/eta at the inner face reached stretch_max",
+    "stretch_bound": "the elastic hoop stretch lambda_i/eta at the inner face reached stretch_max (or stretch_min)",
     "turned_back": "the branch turned back to the start value of the traced parameter (V = 0, eta = 1)",
     "folds": "the trace met n_folds folds and stopped at the last one",
     "gent_locking": "the branch reached the edge of the admissible interval (Gent locking)",
@@ -131,6 +137,7 @@ class Branch(eqx.Module):
     lam_end: Float[Array, ""]
     mu_max: Float[Array, ""]  # the range it was given
     stretch_max: Float[Array, ""]
+    stretch_min: Float[Array, ""]
 
 
 def default_mu_max(scene: Scene, along: str):
@@ -143,20 +150,24 @@ def default_mu_max(scene: Scene, along: str):
     return jnp.asarray(jnp.inf, jnp.float64)
 
 
-def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, stretch_max=None,
+def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, stretch_max=None, stretch_min=None,
           n_points: int = 400, n_folds: int = 4, h0: float = 0.02, h_max: float = 0.1) -> Branch:
     """Follow the branch of equilibria along `along` by pseudo-arclength continuation (module
-    docstring) up to `mu_max` (default `default_mu_max`) or the stretch bound `stretch_max`
-    (default `STRETCH_MAX`), at most `n_points` points; `Branch.stop` says where it ended."""
+    docstring) up to `mu_max` (default `default_mu_max`; along P a negative one traces external
+    pressure) or the stretch bounds `stretch_max`, `stretch_min` (default `STRETCH_MAX`,
+    `STRETCH_MIN`), at most `n_points` points; `Branch.stop` says where it ended."""
     if along not in ALONG:
         raise ValueError(f"along must be one of {ALONG}; got {along!r}")
     gamma = jnp.asarray(gamma, jnp.float64)
     eta = jnp.asarray(eta, jnp.float64)
     mu_max = jnp.asarray(default_mu_max(scene, along) if mu_max is None else mu_max, jnp.float64)
     stretch_max = jnp.asarray(STRETCH_MAX if stretch_max is None else stretch_max, jnp.float64)
-    mu_min = {"V": -1e-12, "P": -1e9, "growth": 1.0 - 1e-12}[along]  # V >= 0 (V^2 symmetric); eta >= 1
+    stretch_min = jnp.asarray(STRETCH_MIN if stretch_min is None else stretch_min, jnp.float64)
+    # the direction of the trace: towards larger mu, or (along P, to a negative mu_max) smaller
+    d = jnp.where(mu_max < 0, -1.0, 1.0) if along == "P" else jnp.ones(())
+    mu_min = {"V": -1e-12, "P": None, "growth": 1.0 - 1e-12}[along]  # V >= 0 (V^2 symmetric); eta >= 1
     lam0, mu0, ok0 = _start(scene, along, gamma, eta)
-    t0 = _tangent(scene, along, lam0, mu0, gamma, eta, jnp.array([0.0, 1.0]))
+    t0 = _tangent(scene, along, lam0, mu0, gamma, eta, jnp.stack([jnp.zeros(()), d]))
 
     def bounds(mu):
         sc, g, e = _point(scene, along, mu, gamma, eta)
@@ -204,8 +215,9 @@ def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, st
         end = jnp.where(edge, status_code(RESULTS.gent_locking), jnp.where(lost, status_code(RESULTS.root_failed), end))
         # where the accepted point ends the trace (the first reason that holds, in this order)
         stretch = y[0] / (y[1] if along == "growth" else eta)
-        why = [(edge, "gent_locking"), (lost, "lost"), (good & (y[1] >= mu_max), "range_end"),
-               (good & (stretch >= stretch_max), "stretch_bound"), (good & (y[1] <= mu_min), "turned_back"),
+        back = good & (y[1] <= mu_min) if mu_min is not None else jnp.zeros((), bool)
+        why = [(edge, "gent_locking"), (lost, "lost"), (good & (d * y[1] >= d * mu_max), "range_end"),
+               (good & ((stretch >= stretch_max) | (stretch <= stretch_min)), "stretch_bound"), (back, "turned_back"),
                (fold & (nf >= n_folds), "folds")]
         for hit, name in reversed(why):
             stop = jnp.where((stop == RUNNING) & hit, _STOP[name], stop)
@@ -237,16 +249,16 @@ def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, st
     return Branch(along=along, lam_i=lams, mu=mus, stable=stab, n=k + 1, fold_lam=fl, fold_mu=fm, fold_status=fs,
                   n_folds=jnp.where(ok0, nf, 0), end=end, stop=stop.astype(jnp.int32),
                   mu_end=jnp.where(ok0, x[1], nan), lam_end=jnp.where(ok0, x[0], nan), mu_max=mu_max,
-                  stretch_max=stretch_max)
+                  stretch_max=stretch_max, stretch_min=stretch_min)
 
 
 _FIELDS = ("lam_i", "mu", "stable", "n", "fold_lam", "fold_mu", "fold_status", "n_folds", "end", "stop", "mu_end",
-           "lam_end", "mu_max", "stretch_max")
+           "lam_end", "mu_max", "stretch_max", "stretch_min")
 
 
 def _trace_job(along):
-    def job(scene, gamma, eta, mu_max, stretch_max):
-        br = trace(scene, along, gamma, eta, mu_max=mu_max, stretch_max=stretch_max)
+    def job(scene, gamma, eta, mu_max, stretch_max, stretch_min):
+        br = trace(scene, along, gamma, eta, mu_max=mu_max, stretch_max=stretch_max, stretch_min=stretch_min)
         return {k: getattr(br, k) for k in _FIELDS}
 
     job.__name__ = f"trace_{along}"
@@ -257,7 +269,7 @@ _TRACE_JOBS = {a: _trace_job(a) for a in ALONG}
 
 
 def branch(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, stretch_max=None,
-           progress=None) -> dict:
+           stretch_min=None, progress=None) -> dict:
     """`trace` as a cached compiled program (`_programs.py`): a dict of NumPy arrays (the first `n`
     points are the branch; `stop`, `mu_end`, `lam_end` say where and why it ended)."""
     import numpy as np
@@ -270,8 +282,10 @@ def branch(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, s
         require_electric(scene, 'a branch along V (branch/limit_points, along="V")')
     mu_max = default_mu_max(scene, along) if mu_max is None else mu_max
     stretch_max = STRETCH_MAX if stretch_max is None else stretch_max
+    stretch_min = STRETCH_MIN if stretch_min is None else stretch_min
     out = run(f"trace_{along}", _TRACE_JOBS[along], scene, jnp.asarray(gamma, float), jnp.asarray(eta, float),
-              jnp.asarray(mu_max, float), jnp.asarray(stretch_max, float), progress=progress)
+              jnp.asarray(mu_max, float), jnp.asarray(stretch_max, float), jnp.asarray(stretch_min, float),
+              progress=progress)
     return {k: np.asarray(v) for k, v in out.items()}
 
 
@@ -300,15 +314,17 @@ class Limits:
 
 
 def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, stretch_max=None,
-                 progress=None) -> Limits:
+                 stretch_min=None, progress=None) -> Limits:
     """The folds met along the branch from the unloaded state, in order, each a dict with `kind`
     ("fold"), `V`, `P`, `lambda_i`, `lambda_o`, `gamma`, `eta` and `status` ("ok" when located to
     the solver tolerance, "root_failed" otherwise), with the end of the trace and a status
     (`Limits`: `no_fold` where there is none within the traced range). The range: `mu_max` (the
     end value of V, P or eta; default `default_mu_max`) and `stretch_max` (the bound of the
-    elastic inner hoop stretch; default `STRETCH_MAX`). The first fold along V at fixed P is the
-    pull-in voltage; along P at fixed V the pressure maximum."""
-    br = branch(scene, along, gamma, eta, mu_max=mu_max, stretch_max=stretch_max, progress=progress)
+    elastic inner hoop stretch; default `STRETCH_MAX`) and `stretch_min` (its lower bound, for a
+    shell compressed by external pressure, `mu_max` < 0 along P; default `STRETCH_MIN`). The first
+    fold along V at fixed P is the pull-in voltage; along P at fixed V the pressure maximum."""
+    br = branch(scene, along, gamma, eta, mu_max=mu_max, stretch_max=stretch_max, stretch_min=stretch_min,
+                progress=progress)
     g0, e0 = jnp.asarray(gamma, float), jnp.asarray(eta, float)
 
     def where(lam, mu):
@@ -327,7 +343,7 @@ def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=N
     sc, g, e = where(float(br["lam_end"]), mu_end)
     end = dict(reason=reason, description=TRACE_ENDS[reason], along=along, mu=mu_end, V=float(sc.V), P=float(sc.P),
                gamma=float(g), eta=float(e), lambda_i=float(br["lam_end"]), mu_max=float(br["mu_max"]),
-               stretch_max=float(br["stretch_max"]))
+               stretch_max=float(br["stretch_max"]), stretch_min=float(br["stretch_min"]))
     status = "no_equilibrium" if reason == "no_start" else ("ok" if out else "no_fold")
     return Limits(along, out, status, end)
 

@@ -22,6 +22,7 @@ from ._results import at_edge, status_name
 from ._settings import SolverSettings
 
 __all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output",
+           "critical_record",
            "demo_record", "describe_scene", "envelope", "events_record", "figures_record", "limits_record",
            "number", "report_record", "scene_record", "sensitivity_map_record", "sensitivity_record",
            "solver_record", "sweep_record", "to_json", "warmup_record"]
@@ -159,6 +160,20 @@ def limits_record(scene, along: str, gamma: float, eta: float, points, seconds: 
     return envelope("limits", scene, solver=TRACE_SOLVER, scene_fields=traced, along=along, **growth,
                     status=points.status, end=points.end, points=list(points), convention=scene.convention.name,
                     seconds=seconds)
+
+
+def critical_record(scene, path, seconds: float | None = None) -> dict:
+    """The record of `critical_loads` (`egjax critical`): per mode its first critical load
+    (`modes`: m, status, load, lam_i, lam_o, the folds before it, the method), the ordered
+    `events` along the path and the `first`, the folds and where the trace ended."""
+    along = path.along
+    growth = dict(gamma=path.gamma, eta=path.eta) if along != "growth" else {}
+    traced = {"V": dict(V="traced"), "P": dict(P="traced"), "growth": {}}[along]
+    load = {"V": "Vbar", "P": "Pbar", "growth": "eta"}[along]
+    rows = [{k: (number(v) if isinstance(v, float) else v) for k, v in r.items()} for r in path.results]
+    return envelope("critical", scene, solver=TRACE_SOLVER, scene_fields=traced, along=along, load=load, **growth,
+                    modes=rows, events=path.events, first=path.first, folds=path.folds, end=path.end,
+                    stats=path.stats, convention=scene.convention.name, seconds=seconds)
 
 
 def events_record(scene, ev: dict, modes, *, png: str | None = None, seconds: float | None = None) -> dict:

@@ -102,12 +102,46 @@ def _limits(rec):
               for i, p in enumerate(rec["points"])]
     end = rec["end"]
     name = {"V": "Vbar", "P": "Pbar", "growth": "eta"}[along]
-    rng = f"{name} <= {_g(end['mu_max'])}, lambda_i/eta <= {_g(end['stretch_max'])}"
+    rng = (f"{name} >= {_g(end['mu_max'])}, lambda_i/eta >= {_g(end['stretch_min'])}" if end["mu_max"] < 0 else
+           f"{name} <= {_g(end['mu_max'])}, lambda_i/eta <= {_g(end['stretch_max'])}")
     if end["reason"] == "no_start":
         lines.append(f"  traced nowhere ({rng}): {end['description']}")
     else:
         lines.append(f"  traced to {name} = {_g(end['mu'])}, lambda_i = {_g(end['lambda_i'])} ({rng}): "
                      f"stopped, {end['reason']}: {end['description']}")
+    return lines
+
+
+def _critical(rec):
+    along, name = rec["along"], rec["load"]
+    growth = f"gamma = {_g(rec.get('gamma'))}, eta = {_g(rec.get('eta'))}"
+    what = {"V": f"the voltage at fixed Pbar, {growth}", "P": f"the pressure at fixed Vbar, {growth}",
+            "growth": "the growth path at fixed loads"}[along]
+    lines = _head(rec, f"critical loads along {what}, from the unloaded shell",
+                  without=("Gv",) if along != "growth" else ())
+    lines.append(f"  {'m':>3} {'status':<16} {name:>16} {'lambda_i':>12} {'lambda_o':>12} {'folds before':>12}  method")
+    for r in rec["modes"]:
+        num = lambda x, w, p: f"{x:{w}.{p}f}" if x is not None else f"{'-':>{w}}"  # noqa: E731
+        fb = "-" if r["folds_before"] is None else str(r["folds_before"])
+        lines.append(f"  {r['m']:>3} {r['status']:<16} {num(r['load'], 16, 10)} {num(r['lam_i'], 12, 8)} "
+                     f"{num(r['lam_o'], 12, 8)} {fb:>12}  {r['method']}" + (f" ({r['note']})" if r.get("note") else ""))
+    lines.append("  events along the path, in order:")
+    for i, e in enumerate(rec["events"]):
+        what = {"wrinkling": f"wrinkling, m = {e.get('m')}", "fold": "fold", "gent_locking": "Gent locking",
+                "end": f"end of the trace ({e.get('reason')})"}[e["kind"]]
+        lines.append(f"  {i + 1:>3}. {what:<36} {name} = {e['load']:.10g}  lambda_i = {e['lam_i']:.8f}")
+    end = rec["end"]
+    if end["reason"] == "no_start":
+        lines.append(f"  traced nowhere: {end['description']}")
+    start = rec.get("stats", {}).get("start") or {}
+    if start.get("past"):
+        past = ", ".join(map(str, start["past"]))
+        lines.append(f"  at the start ({name} = 0 at this growth) modes {past} are already past their critical growth: "
+                     "the shell is wrinkled before any load")
+    first = rec["first"]
+    lines.append("  first: " + (f"wrinkling in mode {first['m']} at {name} = {first['load']:.10g}"
+                               if first["kind"] == "wrinkling" else first["kind"] if first["kind"] != "end" else
+                               "the end of the traced range, nothing before it"))
     return lines
 
 
@@ -214,7 +248,7 @@ def _figures(rec):
             + [f"  {len(rec['files'])} figures in {rec['seconds']:.0f} s"])
 
 
-_KINDS = dict(base=_base, limits=_limits, events=_events, cgr=_cgr, sensitivity=_sensitivity,
+_KINDS = dict(base=_base, limits=_limits, critical=_critical, events=_events, cgr=_cgr, sensitivity=_sensitivity,
               sensitivity_map=_sensitivity_map, sweep=_sweep, demo=_demo, report=_report, warmup=_warmup,
               figures=_figures)
 

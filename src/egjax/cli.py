@@ -351,6 +351,69 @@ def cmd_limits(args) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------------------ critical
+def cmd_critical(args) -> int:
+    along = args.along
+    for flag, dest, where in (("--V", "V", ("V",)), ("--P", "P", ("P",)), ("--gamma", "gamma", ("growth",)),
+                              ("--eta", "eta", ("growth",)), ("--Gv", "Gv", ("V", "P")),
+                              ("--stretch-min", "stretch_min", ("growth",))):
+        if along in where and _given(args, dest):
+            why = {"V": "the voltage is the traced load", "P": "the pressure is the traced load",
+                   "gamma": "the growth path sets gamma from --Gv", "eta": "eta is the traced parameter",
+                   "Gv": "only --along growth follows a growth path",
+                   "stretch_min": "the growth path does not compress the shell"}[dest]
+            raise InputError(f"{flag} does not apply with --along {along} ({why})")
+    gamma, eta = _value(args, "--gamma"), _value(args, "--eta")
+    modes = _modes("--modes", args.modes or _range(args.ref.modes))
+    if along == "V":
+        load_max = _bound("--max", args.max, 0.0, "the end of the traced Vbar along V, a number > 0")
+    elif along == "P":
+        load_max = _nonzero("--max", args.max)
+    else:
+        load_max = _bound("--max", args.max, 1.0, "the end of the growth path, eta > 1")
+    stretch_max = _bound("--stretch-max", args.stretch_max, 1.0, "the bound of the elastic inner hoop stretch "
+                         "lambda_i/eta, a number > 1")
+    stretch_min = None
+    if args.stretch_min is not None:
+        stretch_min = _bound("--stretch-min", args.stretch_min, 0.0, "the lower bound of the elastic inner hoop "
+                             "stretch lambda_i/eta, a number in (0, 1)")
+        if not stretch_min < 1.0:
+            raise InputError(f"--stretch-min must be the lower bound of the elastic inner hoop stretch lambda_i/eta, "
+                             f"a number in (0, 1); got {args.stretch_min!r}")
+    if along == "V":
+        scene = _scene(args, electric=True)  # the path sets the voltage; the scene carries the field
+    elif along == "P":
+        scene = _scene(args, V=_value(args, "--V"))
+    else:
+        scene = _scene(args, V=_value(args, "--V"), Gv=_value(args, "--Gv"))
+    _start()
+    from . import METHOD_FAILURES, critical_loads
+
+    t0 = time.perf_counter()
+    path = critical_loads(scene, along, modes, gamma=gamma, eta=eta, load_max=load_max, stretch_max=stretch_max,
+                          stretch_min=stretch_min, progress=_progress(args))
+    _emit(args, records.critical_record(scene, path, seconds=time.perf_counter() - t0))
+    failed = sorted({r["status"] for r in path.results} & set(METHOD_FAILURES))
+    if failed:
+        sys.stderr.write(f"egjax: the computation failed for some modes: {', '.join(failed)}\n")
+        return 1
+    return 0
+
+
+def _nonzero(flag: str, text):
+    """The end of the range along P: None (the default), or a pressure other than 0 (< 0: external)."""
+    if text is None:
+        return None
+    try:
+        x = float(text)
+    except (TypeError, ValueError):
+        x = math.nan
+    if math.isnan(x) or x == 0.0:
+        raise InputError(f"{flag} must be the end of the traced Pbar along P, a number other than 0 (> 0 inflates, "
+                         f"< 0 is external pressure; or inf, -inf); got {text!r}")
+    return x
+
+
 # -------------------------------------------------------------------------------------- events
 def cmd_events(args) -> int:
     if args.Ro_grid is not None and args.Gv_grid is not None:
@@ -714,6 +777,26 @@ def build_parser() -> argparse.ArgumentParser:
     _opt(lp, "--stretch-max", "the trace also ends where the elastic inner hoop stretch lambda_i/eta reaches this "
          "(> 1)", default=10.0, dest="stretch_max")
     _scene_command(lp, cmd_limits)
+
+    cr = sub.add_parser("critical", help="the first critical load of every mode along V, P or the growth path, "
+                        "through folds, and which event comes first",
+                        description="At a fixed growth (--gamma, --eta) trace the branch from the unloaded shell along "
+                        "the voltage or the pressure (inner, or external with a negative --max) through its folds, "
+                        "and find where each mode first wrinkles (det Z = 0, Eq. 59); --along growth is the growth "
+                        "path of `egjax cgr`. Also the ordered events along the path: wrinkling, folds, Gent "
+                        "locking, the end of the range.")
+    cr.add_argument("--along", choices=["growth", "V", "P"], required=True, help="the traced load")
+    _opt(cr, "--gamma", "radial growth gamma (> 0; along V or P)", default=_GROWTH["gamma"])
+    _opt(cr, "--eta", "hoop growth eta (> 0; along V or P)", default=_GROWTH["eta"])
+    _opt(cr, "--modes", "modes, e.g. 2-20 or 2,4,8 (each >= 2)", default=_range(DEFAULT_SCENE.modes))
+    _opt(cr, "--max", "the end of the traced range: Vbar (> 0) along V, Pbar along P (> 0 inflation, < 0 external "
+         "pressure), eta (> 1) along growth (default: none along V and P, the stretch bounds end the trace; along "
+         "growth the growth search's end)", metavar="LOAD_MAX")
+    _opt(cr, "--stretch-max", "the trace also ends where the elastic inner hoop stretch lambda_i/eta reaches this "
+         "(> 1)", default=10.0, dest="stretch_max")
+    _opt(cr, "--stretch-min", "... or falls to this (in (0, 1); the shell compressed by external pressure)",
+         default=0.25, dest="stretch_min")
+    _scene_command(cr, cmd_critical)
 
     ev = sub.add_parser("events", help="which comes first along the growth path: wrinkling, a fold (pull-in), "
                         "Gent locking, or nothing - a map over Vbar and Ro or Gv")

@@ -2,7 +2,7 @@
 that state the full scene, the solver and the egjax version.
 
 - `envelope(kind, scene, solver=..., **results)`: the JSON document of a result, and one builder per
-  kind of result (`base_record`, `limits_record`, `events_record`, `cgr_record`,
+  kind of result (`base_record`, `limits_record`, `critical_record`, `events_record`, `cgr_record`,
   `sensitivity_record`, `sensitivity_map_record`, `sweep_record`, `demo_record`, `report_record`,
   `warmup_record`, `figures_record`);
 - `render(record)`: its text, the human-readable output of the command line;
@@ -23,6 +23,7 @@ from ._records import (
     cgr_record,
     cgr_results,
     check_output,
+    critical_record,
     demo_record,
     describe_scene,
     envelope,
@@ -42,7 +43,8 @@ from ._records import (
 from ._render import describe_record, describe_solver, render
 from ._savefig import data_path
 
-__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output", "data_path",
+__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output", "critical_record",
+           "data_path",
            "demo_record", "describe_energy", "describe_record", "describe_scene", "describe_solver", "envelope",
            "events_record", "figures_record", "limits_record", "number", "render", "report_record", "scene_record",
            "sensitivity_map_record", "sensitivity_record", "solver_record", "sweep_record", "to_json",
