@@ -200,11 +200,13 @@ def test_refusals():
     assert rc == 2 and "--max must be" in err
 
 
-def test_cli_json_states_modes_events_and_first():
-    """`egjax critical --along P --json`: per mode m, status, load, lam_i, lam_o; the ordered events
-    with kind, load, lam_i (m for wrinkling); the first; the same numbers as the API."""
+def test_cli_json_states_modes_events_and_first(tmp_path):
+    """`egjax critical --along P --json --plot`: per mode m, status, load, lam_i, lam_o; the ordered
+    events with kind, load, lam_i (m for wrinkling); the first; the same numbers as the API; the
+    picture draws those loads per mode and the roots on the traced branch (its `.png.json`)."""
+    png = tmp_path / "critical.png"
     argv = ["critical", "--along", "P", "--Ro", "1.04", "--material", "neo-hookean", "--V", "0", "--max", "-0.02",
-            "--modes", "6-9", "--json", "-q"]
+            "--modes", "6-9", "--json", "-q", "--plot", str(png)]
     rc, out, err = run_cli(argv)
     assert rc == 0, err
     rec = json.loads(out)
@@ -218,6 +220,13 @@ def test_cli_json_states_modes_events_and_first():
     assert all({"kind", "load", "lam_i"} <= set(e) for e in rec["events"])
     assert all("m" in e for e in rec["events"] if e["kind"] == "wrinkling")
     assert rec["first"] == rec["events"][0] and rec["first"]["kind"] == "wrinkling"
+    drawn = json.loads((tmp_path / "critical.png.json").read_text())["panels"]
+    per_mode, first = drawn[0]["lines"][:2]
+    assert per_mode["x"] == [6, 7, 8, 9] and per_mode["y"] == pytest.approx([r["load"] for r in api.results], rel=1e-12)
+    assert first["x"] == [rec["first"]["m"]]
+    branch, folds, roots = drawn[1]["lines"]
+    assert roots["y"] == pytest.approx([r["load"] for r in api.results], rel=1e-12) and folds["x"] == []
+    assert branch["x"][0] == pytest.approx(1.0, abs=1e-12) and min(branch["y"]) == pytest.approx(-0.02, rel=1e-12)
 
 
 def test_growth_along_the_load_path_api_is_the_growth_search():
@@ -231,21 +240,79 @@ def test_growth_along_the_load_path_api_is_the_growth_search():
     assert path.first["kind"] == "wrinkling" and path.first["load"] == min(r["load"] for r in path.results)
 
 
-def test_derivative_of_a_critical_pressure_matches_finite_differences():
+def test_derivative_of_a_critical_pressure_matches_finite_differences(grown):
     """d Pcr / d theta by the implicit function theorem at the root (forward and reverse mode)
-    against central differences of the search, for J_m and Ro of a charged Gent shell."""
-    sc = egjax.make_scene(Ro=1.3, Jm=20.0, beta=0.1, V=0.05)
+    against central differences of the search, for J_m and beta of the default shell grown to
+    mode 4's critical growth at Pbar = 0.05 (its critical pressure along P is 0.05)."""
+    s, gam, eta, _ = grown[0.05]
+    kw = dict(gamma=float(gam[0]), eta=float(eta[0]), load_max=0.5)
 
-    def f(Jm, Ro):
-        return egjax.critical_load(eqx.tree_at(lambda s: (s.material.Jm, s.Ro), sc, (Jm, Ro)), 4, "P",
-                                   load_max=-5.0)[0]
+    def f(Jm, beta):
+        return egjax.critical_load(eqx.tree_at(lambda q: (q.material.Jm, q.electric.beta), s, (Jm, beta)), 4, "P",
+                                   **kw)[0]
 
-    x = (jnp.asarray(20.0), jnp.asarray(1.3))
+    x = (jnp.asarray(20.0), jnp.asarray(0.5))
+    assert float(f(*x)) == pytest.approx(0.05, rel=1e-8)
     g = jax.grad(f, argnums=(0, 1))(*x)
     jf = jax.jacfwd(f, argnums=(0, 1))(*x)
-    h = (20.0 * 1e-5, 1e-5)
-    fd = ((f(20.0 + h[0], 1.3) - f(20.0 - h[0], 1.3)) / (2 * h[0]),
-          (f(20.0, 1.3 + h[1]) - f(20.0, 1.3 - h[1])) / (2 * h[1]))
+    h = (20.0 * 1e-5, 0.5 * 1e-5)
+    fd = ((f(20.0 + h[0], 0.5) - f(20.0 - h[0], 0.5)) / (2 * h[0]),
+          (f(20.0, 0.5 + h[1]) - f(20.0, 0.5 - h[1])) / (2 * h[1]))
     for a, b, c in zip(g, jf, fd, strict=True):
         assert float(a) == pytest.approx(float(c), rel=1e-5)
         assert float(b) == pytest.approx(float(a), rel=1e-12)
+
+
+def test_first_events_map_along_a_load_path():
+    """`first_events(..., along="P")`: per (eta, Ro) the first event of `critical_loads` there, as an
+    index into EVENTS, with its load and mode; the end of the range is `nothing`."""
+    sc = _mechanical(1.04)
+    ev = egjax.first_events(sc, range(6, 14), along="P", eta=[1.0], Ro=[1.02, 1.04], load_max=-0.004)
+    assert ev["event"].shape == (1, 2) and ev["along"] == "P"
+    for j, Ro in enumerate((1.02, 1.04)):
+        path = egjax.critical_loads(_mechanical(Ro), "P", range(6, 14), load_max=-0.004)
+        kind = {"wrinkling": "wrinkling", "end": "nothing"}[path.first["kind"]]
+        assert egjax.EVENTS[ev["event"][0, j]] == kind
+        assert ev["load"][0, j] == pytest.approx(path.first["load"], rel=1e-12)
+        assert ev["m_cr"][0, j] == path.first.get("m", -1)
+    assert [egjax.EVENTS[k] for k in ev["event"][0]] == ["wrinkling", "nothing"]  # Ro = 1.04 buckles beyond -0.004
+
+
+def test_sweep_along_a_load_path(tmp_path):
+    """A sweep config with `[path] along = "P"`: the store holds each point's `critical_loads`
+    (load, lambda_i, status per mode; the first event per point), says which path in its config,
+    and the path's keys are checked before computing."""
+    from egjax._sweep.config import ConfigError, load_sweep_config
+
+    cfg = {"scene": dict(V=0.0, Jm=float("inf")), "grid": dict(Ro=[1.02, 1.04], m=[6, 8, 10, 12]),
+           "path": dict(along="P", load_max=-0.004), "solver": dict(chunk=2),
+           "output": dict(path=str(tmp_path / "ext.nc"))}
+    ds = egjax.sweep(cfg, progress=False)
+    assert set(ds.data_vars) == {"critical_load", "lambda_i", "lambda_o", "status", "folds_before", "first_load",
+                                 "first_m", "first_event"}
+    assert json.loads(ds.attrs["config"])["path"] == {"along": "P", "load_max": -0.004}
+    from egjax import plot
+
+    plot.sweep_figure(ds, str(tmp_path / "sweep.png"))
+    drawn = json.loads((tmp_path / "sweep.png.json").read_text())["panels"]
+    first_loads = [float(v) for v in ds.first_load.values]
+    assert drawn[0]["lines"][0]["y"] == pytest.approx(first_loads, rel=1e-12)
+    for Ro in (1.02, 1.04):
+        path = egjax.critical_loads(_mechanical(Ro), "P", [6, 8, 10, 12], load_max=-0.004)
+        e = ds.sel(Ro=Ro)
+        for j, r in enumerate(path.results):
+            assert egjax.status_name(int(e.status[j])) == r["status"]
+            if r["load"] is not None:
+                assert float(e.critical_load[j]) == pytest.approx(r["load"], rel=1e-12)
+                assert float(e.lambda_i[j]) == pytest.approx(r["lam_i"], rel=1e-12)
+        assert egjax.EVENTS[int(e.first_event)] == {"wrinkling": "wrinkling", "end": "nothing"}[path.first["kind"]]
+        assert float(e.first_load) == pytest.approx(path.first["load"], rel=1e-12)
+    for bad, msg in ((dict(grid=dict(P=[0.1], m=[4])), "grid.P cannot be swept along P"),
+                     (dict(path=dict(along="P", load_max=0.0)), "path.load_max must be"),
+                     (dict(path=dict(along="V", load_max=-1.0)), "path.load_max must be a voltage > 0"),
+                     (dict(path=dict(along="growth", eta=2.0)), "path.eta applies along V or P only"),
+                     (dict(path=dict(along="x")), "path.along must be"),
+                     (dict(executor=dict(workers=2)), "runs in process")):
+        with pytest.raises(ConfigError, match=msg):
+            load_sweep_config({**cfg, **bad, "path": {**cfg["path"], **bad.get("path", {})}} if "path" in bad
+                              else {**cfg, **bad})

@@ -169,9 +169,15 @@ def test_committed_outputs_are_clean(name):
     assert figures, f"{name}: the committed notebook has no picture"
 
 
-# the inverse-design notebook's execution is slow (89 s of its own programs); its design is
-# test_sensitivity.py::test_inverse_design_of_beta in the default suite
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "sensitivity_inverse_design" else n
+# Two executions are slow by nature (their own programs and a kernel: 89 s and 35 s); what they
+# show is in the default suite elsewhere: the inverse design is
+# test_sensitivity.py::test_inverse_design_of_beta, the load paths' three pictures are
+# test_load_path.py (the classical limit of external-pressure buckling and the page's table, the
+# balloon's roots past pull-in, the grown shell's critical voltage as the inverse of the growth search)
+SLOW_TO_RUN = ("sensitivity_inverse_design", "load_paths")
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_TO_RUN else n
                                   for n in NAMES])
 def test_notebook_executes_and_draws(name, tmp_path, monkeypatch):
     monkeypatch.setenv("EGJAX_NB_SMALL", "1")

@@ -203,7 +203,8 @@ class LoadPath:
     - `folds`: the folds of the traced branch (`limit_points`' dicts: `load`, `lam_i`, ...);
     - `end`: where the trace ended and why (`reason`, `description`, `load`, `lam_i`, the range);
     - `events`: wrinkling (per mode), folds, Gent locking and the end, in their order along the
-      path; `first`: the first of them."""
+      path; `first`: the first of them; `branch`: the traced points (`lam_i`, `load` lists), in
+      order along the path."""
 
     along: str
     gamma: float
@@ -215,6 +216,7 @@ class LoadPath:
     events: list
     first: dict
     stats: dict
+    branch: dict = dataclasses.field(default_factory=dict)
 
     def __repr__(self):
         rows = ", ".join(f"m={r['m']}: {r['status']}" + (f" {r['load']:.10g}" if r["load"] is not None else "")
@@ -252,7 +254,8 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
     `load_max`: the end of the range (along P a negative value traces external pressure, the
     shell compressed; default none: the stretch bounds end the trace), `stretch_max` and
     `stretch_min`: the bounds of the elastic inner hoop stretch lambda_i/eta (`limit_points`).
-    `method`: default `Auto` (with the fallbacks of the module docstring)."""
+    `method`: default `Auto()` (with the fallbacks of the module docstring; an `Auto` with other
+    settings does the same), or any method alone."""
     from ._api import canonical_scene, check_modes
     from ._programs import _configure
 
@@ -278,7 +281,9 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
         results = [_row(int(m), "no_equilibrium") for m in modes]
         return _finish_path(along, gamma, eta, modes, results, folds, end, stats)
     lam_t, mu_t = np.array(br["lam_i"][:n]), np.array(br["mu"][:n])
-    lanes0 = _Lanes(scene, along, gamma, eta, Auto().choose([scene]) if method is None else method, progress)
+    auto = Auto() if method is None else method if isinstance(method, Auto) else None
+    first = auto.choose([scene]) if auto is not None else method
+    lanes0 = _Lanes(scene, along, gamma, eta, first, progress)
     if reason == "range_end":  # the range ends at load_max exactly, between the trace's last two points
         lam_t[-1], mu_t[-1] = _at_load(lanes0, lam_t[-2], lam_t[-1], mu_t[-2], mu_t[-1], float(br["mu_max"]))
         end.update(load=float(mu_t[-1]), lam_i=float(lam_t[-1]))
@@ -287,9 +292,8 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
     # solver's tolerance, so that V^2 (linear in lambda_i there) may come out a rounding error below
     # 0 (no real voltage): the scan starts a 1e-7 part of its first interval inside the branch
     lam[0] += 1e-7 * (lam[1] - lam[0])
-    first = Auto().choose([scene]) if method is None else method
     chain = ([first] + Auto.chain(first) + [InnerRiccati(first.integrator, blowup=first.blowup)]
-             if method is None and isinstance(first, TabulatedRiccati) else [first])
+             if auto is not None else [first])
     results: list = [None] * len(modes)
     failed: dict = {}  # mode index -> (status, method) of its first method failure
     todo, k, inner = list(range(len(modes))), 0, []
@@ -328,7 +332,9 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
     past = stats["start"]["past"]
     for r in results:
         r["past_at_start"] = None if past is None else r["m"] in past
-    return _finish_path(along, gamma, eta, modes, results, folds, end, stats, d)
+    out = _finish_path(along, gamma, eta, modes, results, folds, end, stats, d)
+    out.branch = dict(lam_i=[float(x) for x in lam_t], load=[float(x) for x in mu_t])
+    return out
 
 
 def _growth(scene: Scene, modes, eta_max, stretch_max, method, progress) -> LoadPath:
@@ -361,7 +367,10 @@ def _growth(scene: Scene, modes, eta_max, stretch_max, method, progress) -> Load
             r["side"] = ["after" if r["load"] > f["load"] else "before" for f in folds]
             r["folds_before"] = sum(s == "after" for s in r["side"])
     stats = dict(sol.stats, methods=["default" if method is None else _method_name(method)])
-    return _finish_path("growth", None, None, modes, results, folds, end, stats, key="load")
+    out = _finish_path("growth", None, None, modes, results, folds, end, stats, key="load")
+    n = int(br["n"])
+    out.branch = dict(lam_i=[float(x) for x in br["lam_i"][:n]], load=[float(x) for x in br["mu"][:n]])
+    return out
 
 
 def _start_stability(scene: Scene, along: str, gamma: float, eta: float, modes, method, progress) -> dict:
@@ -600,24 +609,34 @@ def critical_load(scene: Scene, m: int, along: str, *, gamma=1.0, eta=1.0, metho
                          f"got {along!r}")
     jac_method = OuterRiccati() if method is None else method
 
-    def forward(sc, g, e):
-        if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((sc, g, e))):
+    def host(sc, g, e):
+        r = critical_loads(sc, along, [int(m)], gamma=float(g), eta=float(e), method=method, **kw).results[0]
+        val = lambda x: np.asarray(np.nan if x is None else x, np.float64)  # noqa: E731
+        return val(r["load"]), val(r["lam_i"]), np.asarray(STATUS_NAMES.index(r["status"]), np.int32)
+
+    def forward(sc, g, e, *, callback: bool):
+        """The host search; from inside a transformation's rule (where every new array is staged
+        into its trace) as a `jax.pure_callback`, which runs it on concrete values."""
+        if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((sc, g, e))) and not callback:
             raise TypeError("critical_load runs its search on the host: call it (or jax.grad / jax.jacfwd of it) "
                             "outside jax.jit")
-        r = critical_loads(sc, along, [int(m)], gamma=float(g), eta=float(e), method=method, **kw).results[0]
-        nan = jnp.asarray(jnp.nan)
-        val = lambda x: nan if x is None else jnp.asarray(x, jnp.float64)  # noqa: E731
-        return val(r["load"]), val(r["lam_i"]), jnp.asarray(STATUS_NAMES.index(r["status"]), jnp.int32)
+        if not callback:
+            return tuple(jnp.asarray(x) for x in host(sc, g, e))
+        arrays, rest = eqx.partition(sc, eqx.is_array)
+        shapes = (jax.ShapeDtypeStruct((), jnp.float64), jax.ShapeDtypeStruct((), jnp.float64),
+                  jax.ShapeDtypeStruct((), jnp.int32))
+        return jax.pure_callback(lambda a, gg, ee: host(eqx.combine(a, rest), gg, ee), shapes, arrays, g, e,
+                                 vmap_method="sequential")
 
     @jax.custom_jvp
     def f(sc, g, e):
-        return forward(sc, g, e)
+        return forward(sc, g, e, callback=False)
 
     @f.defjvp
     def _jvp(primals, tangents):
         sc, g, e = primals
         dsc, dg, de = tangents
-        mu, lam, code = forward(sc, g, e)
+        mu, lam, code = forward(sc, g, e, callback=True)
         J_l, J_sc, J_g, J_e = _load_jacobian(sc, along, jnp.asarray(float(m)), jnp.where(jnp.isfinite(lam), lam, 1.0),
                                              g, e, jac_method)
         leaves_j = jax.tree.leaves(eqx.filter(J_sc, eqx.is_inexact_array))
@@ -625,8 +644,10 @@ def critical_load(scene: Scene, m: int, along: str, *, gamma=1.0, eta=1.0, metho
         d_theta = sum(a * jnp.sum(b) for a, b in zip(leaves_j, leaves_t, strict=True)) + J_g * dg + J_e * de
         dlam = -d_theta[0] / J_l[0]
         dmu = J_l[1] * dlam + d_theta[1]
-        ok = code == CODES.ok
-        return (mu, lam, code), (jnp.where(ok, dmu, jnp.nan), jnp.where(ok, dlam, jnp.nan),
+        # NaN where the status is not ok, in forward and reverse mode (a factor, linear in the tangent:
+        # where(ok, d, nan) would transpose to 0)
+        mask = jnp.where(code == CODES.ok, 1.0, jnp.nan)
+        return (mu, lam, code), (dmu * mask, dlam * mask,
                                  jax.custom_derivatives.zero_from_primal(code))
 
     return f(scene, jnp.asarray(gamma, jnp.float64), jnp.asarray(eta, jnp.float64))

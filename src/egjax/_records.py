@@ -162,7 +162,7 @@ def limits_record(scene, along: str, gamma: float, eta: float, points, seconds: 
                     seconds=seconds)
 
 
-def critical_record(scene, path, seconds: float | None = None) -> dict:
+def critical_record(scene, path, seconds: float | None = None, png: str | None = None) -> dict:
     """The record of `critical_loads` (`egjax critical`): per mode its first critical load
     (`modes`: m, status, load, lam_i, lam_o, the folds before it, the method), the ordered
     `events` along the path and the `first`, the folds and where the trace ended."""
@@ -173,7 +173,7 @@ def critical_record(scene, path, seconds: float | None = None) -> dict:
     rows = [{k: (number(v) if isinstance(v, float) else v) for k, v in r.items()} for r in path.results]
     return envelope("critical", scene, solver=TRACE_SOLVER, scene_fields=traced, along=along, load=load, **growth,
                     modes=rows, events=path.events, first=path.first, folds=path.folds, end=path.end,
-                    stats=path.stats, convention=scene.convention.name, seconds=seconds)
+                    stats=path.stats, convention=scene.convention.name, png=png, seconds=seconds)
 
 
 def events_record(scene, ev: dict, modes, *, png: str | None = None, seconds: float | None = None) -> dict:

@@ -365,6 +365,7 @@ def cmd_critical(args) -> int:
             raise InputError(f"{flag} does not apply with --along {along} ({why})")
     gamma, eta = _value(args, "--gamma"), _value(args, "--eta")
     modes = _modes("--modes", args.modes or _range(args.ref.modes))
+    png = _output(args, "--plot", args.plot)
     if along == "V":
         load_max = _bound("--max", args.max, 0.0, "the end of the traced Vbar along V, a number > 0")
     elif along == "P":
@@ -392,7 +393,14 @@ def cmd_critical(args) -> int:
     t0 = time.perf_counter()
     path = critical_loads(scene, along, modes, gamma=gamma, eta=eta, load_max=load_max, stretch_max=stretch_max,
                           stretch_min=stretch_min, progress=_progress(args))
-    _emit(args, records.critical_record(scene, path, seconds=time.perf_counter() - t0))
+    rec = records.critical_record(scene, path, seconds=time.perf_counter() - t0, png=png)
+    if png is not None:
+        from . import plot
+
+        where = "" if along == "growth" else f" at gamma = {path.gamma:g}, eta = {path.eta:g}"
+        plot.critical_figure(rec, path.branch, png, f"egjax {__version__}: critical loads along {along}{where}; "
+                             + records.describe_scene(scene, **rec["scene"]))
+    _emit(args, rec)
     failed = sorted({r["status"] for r in path.results} & set(METHOD_FAILURES))
     if failed:
         sys.stderr.write(f"egjax: the computation failed for some modes: {', '.join(failed)}\n")
@@ -796,6 +804,7 @@ def build_parser() -> argparse.ArgumentParser:
          "(> 1)", default=10.0, dest="stretch_max")
     _opt(cr, "--stretch-min", "... or falls to this (in (0, 1); the shell compressed by external pressure)",
          default=0.25, dest="stretch_min")
+    _picture(cr, "--plot", "also draw the critical load per mode and the path with its folds and roots")
     _scene_command(cr, cmd_critical)
 
     ev = sub.add_parser("events", help="which comes first along the growth path: wrinkling, a fold (pull-in), "

@@ -5,6 +5,7 @@ are drawn in `egjax._figures`."""
 
 from __future__ import annotations
 
+import json
 import os
 
 import jax
@@ -17,8 +18,9 @@ from ._continuation import base_state
 from ._savefig import data_path, figure_data, pyplot, save_figure, set_dpi
 from ._scene import make_scene
 
-__all__ = ["base_state_figures", "cgr_figure", "consistent_figure", "data_path", "events_figure", "figure_data",
-           "figure_files", "perturbation_figures", "save_figure", "sensitivity_map_figure", "set_dpi", "sweep_figure"]
+__all__ = ["base_state_figures", "cgr_figure", "consistent_figure", "critical_figure", "data_path", "events_figure",
+           "figure_data", "figure_files", "perturbation_figures", "save_figure", "sensitivity_map_figure", "set_dpi",
+           "sweep_figure"]
 
 
 _plt = pyplot
@@ -208,12 +210,47 @@ def cgr_figure(results: list[dict], path: str, title: str) -> str:
     return save_figure(fig, path, dpi=150)
 
 
+def critical_figure(rec: dict, branch: dict, path: str, title: str) -> str:
+    """`egjax critical --plot`: (a) the first critical load per mode (`rec`: the record of `egjax
+    critical --json`; modes without a root left blank), the first event starred; (b) the traced
+    branch (lambda_i against the load, `branch`: `LoadPath.branch`) with its folds and each mode's
+    root, in order along the path."""
+    plt = _plt()
+    name = rec["load"]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    ms = [r["m"] for r in rec["modes"]]
+    ys = [np.nan if r["load"] is None else r["load"] for r in rec["modes"]]
+    a.plot(ms, ys, "o-", ms=4, label=f"first critical {name} per mode")
+    first = rec["first"]
+    if first.get("kind") == "wrinkling":
+        a.plot([first["m"]], [first["load"]], "*", ms=14, label=f"first along the path: m = {first['m']}")
+    a.set_xlabel("mode m")
+    a.set_ylabel(f"critical {name}")
+    a.xaxis.get_major_locator().set_params(integer=True)
+    a.set_title("(a) first critical load per mode", fontsize=9)
+    a.legend(fontsize=7)
+    b.plot(branch.get("lam_i", []), branch.get("load", []), "k-", lw=1, label="traced branch")
+    folds = rec["folds"]
+    b.plot([f["lam_i"] for f in folds], [f["load"] for f in folds], "kv", ms=8, label="folds")
+    ok = [r for r in rec["modes"] if r["load"] is not None]
+    b.plot([r["lam_i"] for r in ok], [r["load"] for r in ok], "o", ms=5, label="wrinkling (one per mode)")
+    b.set_xlabel("lambda_i")
+    b.set_ylabel(name)
+    b.set_title(f"(b) the path: ends at {rec['end']['reason']}", fontsize=9)
+    b.legend(fontsize=7)
+    fig.suptitle(title, fontsize=8)
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=150)
+
+
 def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> str:
     """`egjax sweep --plot`: the stepped m_cr curve and the extreme CGR against one grid
     coordinate `x` (V when swept, else the first), one line per combination of the other swept
     coordinates (at most `max_lines`); with only (x, m) swept, also the ratio over (x, m)."""
     import itertools
 
+    if "first_load" in ds:
+        return _path_sweep_figure(ds, path, x=x, max_lines=max_lines)
     plt = _plt()
     dims = [d for d in ds["extreme_ratio"].dims]
     numeric = [d for d in dims if np.issubdtype(ds[d].dtype, np.number)]
@@ -254,6 +291,41 @@ def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> 
         a.legend(fontsize=7)
     fig.suptitle(f"sweep over {', '.join(dims)} and m" + (f" (first {max_lines} combinations of "
                  f"{', '.join(others)})" if len(combos) < np.prod([ds.sizes[d] for d in others]) else ""), fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=150)
+
+
+def _path_sweep_figure(ds, path: str, *, x: str | None, max_lines: int) -> str:
+    """A sweep along a load path: the first event's load and the mode of a first wrinkling
+    against one grid dimension, one line per combination of the others (at most `max_lines`)."""
+    import itertools
+
+    from matplotlib.ticker import MaxNLocator
+
+    plt = _plt()
+    dims = list(ds["first_load"].dims)
+    numeric = [d for d in dims if np.issubdtype(ds[d].dtype, np.number)]
+    if not numeric:
+        raise ValueError("the sweep has no numeric grid coordinate besides m to plot against")
+    x = x or numeric[0]
+    others = [d for d in dims if d != x]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    xs = ds[x].values
+    along = json.loads(ds.attrs["config"]).get("path", {}).get("along", "?")
+    for combo in list(itertools.product(*[range(ds.sizes[d]) for d in others]))[:max_lines]:
+        sel = ds.isel({d: i for d, i in zip(others, combo, strict=True)})
+        label = ", ".join(f"{d} = {ds[d].values[i]}" for d, i in zip(others, combo, strict=True)) or "first event"
+        ax[0].plot(xs, sel["first_load"].values, "o-", ms=3, label=label)
+        m = np.where(sel["first_m"].values >= 0, sel["first_m"].values, np.nan)
+        ax[1].step(xs, m, where="mid", label=label)
+    ax[0].set_ylabel(f"load of the first event along {along}")
+    ax[1].set_ylabel("mode of a first wrinkling")
+    ax[1].yaxis.set_major_locator(MaxNLocator(integer=True))
+    for a in ax:
+        a.set_xlabel(x)
+        a.legend(fontsize=7)
+    fig.suptitle(f"sweep along {along} over {', '.join(dims)}, modes {int(ds.m.values[0])}-{int(ds.m.values[-1])}",
+                 fontsize=9)
     fig.tight_layout()
     return save_figure(fig, path, dpi=150)
 

@@ -67,7 +67,16 @@ EXECUTOR_KEYS = {
     "scheduler": "a scheduler address such as \"tcp://host:8786\"",
     "retries": "an integer >= 0 (retries of a failed task)",
 }
-SECTIONS = ("scene", "grid", "output", "solver", "executor", "material", "dielectric")
+SECTIONS = ("scene", "grid", "output", "solver", "executor", "material", "dielectric", "path")
+# [path]: the path of every point (default: the growth path); along V or P at a fixed growth
+PATH_KEYS = {
+    "along": "one of \"growth\", \"V\", \"P\" (the traced load; growth is the growth search)",
+    "gamma": "a number > 0 (the fixed radial growth along V or P; default 1)",
+    "eta": "a number > 0 (the fixed hoop growth along V or P; default 1)",
+    "load_max": "a number other than 0 (the end of the range; along P < 0 is external pressure; along V > 0)",
+    "stretch_max": "a number > 1 (the bound of the elastic inner hoop stretch lambda_i/eta)",
+    "stretch_min": "a number in (0, 1) (its lower bound, for a compressed shell)",
+}
 
 
 class ConfigError(ValueError):
@@ -85,6 +94,11 @@ class SweepConfig:
     executor: dict[str, Any] = dataclasses.field(default_factory=dict)  # how, not what: not in the hash
     material: dict[str, Any] = dataclasses.field(default_factory=dict)  # [material]; {} = Gent / neo-Hookean by Jm
     dielectric: dict[str, Any] = dataclasses.field(default_factory=dict)  # [dielectric]; {} = the paper's coupling
+    load_path: dict[str, Any] = dataclasses.field(default_factory=dict)  # [path]; {} = the growth path
+
+    @property
+    def along(self) -> str:
+        return self.load_path.get("along", "growth")
 
     @property
     def dims(self) -> list[str]:
@@ -105,6 +119,8 @@ class SweepConfig:
             d["material"] = self.material
         if self.dielectric:
             d["dielectric"] = self.dielectric
+        if self.load_path:
+            d["path"] = self.load_path
         return json.dumps(d, sort_keys=True, default=json_default)
 
     def points(self) -> list[dict]:
@@ -201,7 +217,8 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
     Sections: `[scene]` fixed values (defaults `egjax.DEFAULT_SCENE`), `[grid]` swept values
     (lists; `m` is required: the modes searched for the extreme CGR), `[output] path` (`.nc` or
     `.zarr`), optional `[solver]` (`method`, `rtol`, `eta_max`, `n_scan`, `chunk`), `[executor]`,
-    `[material]`, `[dielectric]` (module docstring). Everything is checked before any
+    `[material]`, `[dielectric]` (module docstring), `[path]` (along V or P at a fixed growth:
+    `along`, `gamma`, `eta`, `load_max`, `stretch_max`, `stretch_min`). Everything is checked before any
     computation; a `ConfigError` names the offending key.
     """
     if isinstance(source, Mapping):
@@ -252,8 +269,45 @@ def load_sweep_config(source: str | os.PathLike | Mapping) -> SweepConfig:
     keep = _takes(material, dielectric) | {"alpha"}
     for k in [k for k in scene if k in energy_keys() and k not in keep and k not in given]:
         del scene[k]
+    load_path = _path(raw.get("path", {}), grid, path)
+    executor = _executor(raw.get("executor", {}))
+    if load_path and executor:
+        raise ConfigError("[path] along V or P runs in process: [executor] is for growth-path sweeps")
     return SweepConfig(scene=scene, grid=grid, path=path, solver=_solver(raw.get("solver", {})),
-                       executor=_executor(raw.get("executor", {})), material=material, dielectric=dielectric)
+                       executor=executor, material=material, dielectric=dielectric, load_path=load_path)
+
+
+def _path(d: Mapping, grid: Mapping, out: str) -> dict:
+    """`[path]`: along V or P at a fixed growth (an empty table or along = "growth": the growth
+    path, as without it)."""
+    for k in d:
+        if k not in PATH_KEYS:
+            raise ConfigError(f"unknown key path.{k}; allowed: {sorted(PATH_KEYS)}")
+    along = d.get("along", "growth")
+    if along not in ("growth", "V", "P"):
+        raise ConfigError(f"path.along must be {PATH_KEYS['along']}; got {along!r}")
+    if along == "growth":
+        extra = sorted(set(d) - {"along"})
+        if extra:
+            raise ConfigError(f"path.{extra[0]} applies along V or P only (the growth path sets its own growth)")
+        return {}
+    if along in grid:
+        raise ConfigError(f"grid.{along} cannot be swept along {along}: it is the traced load")
+    if out.endswith(".zarr"):
+        raise ConfigError("[path] along V or P writes a netCDF store (output.path ending in .nc)")
+    spec: dict[str, Any] = dict(along=along)
+    checks = dict(gamma=lambda x: x > 0, eta=lambda x: x > 0, stretch_max=lambda x: x > 1,
+                  stretch_min=lambda x: 0 < x < 1,
+                  load_max=(lambda x: x > 0) if along == "V" else (lambda x: x != 0))
+    for k in ("gamma", "eta", "load_max", "stretch_max", "stretch_min"):
+        if k not in d:
+            continue
+        v = d[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or not checks[k](v):
+            allowed = PATH_KEYS[k] if not (k == "load_max" and along == "V") else "a voltage > 0 along V"
+            raise ConfigError(f"path.{k} must be {allowed}; got {v!r}")
+        spec[k] = float(v)
+    return spec
 
 
 def _output(out: Mapping, base_dir: str) -> str:

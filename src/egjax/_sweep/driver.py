@@ -50,6 +50,9 @@ def sweep(
     Data variables: `ratio`, `eta`, `gamma`, `lambda_i`, `lambda_o`, `status` over all grid
     dimensions; `extreme_ratio`, `m_cr`, `extreme_status`, `gap` over the grid without `m`
     (Eq. 63 over the listed modes). Status codes are CF flags (`flag_values`, `flag_meanings`).
+    Along a load path (`[path] along = "V"` or `"P"`): `critical_load`, `lambda_i`, `lambda_o`, `status`,
+    `folds_before` per mode and `first_load`, `first_m`, `first_event` (an index of
+    `egjax.EVENTS`) per point (`egjax.critical_loads` at the path's fixed growth).
     """
     import xarray as xr
 
@@ -119,5 +122,5 @@ def sweep(
             return manifest.verified(os.path.join(parts, names[k]), names[k])
 
         method = solve_points(points, modes, cfg.solver, devices=devices, progress=progress, skip=have, save=store,
-                              on_chunk=on_chunk)
+                              on_chunk=on_chunk, load_path=cfg.load_path)
         return assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, method)

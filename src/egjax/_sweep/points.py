@@ -25,11 +25,19 @@ from .._energies import DIELECTRICS, MATERIALS, energy_from_function
 from .._scene import Scene, make_scene
 from .._settings import SolverSettings
 
-__all__ = ["EXTREME", "FIELDS", "import_energy", "material_spec", "plan_chunks", "point_scene", "solve_points",
-           "structure"]
+__all__ = ["EXTREME", "FIELDS", "LOAD_FIELDS", "LOAD_POINT", "fields", "import_energy", "material_spec", "plan_chunks",
+           "point_scene", "solve_points", "structure"]
 
 FIELDS = ("ratio", "eta", "gamma", "lambda_i", "lambda_o", "status", "eta_end")  # per point and mode
 EXTREME = ("extreme_ratio", "m_cr", "extreme_status", "gap")  # per point
+# along a load path ([path] along = "V" or "P"): per point and mode, per point (the first event)
+LOAD_FIELDS = ("critical_load", "lambda_i", "lambda_o", "status", "folds_before")
+LOAD_POINT = ("first_load", "first_m", "first_event")
+
+
+def fields(along: str = "growth") -> tuple[tuple, tuple]:
+    """The store's variables per point and mode, and per point, for a sweep along `along`."""
+    return (FIELDS, EXTREME) if along == "growth" else (LOAD_FIELDS, LOAD_POINT)
 _API_NAME = dict(ratio="ratio", eta="eta", gamma="gamma", lambda_i="lam_i", lambda_o="lam_o", status="result",
                  eta_end="eta_end",
                  extreme_ratio="extreme_ratio", m_cr="extreme_m", extreme_status="extreme_result", gap="extreme_gap")
@@ -112,6 +120,7 @@ def solve_points(
     save: Callable[[int, list[int], dict], None] | None = None,
     on_chunk: Callable[[int, int], None] | None = None,
     desc: str = "egjax sweep",
+    load_path: Mapping | None = None,
 ):
     """Solve a list of points (dicts with every scene name) for `modes`, chunk by chunk.
 
@@ -121,7 +130,8 @@ def solve_points(
     vmapped and sharded over the devices. Without `save`, returns (per-mode dict of arrays (n, M),
     per-point dict of arrays (n,)); with it, each chunk's results go to `save(k, indices, out)` and
     chunks with `skip(k)` true are not computed (the resumable sweep), and the method used is
-    returned.
+    returned. `load_path` (a `[path]` table along V or P): each point's `critical_loads` instead
+    (`LOAD_FIELDS`, `LOAD_POINT`).
     """
     solver = dict(solver or {})
     chunk = solver.pop("chunk", 32)
@@ -140,10 +150,13 @@ def solve_points(
     for k, (_, _, idx) in enumerate(jobs):
         if skip is not None and skip(k):
             continue
-        res = api_solve_points([scenes[i] for i in idx], modes_s, method=method, search=search, progress=say,
-                               batch=None if len(devices) == 1 else len(devices),
-                               devices=devices if len(devices) > 1 else None)
-        out = {f: res[_API_NAME[f]] for f in FIELDS + EXTREME}
+        if load_path:
+            out = _load_points([scenes[i] for i in idx], modes_s, load_path, settings, say)
+        else:
+            res = api_solve_points([scenes[i] for i in idx], modes_s, method=method, search=search, progress=say,
+                                   batch=None if len(devices) == 1 else len(devices),
+                                   devices=devices if len(devices) > 1 else None)
+            out = {f: res[_API_NAME[f]] for f in FIELDS + EXTREME}
         if save is not None:
             save(k, idx, out)
         else:
@@ -156,11 +169,49 @@ def solve_points(
     if save is not None:
         return method
     n, M = len(points), len(modes_s)
-    per_mode = {f: np.full((n, M), np.nan) for f in FIELDS}
-    per_point = {f: np.full((n,), np.nan) for f in EXTREME}
+    per, point = fields(load_path.get("along", "growth") if load_path else "growth")
+    per_mode = {f: np.full((n, M), np.nan) for f in per}
+    per_point = {f: np.full((n,), np.nan) for f in point}
     for idx, out in collected.values():
-        for f in FIELDS:
+        for f in per:
             per_mode[f][idx] = out[f]
-        for f in EXTREME:
+        for f in point:
             per_point[f][idx] = out[f]
     return per_mode, per_point
+
+
+def _load_points(scenes: Sequence[Scene], modes: Sequence[int], load_path: Mapping, settings: SolverSettings,
+                 say) -> dict:
+    """`critical_loads` of each scene along the `[path]` (`LOAD_FIELDS`, `LOAD_POINT` arrays)."""
+    import equinox as eqx
+
+    from .._events import _KIND, EVENTS
+    from .._load_path import LoadSearch, critical_loads
+    from .._results import STATUS_NAMES
+
+    along = load_path["along"]
+    n, M = len(scenes), len(modes)
+    out = {f: np.full((n, M), np.nan) for f in LOAD_FIELDS}
+    out.update({f: np.full((n,), np.nan) for f in LOAD_POINT})
+    from .._methods._choice import Auto
+
+    method = Auto(rtol=settings.rtol) if settings.method == "auto" else settings.impedance_method(list(scenes))
+    for i, sc in enumerate(scenes):
+        if along == "V" and sc.electric is None:  # the traced voltage needs the field: the default coupling
+            sc = make_scene(Ro=sc.Ro, P=sc.P, V=1.0, Gv=sc.Gv, material=sc.material, convention=sc.convention)
+            sc = eqx.tree_at(lambda s: s.V, sc, 0.0)
+        path = critical_loads(sc, along, modes, gamma=load_path.get("gamma", 1.0), eta=load_path.get("eta", 1.0),
+                              load_max=load_path.get("load_max"), stretch_max=load_path.get("stretch_max"),
+                              stretch_min=load_path.get("stretch_min"), method=method,
+                              search=LoadSearch(n_scan=int(settings.n_scan)), progress=say)
+        for j, r in enumerate(path.results):
+            out["critical_load"][i, j] = np.nan if r["load"] is None else r["load"]
+            out["lambda_i"][i, j] = np.nan if r["lam_i"] is None else r["lam_i"]
+            out["lambda_o"][i, j] = np.nan if r["lam_o"] is None else r["lam_o"]
+            out["status"][i, j] = STATUS_NAMES.index(r["status"])
+            out["folds_before"][i, j] = np.nan if r["folds_before"] is None else r["folds_before"]
+        first = path.first
+        out["first_load"][i] = first.get("load", np.nan)
+        out["first_m"][i] = first.get("m", -1)
+        out["first_event"][i] = EVENTS.index(_KIND.get(first["kind"], "fold"))
+    return out

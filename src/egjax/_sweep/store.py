@@ -21,7 +21,7 @@ import numpy as np
 from .._results import STATUS_NAMES
 from .._settings import refine_rtol
 from .config import ConfigError, SweepConfig, json_default
-from .points import EXTREME, FIELDS, point_scene
+from .points import EXTREME, FIELDS, fields, point_scene
 
 __all__ = ["Lock", "Manifest", "assemble", "atomic_save", "dataset_attrs", "preflight", "sha256", "variable_attrs"]
 
@@ -165,6 +165,10 @@ _LONG_NAMES = dict(
     extreme_ratio="extreme CGR over m (Eq. 63): max for Gv < 1, min for Gv > 1",
     m_cr="mode of the extreme CGR (-1 where extreme_status is not ok)",
     gap="distance of the extreme to the runner-up mode (derivative jumps where small)",
+    critical_load="first critical load along the path per mode (Vbar or Pbar, egjax.critical_loads)",
+    folds_before="folds of the traced branch before the mode's root along the path",
+    first_load="the load of the first event along the path (wrinkling, fold, Gent locking or the end)",
+    first_m="the mode of the first event where it is wrinkling (-1 otherwise)",
 )
 
 
@@ -172,6 +176,11 @@ def variable_attrs(field: str) -> dict:
     """The attributes of a store variable: CF status flags (the codes of `RESULTS`), long names."""
     if field in ("status", "extreme_status"):
         return dict(flag_values=np.arange(len(STATUS_NAMES), dtype=np.int8), flag_meanings=" ".join(STATUS_NAMES))
+    if field == "first_event":
+        from .._events import EVENTS
+
+        return dict(flag_values=np.arange(len(EVENTS), dtype=np.int8), flag_meanings=" ".join(EVENTS),
+                    long_name="the first event along the path")
     return {"long_name": _LONG_NAMES[field]} if field in _LONG_NAMES else {}
 
 
@@ -191,26 +200,27 @@ def assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, m
 
     # Assemble the store from the parts (all of them: a resumed run reads what an earlier one did).
     n = len(points)
-    per_mode = {f: np.full((n, M), np.nan) for f in FIELDS}
-    per_point = {f: np.full((n,), np.nan) for f in EXTREME}
+    per, point = fields(cfg.along)
+    per_mode = {f: np.full((n, M), np.nan) for f in per}
+    per_point = {f: np.full((n,), np.nan) for f in point}
     for name in names:
         with np.load(os.path.join(parts, name)) as z:
             idx = z["index"]
-            for f in FIELDS:
+            for f in per:
                 per_mode[f][idx] = z[f]
-            for f in EXTREME:
+            for f in point:
                 per_point[f][idx] = z[f]
     coords = {d: np.asarray(cfg.grid[d]) for d in pdims}
     coords["m"] = np.asarray(modes)
     data = {}
-    for f in FIELDS:
+    for f in per:
         arr = per_mode[f].reshape(*shape, M)
         data[f] = xr.DataArray(arr.astype(np.int8) if f == "status" else arr, dims=[*pdims, "m"],
                                attrs=variable_attrs(f))
-    for f in EXTREME:
+    for f in point:
         arr = per_point[f].reshape(shape)
-        if f in ("m_cr", "extreme_status"):
-            arr = arr.astype(np.int8 if f == "extreme_status" else np.int32)
+        if f in ("m_cr", "extreme_status", "first_m", "first_event"):
+            arr = arr.astype(np.int8 if f in ("extreme_status", "first_event") else np.int32)
         data[f] = xr.DataArray(arr, dims=pdims, attrs=variable_attrs(f))
     attrs = dataset_attrs(cfg, digest, method)
     ds = xr.Dataset(data, coords=coords, attrs=attrs).transpose(*cfg.dims)
