@@ -51,6 +51,11 @@ def test_external_pressure_buckling_tends_to_the_classical_thin_shell_value():
         assert path.end["reason"] == "range_end" and path.end["load"] == pytest.approx(-3.0 * classical, rel=1e-12)
     assert 0 < err[1] < err[0] < 0.1
     assert err[1] / err[0] == pytest.approx(0.5, abs=0.08)
+    # Mooney-Rivlin (the same shear modulus): the same classical limit, to the same order
+    h, R = 0.02, 1.01
+    mr = egjax.critical_loads(egjax.make_scene(Ro=1.02, material="mooney-rivlin", c2=0.2, Jm=None), "P", range(2, 31),
+                              load_max=-3.0 * 4.0 * (h / R) ** 2)
+    assert mr.first["kind"] == "wrinkling" and 0 < -mr.first["load"] / (4.0 * (h / R) ** 2) - 1.0 < 2 * err[1]
 
 
 def test_thick_shell_roots_agree_with_an_independent_route_and_the_inner_start_fails():
@@ -182,6 +187,12 @@ def test_statuses_at_the_end_of_the_range_and_without_equilibrium():
     assert near.first["kind"] == "end" and near.end["reason"] == "range_end"
     far = egjax.critical_loads(sc, "P", [8, 12], load_max=-3.0 * 4.0 * (h / R) ** 2)
     assert all(r["status"] == "ok" for r in far.results)
+    # inflation of the neo-Hookean shell: past its pressure maximum to the stretch bound, met exactly
+    up = egjax.critical_loads(sc, "P", [8, 12], stretch_max=3.0)
+    assert up.end["reason"] == "stretch_bound" and up.end["lam_i"] == 3.0
+    assert up.end["load"] == pytest.approx(float(egjax.pressure_voltage(sc, 3.0, 1.0, 1.0)), rel=1e-12)
+    assert [e["kind"] for e in up.events] == ["fold", "end"] and up.first["kind"] == "fold"
+    assert [r["status"] for r in up.results] == ["no_bifurcation", "no_bifurcation"]
 
 
 def test_refusals():

@@ -287,6 +287,12 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
     if reason == "range_end":  # the range ends at load_max exactly, between the trace's last two points
         lam_t[-1], mu_t[-1] = _at_load(lanes0, lam_t[-2], lam_t[-1], mu_t[-2], mu_t[-1], float(br["mu_max"]))
         end.update(load=float(mu_t[-1]), lam_i=float(lam_t[-1]))
+    elif reason == "stretch_bound":  # ... and at the stretch bound exactly (lambda_i = bound x eta)
+        bound = end["stretch_max"] if lam_t[-1] > lam_t[0] else end["stretch_min"]
+        mu_b, _ = lanes0.states(np.array([bound * eta]))
+        if np.isfinite(mu_b[0]):
+            lam_t[-1], mu_t[-1] = bound * eta, float(mu_b[0])
+            end.update(load=float(mu_t[-1]), lam_i=float(lam_t[-1]))
     lam = _scan_points(lam_t, mu_t, search.n_scan)
     # the start (V = 0, P = 0) is the trace's solved state; its lambda_i holds V = 0 only to the
     # solver's tolerance, so that V^2 (linear in lambda_i there) may come out a rounding error below
