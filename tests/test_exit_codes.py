@@ -189,3 +189,37 @@ def test_the_command_exits_with_mains_code():
                        env=dict(os.environ))
     assert p.returncode == 1, p.stderr[-2000:]
     assert json.loads(p.stdout)["status"] == "no_equilibrium"
+
+
+def test_repeated_voltages_and_a_sweep_without_output_are_refused(capsys):
+    """`cgr --V 0.1,0.1` is refused as sweeps refuse repeats (one line, exit 2); a config without
+    [output] says that output.path is required (not `got None`)."""
+    from egjax._sweep.config import ConfigError, load_sweep_config
+
+    assert cli.main(["cgr", "--V", "0.1,0.1", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "--V has repeated values" in err and len(err.strip().splitlines()) == 1
+    with pytest.raises(ConfigError, match="output.path is required"):
+        load_sweep_config({"grid": {"m": [4]}})
+
+
+def test_cgr_says_why_no_mode_has_an_equilibrium(capsys):
+    """`cgr --V 0.6` on the default shell: every mode `no_equilibrium` at eta = 1, and the text and
+    JSON say why - the ungrown shell pulls in at Vbar = 0.484 (its fold, `limit_points`)."""
+    assert cli.main(["cgr", "--V", "0.6", "--modes", "2-4", "--json", "-q"]) == 0
+    rec = json.loads(capsys.readouterr().out)["results"][0]
+    assert {m["status"] for m in rec["modes"]} == {"no_equilibrium"}
+    fold = egjax.limit_points(egjax.make_scene(Ro=2.0, Gv=0.2, Jm=20.0, beta=0.5, V=0.0), "V")[0]
+    assert f"pulls in at Vbar = {fold['V']:.6g}" in rec["note"] and 0.48 < fold["V"] < 0.49
+
+
+def test_sensitivity_text_without_a_root_says_so_not_none():
+    """The text of a sensitivity whose mode has no critical state names the status instead of
+    printing Python's None for the ratio and each derivative."""
+    from egjax import records
+
+    rec = dict(kind="sensitivity", egjax_version=egjax.__version__, scene=records.scene_record(
+        egjax.DEFAULT_SCENE.scene()), solver=egjax.SolverSettings().to_dict(), status="no_equilibrium", ratio=None,
+        m=8, grad=dict(beta=None, Jm=None))
+    text = records.render(rec)
+    assert "None" not in text and "no derivatives: mode 8 has no critical state here (no_equilibrium)" in text

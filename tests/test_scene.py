@@ -50,3 +50,15 @@ def test_operations_that_need_a_field_refuse_a_mechanical_scene():
 def test_a_branch_along_the_voltage_refuses_a_mechanical_scene():
     with pytest.raises(ValueError, match="electric coupling"):
         egjax.limit_points(egjax.make_scene(Ro=2.0, V=0.0), along="V")
+
+
+def test_a_reference_scene_is_taken_where_a_scene_is():
+    """`egjax.DEFAULT_SCENE` (a named reference scene) goes where a Scene goes, as its `.scene()`:
+    the same base state and critical ratio; anything else is a TypeError naming what is expected."""
+    ref, sc = egjax.DEFAULT_SCENE, egjax.DEFAULT_SCENE.scene()
+    a, b = egjax.base_state(ref, 1.2, 1.1), egjax.base_state(sc, 1.2, 1.1)
+    assert float(a.lam_i) == float(b.lam_i) and int(a.result) == int(b.result) == 0
+    ra, rb = egjax.critical_ratios(ref, [8]), egjax.critical_ratios(sc, [8])
+    assert float(ra.critical.ratio[0, 0]) == float(rb.critical.ratio[0, 0])
+    with pytest.raises(TypeError, match="scene must be an egjax.Scene"):
+        egjax.critical_ratios(dict(Ro=2.0), [8])

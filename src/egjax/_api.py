@@ -34,7 +34,7 @@ from ._critical import Critical, Extreme, extreme
 from ._methods import AbstractImpedanceMethod, TabulatedRiccati
 from ._methods._choice import Auto
 from ._programs import mode_bucket
-from ._scene import Scene, require_electric
+from ._scene import Scene, as_scene, require_electric
 from ._search import GrowthSearch, build_kernels, search_points
 from ._settings import replace
 
@@ -286,6 +286,7 @@ def critical_ratios(
 
     **Returns:** a `CGRSolution`; `critical` fields have shape (len(voltages), len(modes)).
     """
+    scene = as_scene(scene)
     m = check_modes(modes)
     search = GrowthSearch() if search is None else search
     if settings:
@@ -341,6 +342,7 @@ def critical_modes(
     **Returns:** a `Critical` with fields shaped like `modes`; `stats` holds the number of
     Riccati solves, mode-evaluations and Diffrax steps.
     """
+    scene = as_scene(scene)
     search = replace(GrowthSearch() if search is None else search, **settings)  # e.g. eta_max=20.0
     if _traced((scene, modes, active, method, search)):
         return _critical_callback(scene, modes, method, search, active)

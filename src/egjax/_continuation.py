@@ -49,7 +49,7 @@ from ._base_state import (
 )
 from ._kinematics import path_gamma
 from ._results import RESULTS, as_outcome, status_code
-from ._scene import Scene
+from ._scene import Scene, as_scene
 
 __all__ = ["Path", "Tracker", "advance", "base_state", "follow", "start", "residual", "fold_system", "locate_fold",
            "admissible_interval"]
@@ -275,6 +275,7 @@ def base_state(scene: Scene, gamma=1.0, eta=1.0, *, max_steps: int = 2000) -> Ba
     from ._programs import _configure
 
     _configure()  # the compiled solver goes to the persistent cache (`_programs.py`)
+    scene = as_scene(scene)
     return _base_state(scene, jnp.asarray(gamma, jnp.float64), jnp.asarray(eta, jnp.float64), max_steps)
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from ._api import solve_points
 from ._methods import AbstractImpedanceMethod
 from ._results import METHOD_FAILURES, STATUS_NAMES
-from ._scene import Scene
+from ._scene import Scene, as_scene
 from ._search import GrowthSearch
 
 __all__ = ["EVENTS", "first_events"]
@@ -56,6 +56,7 @@ def first_events(scene: Scene, modes, *, V=None, Ro=None, Gv=None, along: str = 
     the grid `V` and `x` (Ro or Gv) and its name `x_name`. Along a load path: `event`, `load`
     (where it happens; for `nothing` the end of the traced range) and `m_cr`, shape (n_eta, nX),
     the grid `eta` and `x`, `x_name`, and `along`."""
+    scene = as_scene(scene)
     if (Ro is None) == (Gv is None):
         raise ValueError("first_events needs exactly one of Ro= and Gv= (the second grid axis)")
     if along != "growth":

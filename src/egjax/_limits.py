@@ -44,7 +44,7 @@ from ._base_state import _finish, _residual, admissible_interval
 from ._continuation import Path, fold_system, follow, locate_fold
 from ._kinematics import path_gamma
 from ._results import RESULTS, status_code, status_name
-from ._scene import Scene, require_electric
+from ._scene import Scene, as_scene, require_electric
 
 __all__ = ["ALONG", "Branch", "Limits", "STRETCH_MAX", "STRETCH_MIN", "TRACE_ENDS", "default_mu_max", "trace",
            "limit_points",
@@ -323,6 +323,7 @@ def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=N
     elastic inner hoop stretch; default `STRETCH_MAX`) and `stretch_min` (its lower bound, for a
     shell compressed by external pressure, `mu_max` < 0 along P; default `STRETCH_MIN`). The first
     fold along V at fixed P is the pull-in voltage; along P at fixed V the pressure maximum."""
+    scene = as_scene(scene)
     br = branch(scene, along, gamma, eta, mu_max=mu_max, stretch_max=stretch_max, stretch_min=stretch_min,
                 progress=progress)
     g0, e0 = jnp.asarray(gamma, float), jnp.asarray(eta, float)

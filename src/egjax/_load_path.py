@@ -62,7 +62,7 @@ from ._methods import AbstractImpedanceMethod, InnerRiccati, TabulatedRiccati
 from ._methods._choice import Auto
 from ._programs import Bound, mode_bucket
 from ._results import CODES, METHOD_FAILURES, STATUS_NAMES
-from ._scene import Scene, require_electric
+from ._scene import Scene, as_scene, require_electric
 from ._search import accept_root, dip_rule
 
 __all__ = ["LOADS", "LoadPath", "LoadSearch", "critical_loads", "load_at"]
@@ -173,7 +173,9 @@ class _Lanes:
                                    active[i:i + self.B], scan=scan) for i in range(0, n, self.B)]
             return HostResidual(*(np.concatenate([getattr(p, f) for p in parts]) if f != "num_steps" else None
                                   for f in HostResidual._fields))
-        B, Mb = self.B, mode_bucket(M)
+        # one mode per lane (a refinement, a root-pair trial) is the growth search's bracket-lane shape
+        # (B, 1), whose executables it shares; a scan's modes are padded to a mode bucket
+        B, Mb = self.B, (1 if M == 1 else mode_bucket(M))
         pad = lambda x, fill: np.concatenate([x, np.full((B - n,) + x.shape[1:], fill, x.dtype)])  # noqa: E731
         used = pad(np.asarray(st.result == 0), False)
         st_b = _where_state(used, HostState(*(pad(np.asarray(v), v[0] if len(v) else 0) for v in st)))
@@ -259,6 +261,7 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
     from ._api import canonical_scene, check_modes
     from ._programs import _configure
 
+    scene = as_scene(scene)
     _check(scene, along, load_max)
     _configure()
     modes = check_modes(modes)

@@ -171,7 +171,11 @@ def critical_record(scene, path, seconds: float | None = None, png: str | None =
     traced = {"V": dict(V="traced"), "P": dict(P="traced"), "growth": {}}[along]
     load = {"V": "Vbar", "P": "Pbar", "growth": "eta"}[along]
     rows = [{k: (number(v) if isinstance(v, float) else v) for k, v in r.items()} for r in path.results]
-    return envelope("critical", scene, solver=TRACE_SOLVER, scene_fields=traced, along=along, load=load, **growth,
+    used = ", ".join(path.stats.get("methods", [])) or "the default method"
+    solver = {"method": ("the growth search (egjax cgr) and the trace along growth for the folds" if along == "growth"
+                         else TRACE_SOLVER["method"] + f"; the residual per mode by {used} on a scan of the branch, "
+                         "roots refined in lambda_i (egjax.critical_loads)")}
+    return envelope("critical", scene, solver=solver, scene_fields=traced, along=along, load=load, **growth,
                     modes=rows, events=path.events, first=path.first, folds=path.folds, end=path.end,
                     stats=path.stats, convention=scene.convention.name, png=png, seconds=seconds)
 

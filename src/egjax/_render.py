@@ -173,6 +173,8 @@ def _cgr(rec):
         if ex.get("at_edge"):
             ext += f" (m = {ex['m']} is {EDGE_NOTE}; widen --modes)"
         lines.append(f"  extreme CGR: {ext}")
+        if r.get("note"):
+            lines.append(f"  note: {r['note']}")
     st = rec["stats"]
     how = {"disk": "loaded from the cache", "memory": "already in memory"}.get(st["compiled_from"], "compiled")
     lines.append(f"  {st['seconds']:.2f} s (the solver {how}: {st['compile_s']:.1f} s), {st['riccati_solves']} "
@@ -182,7 +184,9 @@ def _cgr(rec):
 
 def _sensitivity(rec):
     lines = _head(rec, f"critical ratio of mode {rec['m']} and its derivatives (implicit differentiation)")
-    lines += [f"  status    {rec['status']}", f"  eta/gamma = {rec['ratio']}"]
+    lines += [f"  status    {rec['status']}", f"  eta/gamma = {rec['ratio'] if rec['ratio'] is not None else '-'}"]
+    if rec["status"] != "ok":  # no root, so no derivative of one (the JSON holds null)
+        return lines + [f"  no derivatives: mode {rec['m']} has no critical state here ({rec['status']})"]
     return lines + [f"  d(ratio)/d{k:<5} = {v}" for k, v in rec["grad"].items()]
 
 
@@ -195,6 +199,10 @@ def _sensitivity_map(rec):
     lines += [f"  {p['beta']:8.4g} {p['Jm']:8.4g} {p['status']:<14} {p['m_cr']:4d} {g(p['ratio'])} "
               f"{g(p['dratio_dbeta'])} {g(p['dratio_dJm'])}" + ("  (near-tie)" if p["near_tie"] else "")
               for p in rec["map"]]
+    if any(p["near_tie"] for p in rec["map"]):
+        lines.append("  (near-tie): the runner-up mode is within the tie tolerance (tie_rtol, 1e-3 by default) of "
+                     "m_cr's ratio, so a small change "
+                     "of beta or J_m can change m_cr, and the extreme's derivative jumps there")
     return lines + _wrote(rec)
 
 

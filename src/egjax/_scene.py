@@ -187,6 +187,20 @@ class Scene(eqx.Module):
         self.convention.check(self)
 
 
+def as_scene(scene) -> Scene:
+    """A `Scene`, or a named reference scene (`egjax.DEFAULT_SCENE`, `egjax.SCENES[...]`) as its
+    `Scene` (`.scene()`), so that `critical_ratios(egjax.DEFAULT_SCENE, [8])` is the default
+    scene's; anything else is refused with a TypeError naming what is expected."""
+    if isinstance(scene, Scene):
+        return scene
+    from ._scenes import ReferenceScene
+
+    if isinstance(scene, ReferenceScene):
+        return scene.scene()
+    raise TypeError(f"scene must be an egjax.Scene (make_scene(...)) or a reference scene such as egjax.DEFAULT_SCENE; "
+                    f"got {type(scene).__name__}")
+
+
 def require_electric(scene: Scene, what: str) -> None:
     """Refuse an operation that needs the electric coupling on a scene without one (a clear
     ValueError naming what is missing), rather than solving the mechanical problem instead."""

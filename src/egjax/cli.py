@@ -453,6 +453,8 @@ def cmd_cgr(args) -> int:
     png = _output(args, "--plot", args.plot)
     Gv = _value(args, "--Gv")
     Vs = _nums("--V", args.V) if args.V is not None else [args.ref["V"]]
+    if len(set(Vs)) != len(Vs):
+        raise InputError(f"--V has repeated values ({args.V}): list each voltage once")
     modes = _modes("--modes", args.modes or _range(args.ref.modes))
     settings = SolverSettings(rtol=_num("--rtol", args.rtol) if args.rtol is not None else _SOLVER.rtol,
                               eta_max=_num("--eta-max", args.eta_max, inf=True) if args.eta_max is not None else
@@ -474,6 +476,7 @@ def cmd_cgr(args) -> int:
                   "seconds": time.perf_counter() - t0, "device": _device()})
     stats["run_s"] = stats["seconds"] - stats["compile_s"]
     rec = records.cgr_record(scene, sol, settings, stats=stats, png=png)
+    _why_no_equilibrium(rec, scene, _progress(args))
     if png is not None:
         from . import plot
 
@@ -487,6 +490,30 @@ def cmd_cgr(args) -> int:
         sys.stderr.write(f"egjax: the computation failed for some voltages: {', '.join(failed)}\n")
         return 1
     return 0
+
+
+def _why_no_equilibrium(rec: dict, scene, progress) -> None:
+    """A voltage at which no mode has a state past eta = 1 (every mode `no_equilibrium`, searched to
+    eta = 1): the load ramp of the ungrown shell passed a fold before any growth. Say where: the
+    pull-in voltage of the ungrown shell at the scene's pressure (`limit_points` along V), or the
+    pressure maximum where the shell is not charged (a `note` on that voltage's results)."""
+    import equinox as eqx
+
+    from . import limit_points
+
+    for r in rec["results"]:
+        if not r["modes"] or any(mm["status"] != "no_equilibrium" or mm["eta_end"] != 1.0 for mm in r["modes"]):
+            continue
+        charged = r["V"] > 0 and scene.electric is not None
+        along = "V" if charged else "P"
+        sc = eqx.tree_at(lambda s: s.V, scene, 0.0) if charged else scene
+        folds = [f for f in limit_points(sc, along, progress=progress) if f["status"] == "ok"]
+        if folds:
+            f = folds[0]
+            r["note"] = (f"no equilibrium before any growth: the ungrown shell pulls in at Vbar = {f['V']:.6g} "
+                         f"(lambda_i = {f['lambda_i']:.6g}; egjax limits --along V)" if charged else
+                         f"no equilibrium before any growth: the ungrown shell's pressure maximum is Pbar = "
+                         f"{f['P']:.6g} (egjax limits --along P)")
 
 
 def _device() -> str:

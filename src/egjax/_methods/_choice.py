@@ -90,7 +90,9 @@ class Auto(eqx.Module):
             if coarse.size == 0:
                 break
             if progress:
-                progress(f"{coarse.size} points need a finer table: {type(nxt).__name__}"
+                many = coarse.size != 1
+                progress(f"{coarse.size} point{'s' if many else ''} need{'' if many else 's'} a finer table: "
+                         f"{type(nxt).__name__}"
                          f"{'' if not isinstance(nxt, TabulatedRiccati) else f' ({nxt.nodes} nodes)'}")
             again = solve(nxt, [int(i) for i in coarse])
             out = {k: (out[k] + v if k.startswith("stats_") else _put(out[k], coarse, v)) for k, v in again.items()}

@@ -315,6 +315,9 @@ def _output(out: Mapping, base_dir: str) -> str:
         if k != "path":
             raise ConfigError(f"unknown key output.{k}; allowed: ['path']")
     path = out.get("path")
+    if path is None:
+        raise ConfigError("output.path is required: a file name ending in .nc (netCDF) or .zarr, e.g. [output] "
+                          "path = \"sweep.nc\"")
     if not isinstance(path, str) or not path.endswith((".nc", ".zarr")):
         raise ConfigError(f"output.path must be a name ending in .nc (netCDF) or .zarr (a store many workers "
                           f"write); got {path!r}")
