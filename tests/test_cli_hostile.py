@@ -110,9 +110,9 @@ def test_bad_input_and_hostile_environments_end_in_one_line_and_exit_2(files):
     assert not (files / "nowhere").exists()  # no folder made for an output that was refused
 
 
-def test_a_closed_pipe_is_one_line_and_exit_2():
+def test_a_closed_pipe_stops_quietly_as_unix_tools_do():
     """`egjax base --json | head -c 0`: the computation runs, the write to the closed pipe fails,
-    and egjax says so in one line (no BrokenPipeError traceback, no noise at exit)."""
+    and egjax stops as `yes | head` does: nothing on stderr (no BrokenPipeError traceback, no noise
+    at exit) and the status of a write to a closed pipe, 128 + SIGPIPE = 141."""
     rc, _, err = _run(["base", "--json", "-q", "--Ro", "1.5"], {}, close_stdout=True)
-    lines = [x for x in err.splitlines() if x.strip()]
-    assert rc == 2 and "Traceback" not in err and len(lines) == 1 and "stdout" in lines[0], err[-2000:]
+    assert rc == 141 and err.strip() == "", err[-2000:]

@@ -151,7 +151,8 @@ def _events(rec):
     xn = next(k for k in ("Ro", "Gv") if k in rec["points"][0]) if rec["points"] else "Ro"
     for p in rec["points"]:
         extra = f" m_cr = {p['m_cr']}, eta/gamma = {p['ratio']:.6f}" if p["event"] == "wrinkling" else ""
-        lines.append(f"  Vbar = {p['V']:<8g} {xn} = {p[xn]:<8g} {p['event']:<15} eta = {p['eta']}{extra}")
+        eta = "-" if p["eta"] is None else f"{p['eta']:.8g}"
+        lines.append(f"  Vbar = {p['V']:<8g} {xn} = {p[xn]:<8g} {p['event']:<15} eta = {eta:<12}{extra}")
     return lines + _wrote(rec)
 
 
@@ -160,13 +161,13 @@ def _cgr(rec):
     lines = _head(rec, f"critical growth ratios along the growth path, modes {m[0]}-{m[-1]}")
     for r in rec["results"]:
         lines += [f"  Vbar = {r['V']:g}",
-                  f"  {'m':>3} {'status':<16} {'eta/gamma':>12} {'eta':>12} {'lambda_i':>10} {'lambda_o':>10}"]
+                  f"  {'m':>3} {'status':<22} {'eta/gamma':>12} {'eta':>12} {'lambda_i':>10} {'lambda_o':>10}"]
         for mm in r["modes"]:
             searched = mm["status"] != "ok" and mm["eta_end"] is not None
             tail = f"   (searched to eta = {mm['eta_end']:.6g})" if searched else ""
             if r["extreme"]["status"] == "ok" and mm["m"] == r["extreme"]["m"]:
                 tail += "   <- m_cr"
-            lines.append(f"  {mm['m']:>3} {mm['status']:<16} {_fmt(mm['ratio'])} {_fmt(mm['eta'])} "
+            lines.append(f"  {mm['m']:>3} {mm['status']:<22} {_fmt(mm['ratio'])} {_fmt(mm['eta'])} "
                          f"{_fmt(mm['lambda_i'], 10, 5)} {_fmt(mm['lambda_o'], 10, 5)}{tail}")
         ex = r["extreme"]
         ext = f"{ex['ratio']:.10f} at m = {ex['m']}" if ex["status"] == "ok" else ex["status"]

@@ -193,9 +193,8 @@ def as_scene(scene) -> Scene:
     scene's; anything else is refused with a TypeError naming what is expected."""
     if isinstance(scene, Scene):
         return scene
-    from ._scenes import ReferenceScene
-
-    if isinstance(scene, ReferenceScene):
+    # a `_scenes.ReferenceScene` by what it has (that module imports this one: no import back)
+    if callable(getattr(scene, "scene", None)) and hasattr(scene, "params"):
         return scene.scene()
     raise TypeError(f"scene must be an egjax.Scene (make_scene(...)) or a reference scene such as egjax.DEFAULT_SCENE; "
                     f"got {type(scene).__name__}")

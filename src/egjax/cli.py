@@ -942,13 +942,13 @@ def main(argv=None) -> int:
         _say_error(str(e))
         return 2
     except BrokenPipeError:
-        # the reader of stdout went away (`egjax base | head -c 10`): keep Python's exit flush quiet
+        # the reader of stdout went away (`egjax base | head -c 10`): as Unix tools do, stop quietly
+        # with the status of a write to a closed pipe (128 + SIGPIPE), keeping Python's exit flush quiet
         try:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         except (OSError, ValueError):
             pass
-        _say_error("stdout: the reading end of the pipe was closed before the output was written")
-        return 2
+        return 141
     except ValueError as e:  # the library's refusals (a ParameterError, a ConfigError, ...) name what they refuse
         _say_error(" ".join(str(e).split()))
         return 2
