@@ -109,7 +109,7 @@ def test_the_voltage_path_inverts_the_growth_path(grown):
     s, gam, eta, lam = grown[0.0]
     s0 = eqx.tree_at(lambda q: q.V, s, 0.0)
     for j, m in enumerate((4, 8)):
-        r = _roots(egjax.critical_loads(s0, "V", [m], gamma=gam[j], eta=eta[j]))[m]
+        r = _roots(egjax.critical_loads(s0, "V", [m], gamma=gam[j], eta=eta[j], check_start=False))[m]
         assert r["status"] == "ok"
         assert r["load"] == pytest.approx(0.1, rel=1e-8)
         assert r["lam_i"] == pytest.approx(lam[j], rel=1e-9)
@@ -120,7 +120,7 @@ def test_the_pressure_path_inverts_the_growth_path(grown):
     path from P = 0 at Pbar = 0.05."""
     s, gam, eta, lam = grown[0.05]
     for j, m in enumerate((4, 8)):
-        r = _roots(egjax.critical_loads(s, "P", [m], gamma=gam[j], eta=eta[j], load_max=0.5))[m]
+        r = _roots(egjax.critical_loads(s, "P", [m], gamma=gam[j], eta=eta[j], load_max=0.5, check_start=False))[m]
         assert r["status"] == "ok"
         assert r["load"] == pytest.approx(0.05, rel=1e-8)
         assert r["lam_i"] == pytest.approx(lam[j], rel=1e-9)
@@ -175,6 +175,8 @@ def test_a_path_that_starts_past_a_critical_growth_says_so(grown):
     assert path.stats["start"]["past"] == [4, 8]
     off = egjax.critical_loads(sc, "V", [3], gamma=1.0, eta=1.2)  # growth off the scene's path: not checked
     assert off.results[0]["past_at_start"] is None and off.stats["start"]["checked"] is False
+    unasked = egjax.critical_loads(sc, "V", [4], gamma=float(path_gamma(sc, eta)), eta=eta, check_start=False)
+    assert unasked.results[0]["past_at_start"] is None and unasked.stats["start"]["checked"] is False
 
 
 def test_statuses_at_the_end_of_the_range_and_without_equilibrium():

@@ -249,7 +249,7 @@ def _scan_points(lam, mu, n: int) -> np.ndarray:
 
 def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_max=None, stretch_max=None,
                    stretch_min=None, method: AbstractImpedanceMethod | None = None,
-                   search: LoadSearch | None = None, progress=None) -> LoadPath:
+                   search: LoadSearch | None = None, check_start: bool = True, progress=None) -> LoadPath:
     """The first critical load of every mode along V or P at fixed growth (gamma, eta), through
     folds (module docstring), and the ordered events along the path.
 
@@ -257,7 +257,9 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
     shell compressed; default none: the stretch bounds end the trace), `stretch_max` and
     `stretch_min`: the bounds of the elastic inner hoop stretch lambda_i/eta (`limit_points`).
     `method`: default `Auto()` (with the fallbacks of the module docstring; an `Auto` with other
-    settings does the same), or any method alone."""
+    settings does the same), or any method alone. `check_start`: whether a grown shell's start is
+    checked for modes already past their critical growth (`past_at_start`; a growth search at the
+    start load: False skips it, and `past_at_start` is None)."""
     from ._api import canonical_scene, check_modes
     from ._programs import _configure
 
@@ -337,7 +339,8 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
         if r["lam_i"] is not None:
             r["side"] = ["after" if d * (r["lam_i"] - f["lam_i"]) > 0 else "before" for f in folds]
             r["folds_before"] = sum(s == "after" for s in r["side"])
-    stats["start"] = _start_stability(scene, along, gamma, eta, modes, method, progress)
+    stats["start"] = (_start_stability(scene, along, gamma, eta, modes, method, progress) if check_start else
+                      dict(checked=False, past=None, how="not asked for (check_start=False)"))
     past = stats["start"]["past"]
     for r in results:
         r["past_at_start"] = None if past is None else r["m"] in past
@@ -610,7 +613,9 @@ def critical_load(scene: Scene, m: int, along: str, *, gamma=1.0, eta=1.0, metho
         d lambda_i / d theta = -r_theta / r_lambda,   d mu_cr / d theta = mu_lambda d lambda_i / d theta + mu_theta.
 
     The Jacobian is taken with `OuterRiccati` (or `method`); the derivative is NaN where the
-    status is not ok. Call it outside `jax.jit` (the search runs on the host)."""
+    status is not ok. Call it outside `jax.jit` (the search runs on the host). The start's
+    stability (`critical_loads`' `check_start`) is not checked unless asked for: it does not enter
+    the load or its derivative."""
     from ._methods import OuterRiccati
 
     if along not in LOADS:
@@ -619,7 +624,8 @@ def critical_load(scene: Scene, m: int, along: str, *, gamma=1.0, eta=1.0, metho
     jac_method = OuterRiccati() if method is None else method
 
     def host(sc, g, e):
-        r = critical_loads(sc, along, [int(m)], gamma=float(g), eta=float(e), method=method, **kw).results[0]
+        r = critical_loads(sc, along, [int(m)], gamma=float(g), eta=float(e), method=method,
+                           **{"check_start": False, **kw}).results[0]
         val = lambda x: np.asarray(np.nan if x is None else x, np.float64)  # noqa: E731
         return val(r["load"]), val(r["lam_i"]), np.asarray(STATUS_NAMES.index(r["status"]), np.int32)
 
