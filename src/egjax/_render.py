@@ -119,12 +119,13 @@ def _critical(rec):
             "growth": "the growth path at fixed loads"}[along]
     lines = _head(rec, f"critical loads along {what}, from the unloaded shell",
                   without=("Gv",) if along != "growth" else ())
-    lines.append(f"  {'m':>3} {'status':<16} {name:>16} {'lambda_i':>12} {'lambda_o':>12} {'folds before':>12}  method")
+    lines.append(f"  {'m':>3} {'status':<22} {name:>16} {'lambda_i':>12} {'lambda_o':>12} {'folds before':>12}  method")
     for r in rec["modes"]:
         num = lambda x, w, p: f"{x:{w}.{p}f}" if x is not None else f"{'-':>{w}}"  # noqa: E731
         fb = "-" if r["folds_before"] is None else str(r["folds_before"])
-        lines.append(f"  {r['m']:>3} {r['status']:<16} {num(r['load'], 16, 10)} {num(r['lam_i'], 12, 8)} "
-                     f"{num(r['lam_o'], 12, 8)} {fb:>12}  {r['method']}" + (f" ({r['note']})" if r.get("note") else ""))
+        note = f" ({r['note']})" if r.get("note") else ""
+        lines.append(f"  {r['m']:>3} {r['status']:<22} {num(r['load'], 16, 10)} {num(r['lam_i'], 12, 8)} "
+                     f"{num(r['lam_o'], 12, 8)} {fb:>12}  {r['method'] or '-'}{note}")
     lines.append("  events along the path, in order:")
     for i, e in enumerate(rec["events"]):
         what = {"wrinkling": f"wrinkling, m = {e.get('m')}", "fold": "fold", "gent_locking": "Gent locking",

@@ -825,8 +825,9 @@ def build_parser() -> argparse.ArgumentParser:
     _opt(cr, "--eta", "hoop growth eta (> 0; along V or P)", default=_GROWTH["eta"])
     _opt(cr, "--modes", "modes, e.g. 2-20 or 2,4,8 (each >= 2)", default=_range(DEFAULT_SCENE.modes))
     _opt(cr, "--max", "the end of the traced range: Vbar (> 0) along V, Pbar along P (> 0 inflation, < 0 external "
-         "pressure), eta (> 1) along growth (default: none along V and P, the stretch bounds end the trace; along "
-         "growth the growth search's end)", metavar="LOAD_MAX")
+         "pressure; a negative value as --max=-0.02 or --max -0.02, and --max=-inf), eta (> 1) along growth "
+         "(default: none along V and P, the stretch bounds end the trace; along growth the growth search's end)",
+         metavar="LOAD_MAX")
     _opt(cr, "--stretch-max", "the trace also ends where the elastic inner hoop stretch lambda_i/eta reaches this "
          "(> 1)", default=10.0, dest="stretch_max")
     _opt(cr, "--stretch-min", "... or falls to this (in (0, 1); the shell compressed by external pressure)",
