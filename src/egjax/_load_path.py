@@ -275,12 +275,8 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
     br = branch(scene, along, gamma, eta, mu_max=load_max, stretch_max=stretch_max, stretch_min=stretch_min,
                 progress=progress)
     n = int(br["n"])
-    reason = list(TRACE_ENDS)[int(br["stop"])]
-    folds = [dict(kind="fold", load=float(br["fold_mu"][i]), lam_i=float(br["fold_lam"][i]),
-                  status=STATUS_NAMES[int(br["fold_status"][i])]) for i in range(int(br["n_folds"]))]
-    end = dict(reason=reason, description=TRACE_ENDS[reason], load=float(br["mu_end"]),
-               lam_i=float(br["lam_end"]), load_max=float(br["mu_max"]), stretch_max=float(br["stretch_max"]),
-               stretch_min=float(br["stretch_min"]))
+    folds, end = _trace_record(br)
+    reason = end["reason"]
     stats = dict(evaluations=0, methods=[])
     if reason == "no_start" or n < 2:
         results = [_row(int(m), "no_equilibrium") for m in modes]
@@ -335,10 +331,7 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
         else:
             todo = []
     d = float(np.sign(lam_t[-1] - lam_t[0])) or 1.0
-    for r in results:
-        if r["lam_i"] is not None:
-            r["side"] = ["after" if d * (r["lam_i"] - f["lam_i"]) > 0 else "before" for f in folds]
-            r["folds_before"] = sum(s == "after" for s in r["side"])
+    _mark_sides(results, folds, "lam_i", d)
     stats["start"] = (_start_stability(scene, along, gamma, eta, modes, method, progress) if check_start else
                       dict(checked=False, past=None, how="not asked for (check_start=False)"))
     past = stats["start"]["past"]
@@ -347,6 +340,26 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
     out = _finish_path(along, gamma, eta, modes, results, folds, end, stats, d)
     out.branch = dict(lam_i=[float(x) for x in lam_t], load=[float(x) for x in mu_t])
     return out
+
+
+def _trace_record(br: dict) -> tuple[list, dict]:
+    """The folds of a traced branch (`_limits.branch`) and where and why the trace ended, as records."""
+    reason = list(TRACE_ENDS)[int(br["stop"])]
+    folds = [dict(kind="fold", load=float(br["fold_mu"][i]), lam_i=float(br["fold_lam"][i]),
+                  status=STATUS_NAMES[int(br["fold_status"][i])]) for i in range(int(br["n_folds"]))]
+    end = dict(reason=reason, description=TRACE_ENDS[reason], load=float(br["mu_end"]), lam_i=float(br["lam_end"]),
+               load_max=float(br["mu_max"]), stretch_max=float(br["stretch_max"]),
+               stretch_min=float(br["stretch_min"]))
+    return folds, end
+
+
+def _mark_sides(results: list, folds: list, key: str, d: float) -> None:
+    """Each root's side of each fold along the path (`key` its coordinate there, increasing with
+    d along the path) and the number of folds before it (in place)."""
+    for r in results:
+        if r[key] is not None:
+            r["side"] = ["after" if d * (r[key] - f[key]) > 0 else "before" for f in folds]
+            r["folds_before"] = sum(s == "after" for s in r["side"])
 
 
 def _growth(scene: Scene, modes, eta_max, stretch_max, method, progress) -> LoadPath:
@@ -369,15 +382,8 @@ def _growth(scene: Scene, modes, eta_max, stretch_max, method, progress) -> Load
         row.update(ratio=num[3], gamma=num[4], method="default" if method is None else _method_name(method))
         results.append(row)
     br = branch(scene, "growth", mu_max=eta_end, stretch_max=stretch_max, progress=progress)
-    reason = list(TRACE_ENDS)[int(br["stop"])]
-    folds = [dict(kind="fold", load=float(br["fold_mu"][i]), lam_i=float(br["fold_lam"][i]),
-                  status=STATUS_NAMES[int(br["fold_status"][i])]) for i in range(int(br["n_folds"]))]
-    end = dict(reason=reason, description=TRACE_ENDS[reason], load=float(br["mu_end"]), lam_i=float(br["lam_end"]),
-               load_max=eta_end, stretch_max=float(br["stretch_max"]), stretch_min=float(br["stretch_min"]))
-    for r in results:
-        if r["load"] is not None:
-            r["side"] = ["after" if r["load"] > f["load"] else "before" for f in folds]
-            r["folds_before"] = sum(s == "after" for s in r["side"])
+    folds, end = _trace_record(br)
+    _mark_sides(results, folds, "load", 1.0)  # along growth the load, eta, grows along the path
     stats = dict(sol.stats, methods=["default" if method is None else _method_name(method)])
     out = _finish_path("growth", None, None, modes, results, folds, end, stats, key="load")
     n = int(br["n"])
