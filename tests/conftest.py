@@ -61,10 +61,18 @@ def pytest_collection_finish(session):
         _FILES.setdefault(item.nodeid.split("::")[0], dict(selected=0, seconds=0.0, failed=0))["selected"] += 1
 
 
+_TESTS: dict[str, list[float]] = {}  # per test: seconds, and JAX's compile-event seconds during it
+
+
 def pytest_runtest_logreport(report):
     f = _FILES.setdefault(report.nodeid.split("::")[0], dict(selected=0, seconds=0.0, failed=0))
     f["seconds"] += report.duration
     f["failed"] += report.failed
+    jax_s = sum(_TIMES.values())
+    t = _TESTS.setdefault(report.nodeid, [0.0, 0.0, jax_s])
+    t[0] += report.duration
+    t[1] += jax_s - t[2]
+    t[2] = jax_s
 
 
 def pytest_sessionfinish(session):
@@ -75,5 +83,6 @@ def pytest_sessionfinish(session):
 
         built = [dict(name=p["name"], key=p["key"], source=p.get("source", ""), trace_s=p.get("trace_s", 0.0),
                       compile_s=p.get("compile_s", 0.0), shapes=p.get("shapes", 0)) for p in _programs.programs()]
+        tests = {k: v[:2] for k, v in _TESTS.items()}
         (pathlib.Path(d) / f"{os.getpid()}.json").write_text(json.dumps(dict(events=_TIMES, programs=built,
-                                                                              files=_FILES)))
+                                                                              files=_FILES, tests=tests)))

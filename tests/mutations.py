@@ -167,6 +167,29 @@ MUTATIONS = {
         "return tuple(1.0 if i == j else 0.0 for i, j in _pairs(n))", ["test_tabulated.py"]),
     "API: no fallback for coarse tables": ("_methods/_choice.py", 'np.any(out["result"] == CODES.coarse_table, axis=1)',
                                            'np.any(out["result"] == -1, axis=1)', ["test_tabulated.py"]),
+    # --- round 5 (issue 34): the table's resolution estimate and fallback, the method a store names,
+    # where a path that ended says it stopped
+    "tabulated: tail estimate too small (coarse accepted)": (
+        "_stroh_table.py", "tail = jnp.max(last[-1] + last[-2]) / jnp.maximum(1.0, stiff)",
+        "tail = 1e-3 * jnp.max(last[-1] + last[-2]) / jnp.maximum(1.0, stiff)", ["test_tabulated.py"]),
+    "tabulated: tail estimate too large (fine refused)": (
+        "_stroh_table.py", "tail = jnp.max(last[-1] + last[-2]) / jnp.maximum(1.0, stiff)",
+        "tail = 1e3 * jnp.max(last[-1] + last[-2]) / jnp.maximum(1.0, stiff)", ["test_tabulated.py"]),
+    "fallback drops the user's table tolerance": (
+        "_methods/_choice.py", "out.append(TabulatedRiccati(method.integrator, nodes=n, table_tol=method.table_tol, "
+        "blowup=method.blowup))", "out.append(TabulatedRiccati(method.integrator, nodes=n, blowup=method.blowup))",
+        ["test_tabulated.py"]),
+    "fallback only where every mode is coarse": (
+        "_methods/_choice.py", 'np.any(out["result"] == CODES.coarse_table, axis=1)',
+        'np.all(out["result"] == CODES.coarse_table, axis=1)', ["test_tabulated.py"]),
+    "a worker solves with its own task's table": (
+        "_distributed.py", "solve_points(pts, sorted(cfg.grid[\"m\"]), solver, progress=False, method=method)",
+        "solve_points(pts, sorted(cfg.grid[\"m\"]), solver, progress=False)", ["test_distributed.py"]),
+    "a store names the default table": ("_sweep/points.py", "    if save is not None:\n        return method\n",
+                                        "    if save is not None:\n        return settings.impedance_method([])\n",
+                                        ["test_sweep.py"]),
+    "an ended path reports the grid point before": (
+        "_search.py", "eta_stop = np.where(tr.s >= 1.0, tr.s, 1.0)[:, None]", "eta_stop = eta_prev", ["test_continuation.py"]),
 }
 
 

@@ -115,6 +115,12 @@ for f in pathlib.Path(sys.argv[1]).glob("*.json"):
         q["trace_s"] += p["trace_s"]
         q["compile_s"] += p["compile_s"]
         q["shapes"] += p["shapes"]
+tests = {}
+for f in pathlib.Path(sys.argv[1]).glob("*.json"):
+    tests.update(json.loads(f.read_text()).get("tests", {}))
+print("slowest tests (seconds, of which JAX tracing/lowering/compiling in this process):")
+for name, (s, j) in sorted(tests.items(), key=lambda x: -x[1][0])[:15]:
+    print(f"  {s:6.1f} s  jax {j:5.1f} s  {name}")
 keys = {"trace": "/jax/core/compile/jaxpr_trace_duration", "lower": "/jax/core/compile/jaxpr_to_mlir_module_duration",
         "compile": "/jax/core/compile/backend_compile_duration"}
 print("JAX in all files (CPU seconds): " + ", ".join(f"{n} {tot.get(k, 0.0):.0f}" for n, k in keys.items()))

@@ -112,6 +112,32 @@ def test_regions_are_disjoint_chunk_aligned_and_cover_the_grid(tmp_path):
     assert len({(t["lead"], t["block"]) for t in tasks}) == len(tasks)
 
 
+def test_every_task_is_solved_with_the_method_its_store_names(tmp_path, monkeypatch):
+    """Tasks along V, one per Ro: the thin shell's task alone would get a 17-node table, the thick
+    one's 65 nodes; both are solved with the sweep's method (65 nodes, its thickest shell), the one
+    the store's `method` attribute names, as the in-process engine solves every point (the method
+    each task's solve is called with, recorded)."""
+    from egjax import _distributed
+    from egjax._sweep.store import dataset_attrs
+
+    real, used = _distributed.solve_points, []
+
+    def recording(*args, **kw):
+        out = real(*args, **kw)
+        used.append(repr(kw.get("method")))
+        return out
+
+    monkeypatch.setattr(_distributed, "solve_points", recording)
+    cfg = load_sweep_config(dict(config(tmp_path / "t.zarr"), grid=dict(Ro=[1.1, 2.0], V=[0.0], m=[7])))
+    named = dataset_attrs(cfg, cfg.digest())["method"]
+    assert "nodes=65" in named
+    tasks = plan_tasks(cfg)
+    assert len(tasks) == 2
+    for k in range(len(tasks)):
+        assert _distributed.run_task(cfg.to_json(), k)["method"] == named, k
+    assert used == [named, named]
+
+
 def test_a_changed_config_at_the_same_path_is_refused(tmp_path):
     sweep(config(tmp_path / "c.zarr", V=(0.0, 0.01)), progress=False)
     with pytest.raises(ConfigError, match="different sweep"):

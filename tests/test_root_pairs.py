@@ -51,3 +51,22 @@ def test_a_pair_between_coarse_grid_points_is_found():
     lo, hi = eta * (1 - 1e-6), eta * (1 + 1e-6)
     ref = md.critical_eta(10, lo, hi, md.follow(md.gamma_of(lo), lo, steps=60))
     assert abs(ref - eta) < 1e-8 * eta
+
+
+def test_the_methods_without_a_normalised_residual_miss_the_pair_on_a_coarse_grid():
+    """What docs/methods.md and the methods' docstrings state for the pair above on 12 scan points:
+    `DeterminantShooting` and `OuterOrthonormal` carry a residual whose size falls along the path
+    (no local minimum of |residual| at the grid points: `no_bifurcation`, a claim the default's
+    roots refute), `InnerRiccati` meets a pole at the grid's last point (`riccati_blowup`);
+    shooting finds the pair on the default grid. (Mode 10 of the three.)"""
+    sc = egjax.make_scene(**dict(egjax.SECTION_52.params, Gv=0.5, V=0.25))
+    coarse = egjax.GrowthSearch(n_scan=12)
+    fine = egjax.critical_ratios(sc, [10]).critical
+    expect = {egjax.DeterminantShooting(): "no_bifurcation", egjax.OuterOrthonormal(): "no_bifurcation",
+              egjax.InnerRiccati(): "riccati_blowup"}
+    for method, status in expect.items():
+        c = egjax.critical_ratios(sc, [10], method=method, search=coarse).critical
+        assert egjax.status_name(c.result[0, 0]) == status, type(method).__name__
+    shot = egjax.critical_ratios(sc, [10], method=egjax.DeterminantShooting()).critical
+    assert egjax.status_name(shot.result[0, 0]) == "ok"
+    np.testing.assert_allclose(float(shot.eta[0, 0]), float(fine.eta[0, 0]), rtol=1e-8)

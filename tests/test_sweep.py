@@ -11,6 +11,7 @@ import pytest
 import xarray as xr
 
 import egjax
+from egjax._settings import SolverSettings
 from egjax._sweep import ConfigError
 from egjax._sweep.points import plan_chunks, point_scene, structure
 
@@ -101,7 +102,11 @@ def test_sweep_sharded_equals_single_device_and_direct_calls(tmp_path):
         np.testing.assert_allclose(two.ratio.sel(V=V).values, np.asarray(sol.critical.ratio[0]), rtol=1e-10)
         np.testing.assert_allclose(two.lambda_i.sel(V=V).values, np.asarray(sol.critical.lam_i[0]), rtol=1e-10)
         assert int(two.m_cr.sel(V=V)) == int(sol.extreme.m[0])
-    assert "config" in two.attrs and "egjax_version" in two.attrs and "TabulatedRiccati" in two.attrs["method"]
+    assert "config" in two.attrs and "egjax_version" in two.attrs
+    # the store names the table its points were solved with: 17 nodes for this thin shell (Ro = 1.1)
+    chosen = SolverSettings().impedance_method  # the method [solver]'s defaults choose for some scenes
+    assert two.attrs["method"] == repr(chosen([sc])) != repr(chosen([egjax.make_scene(Ro=2.0)]))
+    assert "nodes=" not in two.attrs["method"]  # the default table size, 17
 
 
 def test_interrupted_sweep_resumes_to_an_identical_store(tmp_path):
@@ -155,6 +160,8 @@ def test_labels_with_unsorted_modes_and_several_structures(tmp_path):
             ext = egjax.critical_ratios(sc, [3, 4, 5]).extreme
             assert int(ds.m_cr.sel(V=V, Jm=Jm)) == int(ext.m[0])
             np.testing.assert_allclose(float(ds.extreme_ratio.sel(V=V, Jm=Jm)), float(ext.ratio[0]), rtol=1e-12)
+    # the table the points were solved with (65 nodes for Ro = 2), not the default one (17)
+    assert ds.attrs["method"] == repr(SolverSettings().impedance_method([sc])) and "nodes=65" in ds.attrs["method"]
 
 
 def test_changed_solver_at_an_existing_path_is_refused(tmp_path):

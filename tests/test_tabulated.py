@@ -182,3 +182,60 @@ def test_the_error_norm_is_the_rms_over_the_full_symmetric_matrices(n):
     expected = np.sqrt(max(per_state))
     got = float(_norm(norm_weights(n), jnp.asarray(active), jnp.asarray(err)))
     assert abs(got - expected) <= 1e-14 * expected, (got, expected)
+
+
+def test_the_table_tail_estimates_its_interpolation_error_both_ways():
+    """`StrohTable.tail` (the last two Chebyshev coefficients over the stiffness scale) is what
+    decides `coarse_table`: it must follow the true interpolation error of the table in both
+    directions (an estimate too small accepts a thick shell's coarse table, too large refuses a
+    fine one). The true error: the n-node table against a 129-node table of the same state,
+    evaluated with NumPy's Chebyshev series at 200 points. For geometric decay |c_k| ~ r^k the
+    error is 2 r^2 / (1 - r^2) times the tail (0.02 ... 4 for r = 0.1 ... 0.8): asserted within
+    [1e-3, 10]. The thick shell's 17- and 33-node tables are coarse (above the 1e-12 of
+    `table_tol`), its 65-node table and the thin shell's 17-node table resolve their states."""
+    x = np.linspace(-1.0, 1.0, 200)
+    cases = [(egjax.make_scene(Ro=2.0, P=0.0, V=0.0, Gv=0.2, Jm=20.0), 3.0, (17, 33, 65), (True, True, False)),
+             (egjax.make_scene(Ro=1.1, P=0.0, V=0.0, Gv=0.5, Jm=20.0), 3.0, (17,), (False,))]
+    for sc, eta, ns, coarse in cases:
+        st = egjax.base_state(sc, float(egjax.path_gamma(sc, eta)), eta)
+        ref = jax.jit(egjax.TabulatedRiccati(nodes=129).table)(sc, st)
+        exact = np.polynomial.chebyshev.chebval(x, np.asarray(ref.coef))  # (F, 200)
+        for n, is_coarse in zip(ns, coarse, strict=True):
+            t = jax.jit(egjax.TabulatedRiccati(nodes=n).table)(sc, st)
+            err = np.max(np.abs(np.polynomial.chebyshev.chebval(x, np.asarray(t.coef)) - exact))
+            err /= max(1.0, float(t.stiffness))
+            tail = float(t.tail)
+            assert (tail > 1e-12) == is_coarse, (float(sc.Ro), n, tail)
+            if tail > 1e-13:  # above rounding: the estimate and the error within their band
+                assert 1e-3 * tail <= err <= 10.0 * tail, (float(sc.Ro), n, tail, err)
+            else:
+                assert err <= 1e-12, (float(sc.Ro), n, tail, err)
+
+
+def test_the_fallback_keeps_the_users_table_settings_and_refines_any_coarse_point():
+    """The chain after a coarse table keeps the table tolerance and pole bound the user set (a
+    finer table at the default 1e-12 would refuse what the user accepts), and `Auto.solve` redoes
+    every point with a coarse mode, also where only one of its modes is coarse; points without
+    one are not solved again (a solver stub that records what it is asked)."""
+    first = egjax.TabulatedRiccati(nodes=17, table_tol=1e-9, blowup=50.0, rtol=1e-8)
+    chain = egjax.Auto.chain(first)
+    assert [type(m).__name__ for m in chain] == ["TabulatedRiccati", "TabulatedRiccati", "OuterRiccati"]
+    assert [m.nodes for m in chain[:2]] == [33, 65]
+    assert all(m.table_tol == 1e-9 for m in chain[:2]) and all(m.blowup == 50.0 for m in chain)
+    assert all(m.integrator.rtol == 1e-8 for m in chain)
+    assert egjax.Auto(table_tol=1e-9).choose([egjax.make_scene(Ro=2.0)]).table_tol == 1e-9
+    coarse, ok = egjax.CODES.coarse_table, egjax.CODES.ok
+    asked = []
+
+    def solve(method, points):
+        asked.append((getattr(method, "nodes", None), list(points)))
+        res = np.full((len(points), 19), ok, np.int32)
+        if method.nodes == 17:  # the first table: point 1 has one coarse mode of 19, point 2 all
+            res[[i for i, p in enumerate(points) if p == 1], 7] = coarse
+            res[[i for i, p in enumerate(points) if p == 2], :] = coarse
+        return dict(result=res, ratio=np.full((len(points), 19), float(method.nodes)), stats_steps=np.ones(1))
+
+    out = egjax.Auto.solve(first, 3, solve)
+    assert asked == [(17, [0, 1, 2]), (33, [1, 2])]
+    assert np.all(out["result"] == ok) and list(out["stats_fallback"]) == [2, 0, 0]
+    np.testing.assert_array_equal(out["ratio"][:, 0], [17.0, 33.0, 33.0])

@@ -43,7 +43,7 @@ import numpy as np
 
 from ._programs import cache_dir
 from ._sweep.config import ConfigError, load_sweep_config
-from ._sweep.points import EXTREME, FIELDS, solve_points
+from ._sweep.points import EXTREME, FIELDS, point_scene, solve_points
 from ._sweep.store import dataset_attrs, variable_attrs
 
 __all__ = ["SweepIncomplete", "plan_tasks", "pool", "run_task", "local_cluster", "worker_env", "sweep_zarr",
@@ -108,13 +108,17 @@ def run_task(config_json: str, k: int, zarr_path: str | None = None) -> dict:
     points = cfg.points()
     pts = [points[i] for i in task["index"]]
     solver = dict(cfg.solver, chunk=len(pts))  # one compiled call per structure within the task
-    per_mode, per_point = solve_points(pts, sorted(cfg.grid["m"]), solver, progress=False)
+    # the method of the whole sweep (the table of its thickest shell), the one the store names, not
+    # the one this task's points alone would get
+    method = cfg.settings.impedance_method([point_scene(p) for p in points])
+    per_mode, per_point = solve_points(pts, sorted(cfg.grid["m"]), solver, progress=False, method=method)
     out = {f: per_mode[f] for f in FIELDS}
     out.update({f: per_point[f] for f in EXTREME})
     if zarr_path is None:
-        return dict(task=k, index=task["index"], arrays=out, seconds=time.perf_counter() - t0, pid=os.getpid())
+        return dict(task=k, index=task["index"], arrays=out, seconds=time.perf_counter() - t0, pid=os.getpid(),
+                    method=repr(method))
     _write_region(zarr_path, cfg, task, out)
-    return dict(task=k, index=task["index"], seconds=time.perf_counter() - t0, pid=os.getpid())
+    return dict(task=k, index=task["index"], seconds=time.perf_counter() - t0, pid=os.getpid(), method=repr(method))
 
 
 # ------------------------------------------------------------------------------------- workers

@@ -31,6 +31,13 @@ class DeterminantShooting(AbstractImpedanceMethod):
     noise. The relative error of the determinant is about cond(Y(r_i)) times the integration
     tolerance; where cond(Y) * rtol > `max_loss` (columns normalised) the method reports
     `precision_loss` instead of a number.
+
+    Root pairs on a coarse grid: the determinant's size is not normalised (it falls along a
+    thinning shell's growth path), so a pair of roots between two grid points need not show as a
+    local minimum of |residual| there, and the search's root-pair safeguard (`GrowthSearch.pair_factor`)
+    cannot see it: on the Section 5.2 shell at Gv = 0.5, Vbar = 0.25 with 12 scan points, modes 9-11
+    come back `no_bifurcation` where the default method finds their pair (the default 48 points
+    resolve it; `tests/test_root_pairs.py`, docs/methods.md).
     """
 
     max_loss: float = eqx.field(static=True, default=1e-3)

@@ -34,6 +34,12 @@ class OuterOrthonormal(AbstractImpedanceMethod):
     and has no poles: a pole of Z inside the shell is a zero of det Phi_U, where the frame stays
     bounded. So the residual is continuous along the growth path, its sign changes are exactly
     the bifurcations, and no blow-up can hide a root (`tests/test_search.py`, a root next to a pole).
+
+    Root pairs on a coarse grid: det(Phi_U) scales the residual (it falls along a thinning shell's
+    growth path), so a pair of roots between two grid points need not show as a local minimum of
+    |residual| there, and the search's root-pair safeguard cannot see it: on the Section 5.2 shell
+    at Gv = 0.5, Vbar = 0.25 with 12 scan points, modes 9-11 come back `no_bifurcation` where the
+    default method finds their pair (the default 48 points resolve it; `tests/test_root_pairs.py`).
     """
 
     def residual(self, scene, state, m, *, scan=False, active=None):

@@ -121,6 +121,7 @@ def solve_points(
     on_chunk: Callable[[int, int], None] | None = None,
     desc: str = "egjax sweep",
     load_path: Mapping | None = None,
+    method=None,
 ):
     """Solve a list of points (dicts with every scene name) for `modes`, chunk by chunk.
 
@@ -131,7 +132,9 @@ def solve_points(
     per-point dict of arrays (n,)); with it, each chunk's results go to `save(k, indices, out)` and
     chunks with `skip(k)` true are not computed (the resumable sweep), and the method used is
     returned. `load_path` (a `[path]` table along V or P): each point's `critical_loads` instead
-    (`LOAD_FIELDS`, `LOAD_POINT`).
+    (`LOAD_FIELDS`, `LOAD_POINT`). `method`: the impedance method (default: the settings' method
+    for these points); a worker passes the one its whole sweep is solved with, so that every point
+    of a store is solved with the method the store names.
     """
     solver = dict(solver or {})
     chunk = solver.pop("chunk", 32)
@@ -140,7 +143,7 @@ def solve_points(
     jobs = plan_chunks(scenes, chunk)
     modes_s = sorted(modes)
     devices = list(jax.devices() if devices is None else devices)
-    method, search = settings.impedance_method(scenes), settings.growth_search()
+    method, search = method or settings.impedance_method(scenes), settings.growth_search()
     from tqdm import tqdm  # (tqdm.auto warns in a kernel without ipywidgets; the bar goes to stderr anyway)
 
     done = sum(bool(skip(k)) for k in range(len(jobs))) if skip else 0
