@@ -62,3 +62,21 @@ def test_a_reference_scene_is_taken_where_a_scene_is():
     assert float(ra.critical.ratio[0, 0]) == float(rb.critical.ratio[0, 0])
     with pytest.raises(TypeError, match="scene must be an egjax.Scene"):
         egjax.critical_ratios(dict(Ro=2.0), [8])
+
+
+def test_importing_egjax_keeps_a_callers_explicit_float32_and_switches_the_defaults():
+    """What docs/api.md says `import egjax` changes (in a fresh process, whose JAX starts at
+    float32): a caller's explicitly float32 arrays and the functions jitted on them stay float32,
+    arrays without a dtype become float64, and egjax's own numbers are float64."""
+    import subprocess
+    import sys
+
+    code = ("import jax, jax.numpy as jnp\n"
+            "x = jnp.ones(3, jnp.float32); f = jax.jit(lambda v: 2 * v + 1.0)\n"
+            "before = (str(jnp.ones(3).dtype), str(f(x).dtype))\n"
+            "import egjax\n"
+            "after = (str(jnp.ones(3).dtype), str(f(x).dtype), str(jnp.ones(2, jnp.float32).dtype),"
+            " str(egjax.make_scene(Ro=1.5).Ro.dtype))\n"
+            "print(before, after)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "('float32', 'float32') ('float64', 'float32', 'float32', 'float64')", out
