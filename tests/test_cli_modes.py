@@ -8,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from helpers import run_cli
+from scenes import SECTION_52
 
 import egjax
 from egjax import cli
@@ -107,7 +108,7 @@ def test_cgr_json_paper_value(capsys):
 
 
 def test_mode_shape_at_critical_state():
-    sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    sc = egjax.make_scene(**SECTION_52)
     sol = egjax.critical_ratios(sc, jnp.array([4]))
     eta = float(sol.critical.eta[0, 0])
     ms = egjax.mode_shape(sc, eta, 4)
@@ -154,7 +155,7 @@ def test_success_paths_agree_with_the_api(tmp_path):
     import xarray as xr
 
     env = None
-    sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    sc = egjax.make_scene(**SECTION_52)
     api_sens = egjax.sensitivity(4, Gv=0.5, V=0.8, P=-0.001, beta=0.1, Jm=20.0, Ro=1.1, convention="paper")
     from egjax._api import solve_points
     from egjax._report import PAPER_TABLE

@@ -4,6 +4,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scenes import THICK
 
 import egjax
 from egjax import InnerRiccati, OuterRiccati, critical_ratios, make_scene, status_name
@@ -53,7 +54,6 @@ def test_consistent_voltage_beyond_pull_in_is_reported():
     assert {status_name(c) for c in np.asarray(sol.critical.result).ravel()} == {"no_equilibrium"}
 
 
-THICK = dict(Ro=2.0, Jm=20.0, V=0.0, P=-0.001, Gv=0.2)
 
 
 def test_thick_shell_bifurcates_and_inner_start_reports_its_poles():

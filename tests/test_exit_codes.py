@@ -223,3 +223,27 @@ def test_sensitivity_text_without_a_root_says_so_not_none():
         m=8, grad=dict(beta=None, Jm=None))
     text = records.render(rec)
     assert "None" not in text and "no derivatives: mode 8 has no critical state here (no_equilibrium)" in text
+
+
+def test_ctrl_c_while_a_program_is_built_ends_with_130_and_one_line(tmp_path):
+    """SIGINT to `egjax cgr` once it has started building its programs (its first 'tracing' line,
+    an empty program cache): exit 130, one line `interrupted`, no traceback, no crash (a Ctrl-C
+    raised as KeyboardInterrupt during XLA's compilation once ended in a segmentation fault)."""
+    import signal
+    import time
+
+    p = subprocess.Popen([sys.executable, "-m", "egjax.cli", "cgr", "--modes", "2-4", "--Ro", "1.3"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         env=dict(os.environ, EGJAX_CACHE=str(tmp_path / "cache")),
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    seen = []
+    for line in p.stderr:  # progress lines until the first program is being built
+        seen.append(line)
+        if "tracing" in line or "compiling" in line:
+            break
+    time.sleep(0.5)
+    p.send_signal(signal.SIGINT)
+    rest = p.communicate(timeout=120)[1]
+    err = "".join(seen) + rest
+    assert p.returncode == 130 and "Traceback" not in err, (p.returncode, err[-2000:])
+    assert err.strip().splitlines()[-1] == "egjax: error: interrupted", err[-500:]

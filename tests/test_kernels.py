@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scenes import SECTION_52
 
 import egjax
 from egjax import _constitutive as C, _programs
@@ -52,7 +53,7 @@ def test_prepared_like_is_what_prepare_batch_makes(V):
 
 
 def test_one_trace_per_kernel_serves_every_lane_count(monkeypatch):
-    sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    sc = egjax.make_scene(**SECTION_52)
     names = ("base_step", "stroh_tables", "residual")
     before = {k: _programs.TRACES.get(k, 0) for k in names}
     used: dict[str, set] = {k: set() for k in names}  # per kernel: the (program, lane shape) pairs the calls ran

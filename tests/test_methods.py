@@ -2,6 +2,7 @@
 
 import jax.numpy as jnp
 import numpy as np
+from scenes import SECTION_52
 
 import egjax
 
@@ -9,7 +10,7 @@ import egjax
 def test_orthonormal_frame_agrees_with_outer_riccati():
     """The continuous-orthonormalisation frame is the outer-face impedance in homogeneous coordinates:
     same roots (to the refinement tolerance), no poles."""
-    sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    sc = egjax.make_scene(**SECTION_52)
     modes = jnp.array([4, 5])
     a = egjax.critical_ratios(sc, modes)
     b = egjax.critical_ratios(sc, modes, method=egjax.OuterOrthonormal())
@@ -25,7 +26,7 @@ def test_solver_by_name_is_the_solver_instance():
     import jax
     import pytest
 
-    sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    sc = egjax.make_scene(**SECTION_52)
     st = egjax.base_state(sc, egjax.path_gamma(sc, 1.3), 1.3)
     m = jnp.array([4.0, 5.0])
     by_name, by_object = (egjax.OuterRiccati(egjax.Integrator(solver=s, rtol=1e-9))

@@ -13,6 +13,7 @@ import nbformat
 import numpy as np
 import pytest
 from nbclient import NotebookClient
+from scenes import SECTION_52
 
 DIR = pathlib.Path(__file__).resolve().parent.parent / "notebooks"
 NAMES = ("quickstart", "phase_diagram", "sensitivity_inverse_design", "your_own_energy", "load_paths")
@@ -54,7 +55,7 @@ def _close(printed: float, fresh: float, rtol: float = 1e-9):
 def _check_quickstart(out: str):
     import egjax
 
-    scene = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    scene = egjax.make_scene(**SECTION_52)
     # picture 1, the base state through the thickness
     (li, lo), = _num(r"lambda_i = ([\d.]+) lambda_o = ([\d.]+)", out)
     st = egjax.base_state(scene, 1.2, 1.1)
@@ -82,7 +83,7 @@ def _check_phase_diagram(out: str):
 
     # picture 1, the (Vbar, m) map: the extreme CGR per voltage of the sweep
     printed = _num(r"Vbar = ([\d.]+): extreme CGR ([\d.]+) at m_cr = (\d+)", out)
-    scene = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    scene = egjax.make_scene(**SECTION_52)
     sol = egjax.critical_ratios(scene, modes=[3, 4, 5], voltages=[v for v, _, _ in printed])
     for (v, r, m), rf, mf in zip(printed, np.asarray(sol.extreme.ratio), np.asarray(sol.extreme.m), strict=True):
         assert int(m) == int(mf) and abs(r - rf) <= 5e-7, (v, r, rf)

@@ -12,10 +12,11 @@ a padding lane counted as a mode would tie with it (gap 0) without changing the 
 import numpy as np
 import pytest
 import xarray as xr
+from scenes import THICK_NH
 
 import egjax
 
-THICK = dict(Ro=2.0, Jm=None, V=0.0, P=0.0, Gv=0.2)
+THICK = THICK_NH
 RISING = [2, 4, 6, 7, 8, 9]
 
 

@@ -118,9 +118,11 @@ def test_critical_ratio_matches_the_reference(case):
 def test_mooney_rivlin_critical_growth_by_direct_shooting_with_closed_form_moduli():
     """A Mooney-Rivlin shell (c2 = 0.2, Ro = 1.5, Gv = 0.2, m = 8): egjax's critical ratio (autodiff
     moduli of W(I1, I2), the outer Riccati method) against the root of the reference's
-    determinant method (direct shooting, closed-form moduli, SciPy), 1e-8."""
+    determinant method (direct shooting, closed-form moduli, SciPy), 1e-8. (The reference method
+    itself, not the default: the other cases here check the default's tables, this one the
+    method every fallback ends at.)"""
     md = Model(Ro=1.5, P=0.0, V=0.0, Gv=0.2, Jm=None, c2=0.2, electric=False)
-    sol = egjax.critical_ratios(scene_of(md), [8])
+    sol = egjax.critical_ratios(scene_of(md), [8], method=egjax.OuterRiccati())
     assert egjax.status_name(sol.critical.result[0, 0]) == "ok"
     eta, li = float(sol.critical.eta[0, 0]), float(sol.critical.lam_i[0, 0])
     w = 2e-3

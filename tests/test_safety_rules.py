@@ -15,11 +15,12 @@ import functools
 
 import numpy as np
 import pytest
+from scenes import THICK_NH
 
 import egjax
 from egjax import status_name as sn
 
-THICK = dict(Ro=2.0, Jm=None, V=0.0, P=0.0, Gv=0.2)
+THICK = THICK_NH
 MODES = [3, 8]
 
 

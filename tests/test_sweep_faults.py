@@ -94,10 +94,26 @@ def test_sigkill_mid_sweep_then_resume(tmp_path, env, reference):
     assert not os.path.exists(str(out) + ".lock") and not os.path.exists(str(out) + ".parts")
 
 
-def test_damaged_part_is_recomputed_not_merged(tmp_path, env, reference):
+def test_ctrl_c_then_a_damaged_part_is_recomputed_not_merged(tmp_path, env, reference):
+    """Ctrl-C (SIGINT) once two chunks are kept: exit 130, one line that says what is kept and how
+    to resume, no traceback, no half-written file, the lock released; then a truncated part (as a
+    full disk leaves one) is recomputed, not merged, and the resumed store equals the reference."""
     cfg = _write(tmp_path, "d")
     out = tmp_path / "d.nc"
-    _kill_after_two_chunks(cfg, out, env)
+    proc = subprocess.Popen([sys.executable, "-m", "egjax.cli", "sweep", str(cfg), "--no-progress"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    t0 = time.time()
+    while len(_parts(out)) < 2 and time.time() - t0 < 600 and proc.poll() is None:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    err = proc.communicate(timeout=120)[1]
+    lines = [x for x in err.splitlines() if x.strip() and not x.startswith(("egjax: loading", "egjax: tracing",
+                                                                             "egjax: compiling"))]
+    assert proc.returncode == 130 and "Traceback" not in err, err[-2000:]
+    assert len(lines) == 1 and "interrupted" in lines[0] and f"{out}.parts" in lines[0] and "resumes" in lines[0], lines
+    assert 2 <= len(_parts(out)) < 6 and not out.exists() and not os.path.exists(str(out) + ".lock")
+    assert not [f for f in os.listdir(str(out) + ".parts") if ".tmp" in f]  # nothing half-written
     first = os.path.join(str(out) + ".parts", _parts(out)[0])
     with open(first, "r+b") as f:  # truncate, as a full disk would
         f.truncate(os.path.getsize(first) // 2)

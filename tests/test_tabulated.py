@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scenes import SECTION_52
 
 import egjax
 from egjax import _constitutive as C
@@ -93,7 +94,7 @@ def test_forward_hessian_and_hoop_stress_equal_reverse_mode(material, electric):
 
 
 SCENES = {
-    "paper, thin": (egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper"),
+    "paper, thin": (egjax.make_scene(**SECTION_52),
                     [1.5, 3.0], 17),
     "consistent, alpha": (egjax.make_scene(Ro=1.5, P=0.05, V=0.3, Gv=3.0, Jm=20.0, alpha=0.2, beta=0.5),
                           [1.5, 3.0], 33),
@@ -142,7 +143,7 @@ def test_a_coarse_table_falls_back_to_a_finer_one_with_the_reference_root():
 
 
 def test_batch_equals_points_alone_and_the_reference_method():
-    sc = egjax.make_scene(Ro=1.1, P=-0.001, V=0.8, Gv=0.5, Jm=20.0, beta=0.1, convention="paper")
+    sc = egjax.make_scene(**SECTION_52)
     Vs = np.array([0.1, 0.4, 0.7, 1.0])
     modes = np.arange(2, 13)
     batch = egjax.critical_ratios(sc, modes, Vs)

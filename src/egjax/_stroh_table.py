@@ -24,7 +24,11 @@ state carries on this grid (`StrohTable.pressure`), a check of the grid against 
 own quadrature. `StrohTable.tail` is the size of the last two Chebyshev coefficients, largest over
 the reduced quantities and the hoop stress, in units of the largest Stroh coefficient at the faces
 (the stiffness scale of the pole bound, `_impedance.stiffness`): an estimate of the interpolation
-error of G relative to its size.
+error of G relative to its size. Against the true error (a 129-node table of the same state) it is
+within a factor 0.27-7.5 on the thick shell (Ro = 2: 7e-6, 1e-11, 9e-16 for 17, 33, 65 nodes) and
+1.8-2.6 near Gent locking (`tests/test_tabulated.py`). The hoop stress's own column never sets the
+tail on those shells (the moduli, second derivatives of the energy, vary faster than the stress, a
+first derivative); it is kept because tau_rr at the nodes is integrated from it.
 """
 
 from __future__ import annotations

@@ -13,6 +13,7 @@ an extreme is a method failure (`no_bifurcation`, `no_equilibrium` and `gent_loc
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import sys
@@ -604,6 +605,9 @@ def cmd_sweep(args) -> int:
     from . import SweepIncomplete, export_netcdf, sweep
 
     existed = os.path.exists(cfg.path) and not args.force and not cfg.path.endswith(".zarr")
+    zarr = cfg.path.endswith(".zarr")
+    keeps = f"{cfg.path} (its finished tasks)" if zarr else f"{cfg.path}.parts (its finished chunks)"
+    _INTERRUPTED.append(f"{keeps} kept: the same command resumes from there")
     t0 = time.perf_counter()
     quiet = args.no_progress or args.quiet or args.json
     try:
@@ -929,6 +933,35 @@ def _say_error(message: str) -> None:
         pass
 
 
+# what an interrupted command keeps (the running command says, e.g. a sweep's finished chunks)
+_INTERRUPTED: list[str] = []
+
+
+def _on_interrupt(signum, frame) -> None:
+    """Ctrl-C in the `egjax` command: one line and exit 130, at once. Raised as KeyboardInterrupt,
+    it could land in a callback from XLA's threads (where Python prints it and goes on) or leave
+    the interpreter tearing down under a compilation that runs on another thread (a segmentation
+    fault). Ending the process here leaves nothing half-written: every file egjax writes is
+    written whole, a temporary file renamed into place (a sweep's chunks and stores, cached
+    programs, outputs)."""
+    store = sys.modules.get("egjax._sweep.store")
+    for lock in list(store.HELD) if store is not None else []:  # this process's sweep locks: released
+        with contextlib.suppress(OSError):
+            os.remove(lock)
+    _say_error("interrupted" + (f"; {_INTERRUPTED[-1]}" if _INTERRUPTED else ""))
+    os._exit(130)
+
+
+def entry() -> None:
+    """The `egjax` command (console script, `python -m egjax.cli`): `main` with Ctrl-C handled by
+    `_on_interrupt`. (Called in process, `main` raises KeyboardInterrupt as Python code expects.)"""
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:  # a background job ignores Ctrl-C: keep that
+        signal.signal(signal.SIGINT, _on_interrupt)
+    sys.exit(main())
+
+
 def main(argv=None) -> int:
     try:
         parser = build_parser()
@@ -959,4 +992,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

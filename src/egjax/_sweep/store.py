@@ -88,6 +88,9 @@ class Manifest:
         return True
 
 
+HELD: set[str] = set()  # the locks this process holds (the command line's Ctrl-C handler removes them)
+
+
 class Lock:
     """`PATH.lock`: one `egjax sweep` per output at a time. The file holds host and pid; a lock
     left by a process that no longer runs on this host is stale and taken over."""
@@ -116,10 +119,12 @@ class Lock:
                                   "running") from None
             with os.fdopen(fd, "w") as f:
                 f.write(me)
+            HELD.add(self.path)
             return self
         raise ConfigError(f"could not take the lock {self.path}")
 
     def __exit__(self, *exc):
+        HELD.discard(self.path)
         try:
             os.remove(self.path)
         except FileNotFoundError:
