@@ -42,7 +42,7 @@ rows = []
 for Ro in radii:
     h, R = Ro - 1.0, (1.0 + Ro) / 2.0
     classical = 4.0 * (h / R) ** 2
-    path = egjax.critical_loads(egjax.make_scene(Ro=Ro, Jm=None), "P", range(2, 41), load_max=-4.0 * classical)
+    path = egjax.critical_loads(egjax.make_scene(Ro=Ro, V=0.0, Jm=None), "P", range(2, 41), load_max=-4.0 * classical)
     first = path.first  # the first event along the path: the lowest critical pressure
     rows.append((h / R, first["m"], -first["load"], -first["load"] / classical))
     print(f"Ro = {Ro:g}: h/R = {h / R:.4f}, first wrinkling m = {first['m']} at Pbar = {first['load']:.8f} "

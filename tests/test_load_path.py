@@ -19,7 +19,7 @@ from egjax._kinematics import path_gamma
 
 
 def _mechanical(Ro):
-    return egjax.make_scene(Ro=Ro, Jm=None)  # neo-Hookean, no field
+    return egjax.make_scene(Ro=Ro, V=0.0, Jm=None)  # neo-Hookean, no field
 
 
 def _roots(path):
@@ -53,8 +53,8 @@ def test_external_pressure_buckling_tends_to_the_classical_thin_shell_value():
     assert err[1] / err[0] == pytest.approx(0.5, abs=0.08)
     # Mooney-Rivlin (the same shear modulus): the same classical limit, to the same order
     h, R = 0.02, 1.01
-    mr = egjax.critical_loads(egjax.make_scene(Ro=1.02, material="mooney-rivlin", c2=0.2, Jm=None), "P", range(2, 31),
-                              load_max=-3.0 * 4.0 * (h / R) ** 2)
+    sc = egjax.make_scene(Ro=1.02, V=0.0, material="mooney-rivlin", c2=0.2, Jm=None)
+    mr = egjax.critical_loads(sc, "P", range(2, 31), load_max=-3.0 * 4.0 * (h / R) ** 2)
     assert mr.first["kind"] == "wrinkling" and 0 < -mr.first["load"] / (4.0 * (h / R) ** 2) - 1.0 < 2 * err[1]
 
 

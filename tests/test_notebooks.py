@@ -130,7 +130,7 @@ def _check_load_paths(out: str):
     line = r"Ro = ([\d.]+): h/R = [\d.]+, first wrinkling m = (\d+) at Pbar = ([-\d.]+) = ([\d.]+) x"
     for Ro, m, P, f in _num(line, out):
         h, R = Ro - 1.0, (1.0 + Ro) / 2.0
-        path = egjax.critical_loads(egjax.make_scene(Ro=Ro, Jm=None), "P", [int(m) - 1, int(m), int(m) + 1],
+        path = egjax.critical_loads(egjax.make_scene(Ro=Ro, V=0.0, Jm=None), "P", [int(m) - 1, int(m), int(m) + 1],
                                     load_max=-4.0 * 4.0 * (h / R) ** 2)
         assert path.first["m"] == int(m) and abs(P - path.first["load"]) <= 5e-9, (Ro, path.first)
         assert abs(f - path.first["load"] / (-4.0 * (h / R) ** 2)) <= 5e-7

@@ -181,3 +181,41 @@ def test_a_new_energy_is_one_class_and_one_registry_entry(monkeypatch, tmp_path,
     with pytest.raises(egjax.ConfigError, match="grid.yeoh_c must be a number >= 0"):
         egjax.load_sweep_config(dict(grid=dict(m=[8], yeoh_c=[-1.0]), material=dict(name="yeoh"),
                                      output=dict(path=str(tmp_path / "y.nc"))))
+
+
+def test_a_default_changed_in_its_one_place_reaches_every_reader():
+    """The default scene is written once (`egjax._defaults.SCENE`). Changed there (in a fresh
+    process, before egjax reads it), every reader follows: `make_scene()`, `egjax.sensitivity`'s
+    keyword default, `DEFAULT_SCENE`, the `--help` of every subcommand with scene flags, a sweep
+    config's `[scene]`, and the registry's default beta; here, in this process, docs/sweeps.md's
+    table of `[scene]` defaults is the scene's."""
+    import pathlib
+    import re
+    import subprocess
+    import sys
+
+    code = """
+import egjax._defaults as d
+d.SCENE.update(Ro=3.25, beta=0.375)
+import inspect, json, egjax
+from egjax import cli
+from egjax._sweep.config import load_sweep_config
+subs = cli.build_parser()._subparsers._group_actions[0].choices
+helps = {n: " ".join(s.format_help().split()) for n, s in subs.items()}
+cfg = load_sweep_config(dict(grid=dict(V=[0.1], m=[8]), output=dict(path="x.nc")))
+print(json.dumps(dict(make=float(egjax.make_scene().Ro), beta=float(egjax.make_scene().electric.beta),
+    sens=inspect.signature(egjax.sensitivity).parameters["Ro"].default, ref=egjax.DEFAULT_SCENE.params["Ro"],
+    sweep=cfg.scene["Ro"], registry=egjax.DIELECTRICS["paper"].params[1].default,
+    helps={n: ("(default: 3.25)" in h) for n, h in helps.items() if "--Ro RO" in h})))
+"""
+    import json
+
+    out = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+    helps = out.pop("helps")
+    assert out == dict(make=3.25, beta=0.375, sens=3.25, ref=3.25, sweep=3.25, registry=0.375), out
+    assert set(helps) == {"base", "limits", "critical", "events", "cgr", "sensitivity"} and all(helps.values()), helps
+    # the docs' table of sweep defaults: the default scene's values
+    text = (pathlib.Path(__file__).resolve().parent.parent / "docs" / "sweeps.md").read_text()
+    rows = dict(re.findall(r"^\| (?:`\[scene\]`)? *\| `(\w+)` \| [^|]+ \| `?\"?([\w.]+)\"?`? \|$", text, re.M))
+    for k, v in egjax.DEFAULT_SCENE.params.items():
+        assert rows[k] == str(v), (k, rows.get(k), v)

@@ -20,6 +20,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import ParameterError, check, check_range, concrete, f64
+from ._defaults import SCENE
 from ._energies import DIELECTRICS, MATERIALS, AbstractDielectric, AbstractMaterial, NeoHookean
 from ._kinematics import growth_jacobian, radius
 
@@ -213,14 +214,14 @@ _BUILD = ("build the scene with its electric parameters, e.g. make_scene(..., be
 
 def make_scene(
     *,
-    Ro: ArrayLike = 1.1,
-    P: ArrayLike = 0.0,
-    V: ArrayLike = 0.0,
-    Gv: ArrayLike = 0.5,
-    Jm: ArrayLike | None = 20.0,
+    Ro: ArrayLike = SCENE["Ro"],
+    P: ArrayLike = SCENE["P"],
+    V: ArrayLike = SCENE["V"],
+    Gv: ArrayLike = SCENE["Gv"],
+    Jm: ArrayLike | None = SCENE["Jm"],
     alpha: ArrayLike | None = None,
     beta: ArrayLike | None = None,
-    convention: str | AbstractConvention = "consistent",
+    convention: str | AbstractConvention = SCENE["convention"],
     electric: bool | AbstractDielectric | str | None = "auto",
     material: str | AbstractMaterial | None = None,
     dielectric: str | None = None,
@@ -245,10 +246,12 @@ def make_scene(
       `branch(..., along="V")`; with no electric parameter and V = 0 the scene is mechanical
       (4x4 Stroh system). None decides by the voltage alone: for callers that fill every
       parameter from defaults (the command line, sweeps), whose V = 0 points carry no field.
-      `alpha`, `beta` default to 0 and 0.1 where the scene is electric.
+      `alpha`, `beta` default to the default scene's (0 and 0.5) where the scene is electric.
 
-    These keyword defaults are an API call's (no loads); the command line and sweep configs start
-    from `egjax.DEFAULT_SCENE` instead. `Jm`, `alpha` and `beta` are ignored by energies that do
+    The keyword defaults are those of `egjax.DEFAULT_SCENE` (one place, `_defaults.SCENE`: the
+    command line and sweep configs start from the same scene), so `make_scene()` is the default
+    scene: Ro = 2, Gv = 0.2, Vbar = 0.1, Gent J_m = 20, alpha = 0, beta = 0.5, consistent. A
+    mechanical scene says `V=0` (and no electric parameter). `Jm`, `alpha` and `beta` are ignored by energies that do
     not take them (but alpha must be 0 for a dielectric without K4 term); any other keyword that
     the chosen energies do not take is refused.
     """
@@ -257,8 +260,8 @@ def make_scene(
     if not (auto or electric is None or isinstance(electric, (bool, AbstractDielectric))):
         raise ValueError(f"electric must be 'auto', True, False, None or an egjax.AbstractDielectric; got {electric!r}")
     asked = alpha is not None or beta is not None or dielectric is not None  # electric parameters given
-    alpha = 0.0 if alpha is None else alpha
-    beta = 0.1 if beta is None else beta
+    alpha = SCENE["alpha"] if alpha is None else alpha
+    beta = SCENE["beta"] if beta is None else beta
     values = dict(params, Jm=Jm, alpha=alpha, beta=beta)
     takes = {"Jm", "alpha", "beta"}
     if isinstance(material, AbstractMaterial):

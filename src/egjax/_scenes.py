@@ -25,6 +25,8 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
+from ._defaults import SCENE
+
 __all__ = ["DEFAULT_SCENE", "PAPER_TABLE", "ReferenceScene", "SCENES", "SECTION_52"]
 
 
@@ -59,7 +61,7 @@ class ReferenceScene:
 
 DEFAULT_SCENE = ReferenceScene(
     "default",
-    dict(Ro=2.0, P=0.0, V=0.1, Gv=0.2, Jm=20.0, alpha=0.0, beta=0.5, convention="consistent"),
+    dict(SCENE),  # the one place of every default (`_defaults.SCENE`)
     "a thick Gent shell (Ro = 2, J_m = 20) under strong area growth (Gv = 0.2) at a fifth of its pull-in "
     "voltage (Vbar = 0.1, beta = 0.5), consistent convention: it wrinkles at m = 8",
     modes=(2, 20),

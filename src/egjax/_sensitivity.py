@@ -29,6 +29,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from ._api import canonical_scene, check_modes, critical_modes, solve_point, solve_points
 from ._base_state import base_state_at
+from ._defaults import SCENE
 from ._energies import energy_of, parameters_of
 from ._kinematics import path_gamma
 from ._methods import AbstractImpedanceMethod, OuterRiccati
@@ -155,7 +156,8 @@ def _ratio_derivatives(scene: Scene, m, eta, lam, method) -> dict:
     return {f"d_{k}": v for k, v in _named(d).items()}
 
 
-def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5, convention="consistent",
+def sensitivity(m, *, Jm=SCENE["Jm"], alpha=SCENE["alpha"], beta=SCENE["beta"], V=SCENE["V"], P=SCENE["P"],
+                Ro=SCENE["Ro"], Gv=SCENE["Gv"], convention=SCENE["convention"],
                 material=None, electric=None, scene: Scene | None = None, method=None,
                 search: GrowthSearch | None = None, progress=None, **settings):
     """Critical ratio of mode m and its derivatives with respect to every parameter of the scene.
@@ -165,7 +167,8 @@ def sensitivity(m, *, Jm=20.0, alpha=0.0, beta=0.1, V=0.0, P=0.0, Ro=1.1, Gv=0.5
     search's (default: that of `critical_ratios`); the Jacobian is taken with it, or with
     `OuterRiccati` by default. The scene is
     `scene` if given (the flat parameters are then not used), else `make_scene` of the flat
-    parameters, electric even at V = 0 so that the coupling's derivatives exist: `material` (an
+    parameters (defaults: the default scene's, `egjax.DEFAULT_SCENE`, as `egjax sensitivity`),
+    electric even at V = 0 so that the coupling's derivatives exist: `material` (an
     `AbstractMaterial`, replacing `Jm`) and `electric` (an `AbstractDielectric`, replacing `alpha`,
     `beta`; False for no field) select another energy, as in `make_scene`.
 

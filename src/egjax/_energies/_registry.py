@@ -24,6 +24,7 @@ import equinox as eqx
 import numpy as np
 
 from .._checks import RANGES, ParameterError
+from .._defaults import SCENE
 from ._abstract import AbstractDielectric, AbstractMaterial
 from .dielectrics import Electric, ElectricK6, SaturatingDielectric
 from .gent import Gent, GentGent
@@ -130,13 +131,14 @@ class Energy:
 MATERIALS: dict[str, Energy] = {e.name: e for e in (
     Energy("neo-hookean", NeoHookean, "neo-Hookean", "(I1 - 3)/2", note="the J_m -> infinity limit of Gent"),
     Energy("gent", Gent, "Gent", "-(J_m/2) ln(1 - (I1 - 3)/J_m)",
-           (Parameter("Jm", "limiting chain extensibility J_m", 20.0, allowed="a finite number > 0 (J_m = inf is the "
-                      "neo-Hookean material)", ok=lambda x: (x > 0) & np.isfinite(x), example=20.0),),
+           (Parameter("Jm", "limiting chain extensibility J_m", SCENE["Jm"],
+                      allowed="a finite number > 0 (J_m = inf is the neo-Hookean material)",
+                      ok=lambda x: (x > 0) & np.isfinite(x), example=20.0),),
            note="the paper's material (Section 3.2)"),
     Energy("mooney-rivlin", MooneyRivlin, "Mooney-Rivlin", "((1 - c2)(I1 - 3) + c2 (I2 - 3))/2",
            (Parameter("c2", "the weight c2 of I2", example=0.2),)),
     Energy("gent-gent", GentGent, "Gent-Gent", "-(1 - c2)(J_m/2) ln(1 - (I1 - 3)/J_m) + (3 c2/2) ln(I2/3)",
-           (Parameter("Jm", "limiting chain extensibility J_m", 20.0, allowed="a finite number > 0",
+           (Parameter("Jm", "limiting chain extensibility J_m", SCENE["Jm"], allowed="a finite number > 0",
                       ok=lambda x: (x > 0) & np.isfinite(x), example=20.0),
             Parameter("c2", "the weight c2 of I2", example=0.2)),
            note="Pucci-Saccomandi; c2 = 0 is Gent"),
@@ -149,16 +151,16 @@ MATERIALS: dict[str, Energy] = {e.name: e for e in (
 
 DIELECTRICS: dict[str, Energy] = {e.name: e for e in (
     Energy("paper", Electric, "the paper's coupling", "(alpha K4 + beta K5)/2",
-           (Parameter("alpha", "electric coupling alpha (Eq. 30)", 0.0, example=0.0),
-            Parameter("beta", "electric coupling beta (Eq. 30)", 0.1, example=0.5)),
+           (Parameter("alpha", "electric coupling alpha (Eq. 30)", SCENE["alpha"], example=0.0),
+            Parameter("beta", "electric coupling beta (Eq. 30)", SCENE["beta"], example=0.5)),
            note="Eq. 30; the paper convention is defined for it"),
     Energy("k6", ElectricK6, "K6 coupling", "(alpha K4 + beta K5 + gamma6 K6)/2",
-           (Parameter("alpha", "electric coupling alpha (Eq. 30)", 0.0, example=0.0),
-            Parameter("beta", "electric coupling beta (Eq. 30)", 0.1, example=0.5),
+           (Parameter("alpha", "electric coupling alpha (Eq. 30)", SCENE["alpha"], example=0.0),
+            Parameter("beta", "electric coupling beta (Eq. 30)", SCENE["beta"], example=0.5),
             Parameter("gamma6", "K6 coupling gamma6, K6 = (c_a^2 D_g).D_g", example=0.2))),
     Energy("saturating", SaturatingDielectric, "saturating dielectric", "(beta/2) K5 (1 + K5/(2 d_sat^2))",
-           (Parameter("beta", "electric coupling beta (Eq. 30)", 0.1, allowed="a number > 0", ok=lambda x: x > 0,
-                      example=0.5),
+           (Parameter("beta", "electric coupling beta (Eq. 30)", SCENE["beta"], allowed="a number > 0",
+                      ok=lambda x: x > 0, example=0.5),
             Parameter("d_sat", "the displacement d_sat", example=0.5)),
            note="E not linear in D; no K4 term (no alpha)"),
 )}
