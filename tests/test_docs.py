@@ -125,3 +125,19 @@ def test_sweeps_page_lists_every_config_key():
     for key in [*config.SOLVER_KEYS, *config.EXECUTOR_KEYS]:
         assert f"| `{key}` |" in text, key
     assert "`.zarr`" in text and "`auto`" in text
+
+
+def test_sweeps_page_example_is_what_its_configuration_computes(tmp_path):
+    """docs/sweeps.md's configuration (its first TOML block), run as written: the page's
+    extreme_ratio values (8 decimals), m_cr, and the record's pair counts."""
+    import tomllib
+
+    text = (ROOT / "docs" / "sweeps.md").read_text()
+    cfg = tomllib.loads(re.search(r"```toml\n(.*?)```", text, re.S).group(1))
+    cfg["output"]["path"] = str(tmp_path / "sweep.nc")
+    ds = egjax.sweep(cfg, progress=False)
+    (ratios, mcr), = re.findall(r"`extreme_ratio = \[([\d., ]+)\]` and `m_cr = \[([\d, ]+)\]`", text)
+    assert [float(x) for x in ratios.split(",")] == [round(float(r), 8) for r in ds.extreme_ratio.values]
+    assert [int(x) for x in mcr.split(",")] == [int(m) for m in ds.m_cr.values]
+    n_ok = int((ds.status.values == 0).sum())
+    assert f"{n_ok}/{ds.status.size} (point, mode) pairs ok" in " ".join(text.split())
