@@ -93,7 +93,7 @@ MUTATIONS = {
                                              "if not isinstance(v, str):", ["test_properties.py"]),
     "electric stress term dropped": ("_constitutive.py", "        return hoop + jax.jvp(lambda z0, z1: _electric_on_family(",
                                      "        return hoop + 0.0 * jax.jvp(lambda z0, z1: _electric_on_family(",
-                                     ["test_reference.py"]),
+                                     ["test_tabulated.py"]),  # (the branch of principal-stretch energies: Ogden)
     # --- round 3 (issue 28): the energies beyond Gent, the safety rules of the search and the
     # continuation, the data paths of sweeps and the CLI; one or more per behaviour the suite missed
     "Gent-Gent I2 term weight c2/2": ("_energies/gent.py", "+ 1.5 * self.c2 * jnp.log(I2 / 3.0)",
@@ -123,7 +123,8 @@ MUTATIONS = {
                                               "j = int(np.nanargmax(np.where(ok, eta, np.nan)))", ["test_safety_rules.py"]),
     "a padding lane searched and counted": ("_api.py", "jnp.asarray(np.arange(b) < m.size)", "jnp.asarray(np.arange(b) <= m.size)",
                                             ["test_padding.py"]),
-    "m_cr stored as int8 (netCDF)": ("_sweep/store.py", 'arr = arr.astype(np.int8 if f == "extreme_status" else np.int32)',
+    "m_cr stored as int8 (netCDF)": ("_sweep/store.py",
+                                     'arr = arr.astype(np.int8 if f in ("extreme_status", "first_event") else np.int32)',
                                      "arr = arr.astype(np.int8)", ["test_padding.py"]),
     "m_cr stored as int8 (zarr)": ("_distributed.py", '{"m_cr": (np.int32, -1), "extreme_status": (np.int8, -1)}',
                                    '{"m_cr": (np.int8, -1), "extreme_status": (np.int8, -1)}', ["test_padding.py"]),
