@@ -187,8 +187,9 @@ def test_a_default_changed_in_its_one_place_reaches_every_reader():
     """The default scene is written once (`egjax._defaults.SCENE`). Changed there (in a fresh
     process, before egjax reads it), every reader follows: `make_scene()`, `egjax.sensitivity`'s
     keyword default, `DEFAULT_SCENE`, the `--help` of every subcommand with scene flags, a sweep
-    config's `[scene]`, and the registry's default beta; here, in this process, docs/sweeps.md's
-    table of `[scene]` defaults is the scene's."""
+    config's `[scene]`, and the registry's default beta; and so does the default tolerance
+    (`_defaults.RTOL`: every method's `Integrator`, `SolverSettings`, `cgr --rtol`); here, in
+    this process, docs/sweeps.md's table of `[scene]` defaults is the scene's."""
     import pathlib
     import re
     import subprocess
@@ -197,8 +198,10 @@ def test_a_default_changed_in_its_one_place_reaches_every_reader():
     code = """
 import egjax._defaults as d
 d.SCENE.update(Ro=3.25, beta=0.375)
+d.RTOL = 2.5e-9
 import inspect, json, egjax
 from egjax import cli
+from egjax._settings import SolverSettings
 from egjax._sweep.config import load_sweep_config
 subs = cli.build_parser()._subparsers._group_actions[0].choices
 helps = {n: " ".join(s.format_help().split()) for n, s in subs.items()}
@@ -206,13 +209,16 @@ cfg = load_sweep_config(dict(grid=dict(V=[0.1], m=[8]), output=dict(path="x.nc")
 print(json.dumps(dict(make=float(egjax.make_scene().Ro), beta=float(egjax.make_scene().electric.beta),
     sens=inspect.signature(egjax.sensitivity).parameters["Ro"].default, ref=egjax.DEFAULT_SCENE.params["Ro"],
     sweep=cfg.scene["Ro"], registry=egjax.DIELECTRICS["paper"].params[1].default,
+    rtol=[egjax.Integrator().rtol, SolverSettings().rtol, egjax.OuterRiccati().integrator.rtol],
+    rtol_help="(default: 2.5e-09)" in helps["cgr"].split("--rtol RTOL")[-1][:300],
     helps={n: ("(default: 3.25)" in h) for n, h in helps.items() if "--Ro RO" in h})))
 """
     import json
 
     out = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
     helps = out.pop("helps")
-    assert out == dict(make=3.25, beta=0.375, sens=3.25, ref=3.25, sweep=3.25, registry=0.375), out
+    assert out == dict(make=3.25, beta=0.375, sens=3.25, ref=3.25, sweep=3.25, registry=0.375,
+                       rtol=[2.5e-9] * 3, rtol_help=True), out
     assert set(helps) == {"base", "limits", "critical", "events", "cgr", "sensitivity"} and all(helps.values()), helps
     # the docs' table of sweep defaults: the default scene's values
     text = (pathlib.Path(__file__).resolve().parent.parent / "docs" / "sweeps.md").read_text()

@@ -16,6 +16,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ._continuation import base_state
+from ._defaults import RTOL
 from ._impedance import inner_impedance, stroh_matrix
 from ._kinematics import path_gamma
 from ._methods import Integrator
@@ -50,7 +51,7 @@ def _field(t, y, args):
     return loc.dlog_r * dZ, loc.dlog_r * dPsi, loc.dlog_r * 2.0 * loc.hoop
 
 
-def mode_shape(scene: Scene, eta, m, *, n: int = 41, rtol: float = 1e-10) -> ModeShape:
+def mode_shape(scene: Scene, eta, m, *, n: int = 41, rtol: float = RTOL) -> ModeShape:
     """Mode m at growth eta on the scene's path (normally the critical eta of that mode)."""
     eta = jnp.asarray(eta, jnp.float64)
     state = base_state(scene, path_gamma(scene, eta), eta)

@@ -16,10 +16,11 @@ import dataclasses
 import math
 from typing import Any
 
+from ._defaults import RTOL
+
 __all__ = ["AUTO", "RTOL", "SolverSettings", "refine_rtol", "replace"]
 
 AUTO = "auto"  # the method name that lets egjax choose (`egjax.default_method`)
-RTOL = 1e-10  # the default Riccati tolerance (errors of the default method <= ~3e-11 in the atlas)
 
 
 def refine_rtol(rtol: float) -> float:

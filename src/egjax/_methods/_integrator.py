@@ -7,6 +7,8 @@ from typing import Any
 import equinox as eqx
 import jax.numpy as jnp
 
+from .._defaults import RTOL
+
 __all__ = ["Integrator", "succeeded"]
 
 
@@ -28,7 +30,7 @@ class Integrator(eqx.Module):
     """
 
     solver: Any = eqx.field(static=True, default="Tsit5")
-    rtol: float = 1e-10
+    rtol: float = RTOL
     scan_rtol: float = 1e-6
     max_steps: int = eqx.field(static=True, default=4096)
 
