@@ -26,3 +26,31 @@ def test_figures_flag_errors_exit_2():
     p = subprocess.run([sys.executable, "-m", "egjax.cli", "figures", "--conventions", "paper,published"],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "--conventions" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_a_command_figure_keeps_its_whole_title_and_integer_mode_ticks(monkeypatch, tmp_path):
+    """`egjax cgr --plot`'s figure (`plot.cgr_figure`) with a long scene title: drawn, the title lies
+    inside the figure (it is wrapped, not cut at the edges) and says all of its text; the mode
+    axis has integer ticks only, also over four modes (it once ticked 2.5, 7.5)."""
+    from egjax import plot
+
+    drawn = {}
+
+    def keep(fig, path, dpi=150):
+        drawn["fig"] = fig
+        return path
+
+    monkeypatch.setattr(plot, "save_figure", keep)
+    title = ("egjax 0.1.0: Ro = 2, Pbar = 0, Vbar = 0.05, 0.1, Gv = 0.2; Gent (Jm = 20); the paper's coupling "
+             "(alpha = 0, beta = 0.5); consistent convention; auto rtol 1e-10")
+    modes = [dict(m=m, ratio=0.4 - 0.001 * (m - 3) ** 2) for m in (2, 3, 4, 5)]
+    plot.cgr_figure([dict(V=0.1, modes=modes, extreme=dict(status="ok", m=3, ratio=0.4))], str(tmp_path / "c.png"),
+                    title)
+    fig = drawn["fig"]
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    box, page = ax.title.get_window_extent(), fig.bbox
+    assert page.x0 <= box.x0 and box.x1 <= page.x1 and box.y1 <= page.y1, (box, page)
+    assert " ".join(ax.get_title().split()) == title
+    ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+    assert ticks and all(float(t).is_integer() for t in ticks), ticks

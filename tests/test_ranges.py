@@ -159,13 +159,14 @@ def thin_small_Gv():
 
 def test_thin_shell_at_small_Gv_wrinkles_within_the_default_end(thin_small_Gv):
     """Ro = 1.02, Gv = 0.01, no load, Gent J_m = 20, consistent: modes 4-24 wrinkle at eta 2.4-3,
-    beyond the old end (eta = 2.0); at default settings all are found, and five of them equal the
-    SciPy reference (Riccati in r, brentq) to 1e-8 (all 21 in the slow variant)."""
+    beyond the old end (eta = 2.0); at default settings all are found, and three of them (both ends
+    and the middle of the range) equal the SciPy reference (Riccati in r, brentq) to 1e-8 (all 21
+    in the slow variant)."""
     c = thin_small_Gv
     assert all(egjax.status_name(r) == "ok" for r in c.result[0])
     eta = np.asarray(c.eta[0])
     assert np.all((eta > 2.4) & (eta < 3.0)) and float(egjax.GrowthSearch().eta_end(egjax.make_scene(**THIN))) > 99
-    modes = [4, 8, 14, 20, 24]
+    modes = [4, 14, 24]
     ref = _reference_roots(c, modes)
     np.testing.assert_allclose(eta[np.asarray(modes) - 4], ref, rtol=1e-8, atol=0)
 

@@ -123,6 +123,21 @@ def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
     return files
 
 
+def _wrap(text: str, width_in: float, fontsize: float) -> str:
+    """A title broken into lines that fit a figure `width_in` inches wide at `fontsize` points (a
+    character is about 0.55 em wide): a long scene description is never cut at the edges."""
+    import textwrap
+
+    return textwrap.fill(text, width=max(30, int(width_in * 72 / (0.55 * fontsize))), break_on_hyphens=False)
+
+
+def _integer_ticks(axis) -> None:
+    """Ticks at integers only (a mode number axis)."""
+    from matplotlib.ticker import MaxNLocator
+
+    axis.set_major_locator(MaxNLocator(integer=True))
+
+
 def sensitivity_map_figure(smap, path: str, title: str) -> str:
     """Extreme CGR and its derivatives d/d(beta), d/d(J_m) over a (beta, J_m) grid (one PNG).
 
@@ -156,7 +171,7 @@ def sensitivity_map_figure(smap, path: str, title: str) -> str:
         a.set_xlabel(r"$J_m$")
         a.set_ylabel(r"$\beta$")
         a.set_title(name, fontsize=10)
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(_wrap(title, fig.get_figwidth(), 10), fontsize=10)
     fig.tight_layout()
     return save_figure(fig, path, dpi=150)
 
@@ -184,7 +199,7 @@ def events_figure(ev: dict, path: str, title: str) -> str:
     ax.legend(fontsize=7, loc="upper right")
     ax.set_xlabel(_figures.SYMBOL.get(ev["x_name"], ev["x_name"]))
     ax.set_ylabel(_figures.SYMBOL["V"])
-    ax.set_title(title, fontsize=8)
+    ax.set_title(_wrap(title, 7, 8), fontsize=8)
     fig.tight_layout()
     return save_figure(fig, path, dpi=150)
 
@@ -203,8 +218,9 @@ def cgr_figure(results: list[dict], path: str, title: str) -> str:
         if ex["status"] == "ok":
             ax.plot(ex["m"], ex["ratio"], "*", ms=14, color=line.get_color())
     ax.set_xlabel("mode m")
+    _integer_ticks(ax.xaxis)
     ax.set_ylabel("critical eta/gamma")
-    ax.set_title(title, fontsize=9)
+    ax.set_title(_wrap(title, 6.4, 9), fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     return save_figure(fig, path, dpi=150)
@@ -238,7 +254,7 @@ def critical_figure(rec: dict, branch: dict, path: str, title: str) -> str:
     b.set_ylabel(name)
     b.set_title(f"(b) the path: ends at {rec['end']['reason']}", fontsize=9)
     b.legend(fontsize=7)
-    fig.suptitle(title, fontsize=8)
+    fig.suptitle(_wrap(title, fig.get_figwidth(), 8), fontsize=8)
     fig.tight_layout()
     return save_figure(fig, path, dpi=150)
 
