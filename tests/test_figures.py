@@ -54,3 +54,31 @@ def test_a_command_figure_keeps_its_whole_title_and_integer_mode_ticks(monkeypat
     assert " ".join(ax.get_title().split()) == title
     ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
     assert ticks and all(float(t).is_integer() for t in ticks), ticks
+
+
+def test_the_sweep_figure_says_its_axes_and_draws_m_cr_on_whole_modes(monkeypatch, tmp_path):
+    """`egjax sweep --plot` (`plot.sweep_figure`) of a sweep over V whose m_cr stays 8: the map's
+    title names its axis (V, not x), the m_cr panel spans whole modes with integer ticks (a
+    constant m_cr once showed ticks 7.6-8.4), and the title states egjax's version and the fixed
+    scene."""
+    import numpy as np
+    import xarray as xr
+
+    from egjax import plot
+
+    drawn = {}
+    monkeypatch.setattr(plot, "save_figure", lambda fig, path, dpi=150: drawn.setdefault("fig", fig) and path)
+    V, m = np.array([0.0, 0.05, 0.1]), np.array([6, 7, 8, 9])
+    ratio = 0.41 - 0.001 * (m[None, :] - 8.0) ** 2 + 0.001 * V[:, None]
+    ds = xr.Dataset(dict(ratio=(("V", "m"), ratio), status=(("V", "m"), np.zeros((3, 4), np.int8)),
+                         extreme_ratio=("V", ratio.max(1)), extreme_status=("V", np.zeros(3, np.int8)),
+                         m_cr=("V", np.full(3, 8, np.int32))), coords=dict(V=V, m=m),
+                    attrs=dict(egjax_version="9.9.9", fixed='{"Ro": 2.0}'))
+    plot.sweep_figure(ds, str(tmp_path / "s.png"))
+    fig = drawn["fig"]
+    fig.canvas.draw()
+    assert fig.axes[0].get_title().startswith("critical ratio per (V, m)")
+    mcr = next(a for a in fig.axes if a.get_ylabel() == "m_cr")
+    lo, hi = mcr.get_ylim()
+    assert (lo, hi) == (7, 9) and all(float(t).is_integer() for t in mcr.get_yticks() if lo <= t <= hi)
+    assert "egjax 9.9.9" in fig._suptitle.get_text() and '"Ro": 2.0' in fig._suptitle.get_text()

@@ -295,18 +295,27 @@ def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> 
         ax[0].step(xs, np.where(ok, ds["m_cr"].values, np.nan), "r-", where="mid", lw=2, label="m_cr")
         ax[0].set_xlabel(x)
         ax[0].set_ylabel("mode m")
-        ax[0].set_title("critical ratio per (x, m), blank where not ok", fontsize=9)
+        ax[0].set_title(f"critical ratio per ({x}, m), blank where not ok", fontsize=9)
         ax[0].legend(fontsize=7)
     from matplotlib.ticker import MaxNLocator
 
     ax[-2].set_ylabel("extreme CGR")
     ax[-1].set_ylabel("m_cr")
     ax[-1].yaxis.set_major_locator(MaxNLocator(integer=True))
+    mcr = ds["m_cr"].values[ds["extreme_status"].values == 0]
+    if mcr.size:  # whole modes, one above and below: a constant m_cr is a step at a mode, not 7.6-8.4
+        ax[-1].set_ylim(int(mcr.min()) - 1, int(mcr.max()) + 1)
+    if single:
+        _integer_ticks(ax[0].yaxis)
     for a in ax[-2:]:
         a.set_xlabel(x)
         a.legend(fontsize=7)
-    fig.suptitle(f"sweep over {', '.join(dims)} and m" + (f" (first {max_lines} combinations of "
-                 f"{', '.join(others)})" if len(combos) < np.prod([ds.sizes[d] for d in others]) else ""), fontsize=9)
+    fixed = ds.attrs.get("fixed", "")
+    title = (f"egjax {ds.attrs.get('egjax_version', '?')}: sweep over {', '.join(dims)} and m"
+             + (f" (first {max_lines} combinations of {', '.join(others)})"
+                if len(combos) < np.prod([ds.sizes[d] for d in others]) else "")
+             + (f"; fixed: {fixed}" if fixed else ""))
+    fig.suptitle(_wrap(title, fig.get_figwidth(), 9), fontsize=9)
     fig.tight_layout()
     return save_figure(fig, path, dpi=150)
 
