@@ -74,3 +74,15 @@ def run_cli(argv, env=None, *, process=False, close_stdout=False):
         except SystemExit as e:  # argparse's own refusals
             rc = e.code
     return rc, out.getvalue(), err.getvalue()
+
+
+def interruptible(argv):
+    """The command line of `egjax ARGV` in a fresh process that takes Ctrl-C (SIGINT) even where this
+    process was started ignoring it (a background job): the child restores SIGINT's default before
+    egjax starts, in Python after exec (no `preexec_fn`, which runs Python between fork and exec of
+    a multithreaded process)."""
+    import sys
+
+    code = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+            "sys.argv = ['egjax', *sys.argv[1:]]; runpy.run_module('egjax.cli', run_name='__main__')")
+    return [sys.executable, "-c", code, *argv]

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -66,6 +67,10 @@ def test_two_workers_equal_the_in_process_engine_and_export_equals_its_store(ref
     assert ds.attrs["tasks_run"] == len(plan_tasks(load_sweep_config(config(tmp_path / "s.zarr"))))
     assert_same(ds, reference)
     assert int((ds["status"].values == 0).sum()) > 0  # a sweep with bifurcations, not only statuses
+    with warnings.catch_warnings():  # a reader's plain open_zarr: consolidated metadata, no warning
+        warnings.simplefilter("error")
+        with xr.open_zarr(str(tmp_path / "s.zarr")) as plain:
+            np.testing.assert_array_equal(plain["status"].values, ds["status"].transpose(*plain["status"].dims).values)
     out = export_netcdf(str(tmp_path / "s.zarr"), str(tmp_path / "export.nc"))
     with xr.open_dataset(out, engine="h5netcdf") as e:
         assert_same(e, ds, rtol=0, atol=0)  # the export is the store, bit for bit

@@ -232,10 +232,11 @@ def test_ctrl_c_while_a_program_is_built_ends_with_130_and_one_line(tmp_path):
     import signal
     import time
 
-    p = subprocess.Popen([sys.executable, "-m", "egjax.cli", "cgr", "--modes", "2-4", "--Ro", "1.3"],
+    from helpers import interruptible
+
+    p = subprocess.Popen(interruptible(["cgr", "--modes", "2-4", "--Ro", "1.3"]),
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                         env=dict(os.environ, EGJAX_CACHE=str(tmp_path / "cache")),
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                         env=dict(os.environ, EGJAX_CACHE=str(tmp_path / "cache")))
     seen = []
     for line in p.stderr:  # progress lines until the first program is being built
         seen.append(line)

@@ -13,6 +13,7 @@ import time
 import numpy as np
 import pytest
 import xarray as xr
+from helpers import interruptible
 
 import egjax
 from egjax._sweep import ConfigError
@@ -100,9 +101,8 @@ def test_ctrl_c_then_a_damaged_part_is_recomputed_not_merged(tmp_path, env, refe
     full disk leaves one) is recomputed, not merged, and the resumed store equals the reference."""
     cfg = _write(tmp_path, "d")
     out = tmp_path / "d.nc"
-    proc = subprocess.Popen([sys.executable, "-m", "egjax.cli", "sweep", str(cfg), "--no-progress"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(interruptible(["sweep", str(cfg), "--no-progress"]), env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     t0 = time.time()
     while len(_parts(out)) < 2 and time.time() - t0 < 600 and proc.poll() is None:
         time.sleep(0.05)

@@ -36,6 +36,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
@@ -355,7 +356,12 @@ def sweep_zarr(cfg, *, executor=None, workers: int | None = None, scheduler: str
         tmp = path + f".template{os.getpid()}"
         # the zarr fill value is what an unwritten region reads as: -1 (no status) for the codes
         fill = {v: {"fill_value": -1} for v in ("status", "extreme_status", "m_cr")}
-        _dataset_template(cfg, digest).to_zarr(tmp, compute=False, mode="w", consolidated=False, encoding=fill)
+        # consolidated metadata (the store's metadata does not change after the template: tasks write
+        # array regions only), so that a reader's plain `xr.open_zarr(path)` opens it without a warning;
+        # zarr 3 warns that consolidation is not yet in its format's specification: said here, once
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
+            _dataset_template(cfg, digest).to_zarr(tmp, compute=False, mode="w", consolidated=True, encoding=fill)
         os.replace(tmp, path)
     done = np.asarray(_open_store(path)["task_done"].values).ravel()
     todo = [k for k in range(done.size) if not done[k]]
