@@ -30,6 +30,7 @@ worker per device with memory preallocation off.
 from __future__ import annotations
 
 import contextlib
+import functools
 import itertools
 import json
 import math
@@ -44,7 +45,7 @@ import numpy as np
 
 from ._programs import cache_dir
 from ._sweep.config import ConfigError, load_sweep_config
-from ._sweep.points import EXTREME, FIELDS, point_scene, solve_points
+from ._sweep.points import EXTREME, FIELDS, solve_points, sweep_method
 from ._sweep.store import dataset_attrs, variable_attrs
 
 __all__ = ["SweepIncomplete", "plan_tasks", "pool", "run_task", "local_cluster", "worker_env", "sweep_zarr",
@@ -97,6 +98,11 @@ def _task_grid(cfg) -> tuple[int, ...]:
     return (*shape[:-1], math.ceil(shape[-1] / int(cfg.solver["chunk"])))
 
 
+@functools.lru_cache(maxsize=4)
+def _sweep_method(config_json: str):
+    return sweep_method(load_sweep_config(json.loads(config_json)))
+
+
 def run_task(config_json: str, k: int, zarr_path: str | None = None) -> dict:
     """Solve task k of the sweep described by `config_json` (`SweepConfig.to_json()`).
 
@@ -110,8 +116,8 @@ def run_task(config_json: str, k: int, zarr_path: str | None = None) -> dict:
     pts = [points[i] for i in task["index"]]
     solver = dict(cfg.solver, chunk=len(pts))  # one compiled call per structure within the task
     # the method of the whole sweep (the table of its thickest shell), the one the store names, not
-    # the one this task's points alone would get
-    method = cfg.settings.impedance_method([point_scene(p) for p in points])
+    # the one this task's points alone would get; once per sweep in a worker process
+    method = _sweep_method(config_json)
     per_mode, per_point = solve_points(pts, sorted(cfg.grid["m"]), solver, progress=False, method=method)
     out = {f: per_mode[f] for f in FIELDS}
     out.update({f: per_point[f] for f in EXTREME})

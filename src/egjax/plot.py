@@ -242,7 +242,7 @@ def critical_figure(rec: dict, branch: dict, path: str, title: str) -> str:
         a.plot([first["m"]], [first["load"]], "*", ms=14, label=f"first along the path: m = {first['m']}")
     a.set_xlabel("mode m")
     a.set_ylabel(f"critical {name}")
-    a.xaxis.get_major_locator().set_params(integer=True)
+    _integer_ticks(a.xaxis)
     a.set_title("(a) first critical load per mode", fontsize=9)
     a.legend(fontsize=7)
     b.plot(branch.get("lam_i", []), branch.get("load", []), "k-", lw=1, label="traced branch")
@@ -297,11 +297,9 @@ def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> 
         ax[0].set_ylabel("mode m")
         ax[0].set_title(f"critical ratio per ({x}, m), blank where not ok", fontsize=9)
         ax[0].legend(fontsize=7)
-    from matplotlib.ticker import MaxNLocator
-
     ax[-2].set_ylabel("extreme CGR")
     ax[-1].set_ylabel("m_cr")
-    ax[-1].yaxis.set_major_locator(MaxNLocator(integer=True))
+    _integer_ticks(ax[-1].yaxis)
     mcr = ds["m_cr"].values[ds["extreme_status"].values == 0]
     if mcr.size:  # whole modes, one above and below: a constant m_cr is a step at a mode, not 7.6-8.4
         ax[-1].set_ylim(int(mcr.min()) - 1, int(mcr.max()) + 1)
@@ -325,8 +323,6 @@ def _path_sweep_figure(ds, path: str, *, x: str | None, max_lines: int) -> str:
     against one grid dimension, one line per combination of the others (at most `max_lines`)."""
     import itertools
 
-    from matplotlib.ticker import MaxNLocator
-
     plt = _plt()
     dims = list(ds["first_load"].dims)
     numeric = [d for d in dims if np.issubdtype(ds[d].dtype, np.number)]
@@ -345,7 +341,7 @@ def _path_sweep_figure(ds, path: str, *, x: str | None, max_lines: int) -> str:
         ax[1].step(xs, m, where="mid", label=label)
     ax[0].set_ylabel(f"load of the first event along {along}")
     ax[1].set_ylabel("mode of a first wrinkling")
-    ax[1].yaxis.set_major_locator(MaxNLocator(integer=True))
+    _integer_ticks(ax[1].yaxis)
     for a in ax:
         a.set_xlabel(x)
         a.legend(fontsize=7)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import _distributed
 from .config import ConfigError, SweepConfig, load_sweep_config
-from .points import plan_chunks, point_scene, solve_points
+from .points import plan_chunks, point_scene, solve_points, sweep_method
 from .store import Lock, Manifest, assemble, atomic_save, preflight, sha256
 
 __all__ = ["sweep"]
@@ -106,7 +106,7 @@ def sweep(
                                                   on_result=keep)
             if failures:
                 raise _distributed.SweepIncomplete(failures, parts)
-            method = cfg.settings.impedance_method([point_scene(p) for p in points])
+            method = sweep_method(cfg)
             ds = assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, method)
             ds.attrs["tasks_run"] = len(todo)
             return ds

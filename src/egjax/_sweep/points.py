@@ -109,6 +109,12 @@ def plan_chunks(scenes: Sequence[Scene], chunk: int) -> list[tuple[int, tuple, l
             for s in range(0, len(idx), chunk)]
 
 
+def sweep_method(cfg):
+    """The impedance method every point of the sweep `cfg` is solved with, the one its store names
+    (for `method = "auto"`: the table of its thickest shell), whichever process solves them."""
+    return cfg.settings.impedance_method([point_scene(p) for p in cfg.points()])
+
+
 def solve_points(
     points: Sequence[Mapping],
     modes: Sequence[int],

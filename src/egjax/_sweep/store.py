@@ -21,7 +21,7 @@ import numpy as np
 from .._results import STATUS_NAMES
 from .._settings import refine_rtol
 from .config import ConfigError, SweepConfig, json_default
-from .points import EXTREME, FIELDS, fields, point_scene
+from .points import EXTREME, FIELDS, fields, sweep_method
 
 __all__ = ["Lock", "Manifest", "assemble", "atomic_save", "dataset_attrs", "preflight", "sha256", "variable_attrs"]
 
@@ -194,7 +194,7 @@ def dataset_attrs(cfg: SweepConfig, digest: str, method=None) -> dict:
     from .. import __version__
 
     if method is None:  # the method the sweep's points are solved with ("auto": from their shells)
-        method = cfg.settings.impedance_method([point_scene(p) for p in cfg.points()])
+        method = sweep_method(cfg)
     return dict(config=cfg.to_json(), config_hash=digest, egjax_version=__version__, method=repr(method),
                 newton_rtol=refine_rtol(cfg.solver["rtol"]), jax_version=jax.__version__,
                 fixed=json.dumps({k: v for k, v in cfg.scene.items()}, default=json_default))
