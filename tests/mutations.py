@@ -192,6 +192,11 @@ MUTATIONS = {
                                         ["test_sweep.py"]),
     "an ended path reports the grid point before": (
         "_search.py", "eta_stop = np.where(tr.s >= 1.0, tr.s, 1.0)[:, None]", "eta_stop = eta_prev", ["test_continuation.py"]),
+    # --- round 6: files written whole
+    "Ctrl-C leaves the temporary file of a write": ("cli.py", "        files.remove_in_flight()\n", "        pass\n",
+                                                    ["test_sweep_faults.py"]),
+    "a failed write leaves its temporary file": ("_files.py", "    except BaseException:\n        _remove(tmp)\n",
+                                                 "    except BaseException:\n        pass\n", ["test_sweep_faults.py"]),
 }
 
 

@@ -122,6 +122,36 @@ def test_ctrl_c_then_a_damaged_part_is_recomputed_not_merged(tmp_path, env, refe
     _same(out, reference)
 
 
+def test_ctrl_c_in_the_middle_of_a_write_leaves_no_file_and_no_temporary_one(tmp_path):
+    """The Ctrl-C handler ends the process at once (no `finally` runs): a file being written at
+    that moment (a sweep's part, a figure, a cached program) has its temporary name removed and
+    its target untouched. Deterministic: the signal is sent from inside the write."""
+    code = ("import os, signal, sys; from egjax import cli; from egjax._files import replacing; "
+            "signal.signal(signal.SIGINT, cli._on_interrupt); old = sys.argv[1] + '/old.txt'; "
+            "open(old, 'w').write('whole'); "
+            "w = replacing(old); tmp = w.__enter__(); f = open(tmp, 'w'); f.write('half'); f.flush(); "
+            "os.kill(os.getpid(), signal.SIGINT); print('not reached')")
+    p = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 130 and "not reached" not in p.stdout and "Traceback" not in p.stderr, p.stderr
+    assert p.stderr.strip() == "egjax: error: interrupted"
+    assert sorted(os.listdir(tmp_path)) == ["old.txt"] and (tmp_path / "old.txt").read_text() == "whole"
+
+
+def test_a_failed_write_keeps_the_old_file_and_removes_the_temporary_one(tmp_path):
+    from egjax._files import WRITING, replacing
+
+    target = tmp_path / "out.json"
+    target.write_text("old")
+    with pytest.raises(ZeroDivisionError), replacing(target) as tmp:
+        with open(tmp, "w") as f:
+            f.write("new, half")
+        raise ZeroDivisionError("the writer failed")
+    assert sorted(os.listdir(tmp_path)) == ["out.json"] and target.read_text() == "old" and not WRITING
+    with replacing(target) as tmp, open(tmp, "w") as f:
+        f.write("new")
+    assert sorted(os.listdir(tmp_path)) == ["out.json"] and target.read_text() == "new" and not WRITING
+
+
 def test_a_second_writer_is_refused_while_the_first_runs(tmp_path, env):
     cfg = _write(tmp_path, "l")
     out = tmp_path / "l.nc"

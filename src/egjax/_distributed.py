@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from ._files import replacing
 from ._programs import cache_dir
 from ._sweep.config import ConfigError, load_sweep_config
 from ._sweep.points import EXTREME, FIELDS, solve_points, sweep_method
@@ -359,16 +360,14 @@ def sweep_zarr(cfg, *, executor=None, workers: int | None = None, scheduler: str
             raise ConfigError(f"output.path {path} holds a different sweep (or no egjax store); "
                               "remove it or use --force")
     else:
-        tmp = path + f".template{os.getpid()}"
         # the zarr fill value is what an unwritten region reads as: -1 (no status) for the codes
         fill = {v: {"fill_value": -1} for v in ("status", "extreme_status", "m_cr")}
         # consolidated metadata (the store's metadata does not change after the template: tasks write
         # array regions only), so that a reader's plain `xr.open_zarr(path)` opens it without a warning;
         # zarr 3 warns that consolidation is not yet in its format's specification: said here, once
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), replacing(path) as tmp:
             warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
             _dataset_template(cfg, digest).to_zarr(tmp, compute=False, mode="w", consolidated=True, encoding=fill)
-        os.replace(tmp, path)
     done = np.asarray(_open_store(path)["task_done"].values).ravel()
     todo = [k for k in range(done.size) if not done[k]]
     with pool(executor, workers, scheduler) as ex:
@@ -391,7 +390,6 @@ def export_netcdf(zarr_path: str, nc_path: str) -> str:
     out = ds.drop_vars("task_done").load().transpose(*cfg.dims)
     for v in out.variables.values():
         v.encoding = {}
-    tmp = nc_path + ".tmp"
-    out.to_netcdf(tmp, engine="h5netcdf")
-    os.replace(tmp, nc_path)
+    with replacing(nc_path) as tmp:
+        out.to_netcdf(tmp, engine="h5netcdf")
     return nc_path

@@ -43,6 +43,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._files import replacing
+
 __all__ = ["Bound", "cache_dir", "mode_bucket", "prepare", "run", "stats", "TRACES"]
 
 # name -> number of times the Python function of that program was traced (tests read this)
@@ -272,9 +274,8 @@ class _Program:
                 self.exported = jax.export.export(jax.jit(self._flat))(*self.specs)
                 if path is not None:
                     path.parent.mkdir(parents=True, exist_ok=True)
-                    tmp = path.with_suffix(f".tmp{os.getpid()}")
-                    tmp.write_bytes(self.exported.serialize())
-                    os.replace(tmp, path)
+                    with replacing(path) as tmp, open(tmp, "wb") as f:
+                        f.write(self.exported.serialize())
             except Exception:  # not exportable here: compile per shape with jax.jit
                 self.exported = None
             self.info["source"] = "traced"

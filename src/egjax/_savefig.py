@@ -1,17 +1,21 @@
-"""Writing a figure: the PNG and, beside it, the numbers it draws (`figure_data`), so that a figure
-is checked against a recomputation by numbers rather than pixels.
+"""Writing a figure: the PNG and, beside it, the numbers it draws (`figure_data`), each written
+whole (`_files.replacing`), so that a figure is checked against a recomputation by numbers rather
+than pixels.
 
 The numbers of `fig.png` go to `fig.png.json` (`data_path`): a name derived from the whole PNG
 name, so that writing a figure never touches a file the user named differently (such as
-`fig.json`). Used by `egjax.plot` and `egjax._figures`; imports nothing from egjax.
+`fig.json`). Used by `egjax.plot` and `egjax._figures`; imports only `egjax._files`.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 
 import numpy as np
+
+from ._files import replacing
 
 __all__ = ["data_path", "figure_data", "pyplot", "save_figure", "set_dpi"]
 
@@ -67,8 +71,9 @@ def figure_data(fig, dpi: float | None = None) -> dict:
 def save_figure(fig, path: str, dpi: int = 150) -> str:
     """Write the PNG and, beside it, `figure_data` as JSON (`data_path`); close the figure."""
     dpi = _DPI["override"] or dpi
-    fig.savefig(path, dpi=dpi)
-    with open(data_path(path), "w") as f:
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=os.path.splitext(path)[1][1:] or "png")
+    with replacing(data_path(path)) as tmp, open(tmp, "w") as f:
         json.dump(figure_data(fig, dpi), f, indent=None, separators=(",", ":"))
     pyplot().close(fig)
     return path

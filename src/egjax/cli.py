@@ -33,6 +33,7 @@ from . import (
     programs,
     records,
 )
+from ._files import replacing
 
 _SCENE = DEFAULT_SCENE.params  # the defaults shown in --help (`--scene NAME` starts from another scene)
 _SOLVER = SolverSettings()
@@ -654,7 +655,7 @@ def cmd_report(args) -> int:
     text = report.render(data)
     if out is not None:
         try:
-            with open(out, "w") as f:
+            with replacing(out) as tmp, open(tmp, "w") as f:
                 f.write(text)
         except OSError as e:
             raise InputError(f"--out: cannot write {out} ({e.strerror or e})") from None
@@ -944,6 +945,9 @@ def _on_interrupt(signum, frame) -> None:
     fault). Ending the process here leaves nothing half-written: every file egjax writes is
     written whole, a temporary file renamed into place (a sweep's chunks and stores, cached
     programs, outputs)."""
+    files = sys.modules.get("egjax._files")
+    if files is not None:  # a file being written: its temporary name removed (the target is untouched)
+        files.remove_in_flight()
     store = sys.modules.get("egjax._sweep.store")
     for lock in list(store.HELD) if store is not None else []:  # this process's sweep locks: released
         with contextlib.suppress(OSError):

@@ -18,6 +18,7 @@ import shutil
 import jax
 import numpy as np
 
+from .._files import replacing
 from .._results import STATUS_NAMES
 from .._settings import refine_rtol
 from .config import ConfigError, SweepConfig, json_default
@@ -27,9 +28,8 @@ __all__ = ["Lock", "Manifest", "assemble", "atomic_save", "dataset_attrs", "pref
 
 
 def atomic_save(path: str, **arrays) -> None:
-    tmp = path + ".tmp.npz"
-    np.savez(tmp, **arrays)
-    os.replace(tmp, path)
+    with replacing(path, suffix=".npz") as tmp:  # np.savez adds ".npz" to a name without it
+        np.savez(tmp, **arrays)
 
 
 def sha256(path: str) -> str:
@@ -65,12 +65,10 @@ class Manifest:
         self._write()
 
     def _write(self):
-        tmp = f"{self.path}.tmp{os.getpid()}"
-        with open(tmp, "w") as f:
+        with replacing(self.path) as tmp, open(tmp, "w") as f:
             json.dump(self.data, f)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, self.path)
 
     def record(self, name: str, sha: str):
         self.data["parts"][name] = sha
@@ -229,8 +227,7 @@ def assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, m
         data[f] = xr.DataArray(arr, dims=pdims, attrs=variable_attrs(f))
     attrs = dataset_attrs(cfg, digest, method)
     ds = xr.Dataset(data, coords=coords, attrs=attrs).transpose(*cfg.dims)
-    tmp = final + ".tmp"
-    ds.to_netcdf(tmp, engine="h5netcdf")
-    os.replace(tmp, final)
+    with replacing(final) as tmp:
+        ds.to_netcdf(tmp, engine="h5netcdf")
     shutil.rmtree(parts, ignore_errors=True)
     return ds
