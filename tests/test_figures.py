@@ -82,3 +82,38 @@ def test_the_sweep_figure_says_its_axes_and_draws_m_cr_on_whole_modes(monkeypatc
     lo, hi = mcr.get_ylim()
     assert (lo, hi) == (7, 9) and all(float(t).is_integer() for t in mcr.get_yticks() if lo <= t <= hi)
     assert "egjax 9.9.9" in fig._suptitle.get_text() and '"Ro": 2.0' in fig._suptitle.get_text()
+
+
+def test_the_events_map_keeps_every_label_clear_and_stars_an_m_cr_at_the_modes_end(monkeypatch, tmp_path):
+    """`egjax events --out` (`plot.events_figure`) on a map whose top-right cell wrinkles at the
+    last mode searched: the legend stands outside the map (it once hid that cell's label), every
+    label lies inside the axes (Vbar = 0's once sat on the axis), and the last-mode cell reads
+    "12*"; the record and the text say the same (`at_edge`)."""
+    import numpy as np
+
+    import egjax
+    from egjax import plot, records
+
+    drawn = {}
+    monkeypatch.setattr(plot, "save_figure", lambda fig, path, dpi=150: drawn.setdefault("fig", fig) and path)
+    V, Ro = np.array([0.0, 0.2, 0.4]), np.array([1.5, 2.0, 3.0])
+    m_cr = np.array([[8, 8, 8], [8, 8, 9], [8, 9, 12]])
+    ev = dict(V=V, x=Ro, x_name="Ro", event=np.zeros((3, 3), int), m_cr=m_cr, eta=np.full((3, 3), 1.5),
+              ratio=np.full((3, 3), 0.41))
+    plot.events_figure(ev, str(tmp_path / "e.png"), "egjax: first events", modes=range(2, 13))
+    fig = drawn["fig"]
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    frame = ax.get_window_extent()
+    legend = ax.get_legend().get_window_extent()
+    assert legend.x0 >= frame.x1, (legend, frame)  # beside the map, not over it
+    labels = {t.get_text(): t for t in ax.texts}
+    assert sorted(labels) == ["12*", "8", "9"] and len(ax.texts) == 9
+    for t in ax.texts:
+        box = t.get_window_extent()
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1, t.get_text()
+    scene = egjax.make_scene(V=0.1)
+    rec = records.events_record(scene, ev, list(range(2, 13)))
+    assert [p["at_edge"] for p in rec["points"]] == [False] * 8 + [True]
+    text = records.render(rec)
+    assert "m_cr = 12*," in text and "*: m_cr is an end of the modes searched" in text

@@ -162,6 +162,18 @@ def test_labels_with_unsorted_modes_and_several_structures(tmp_path):
             np.testing.assert_allclose(float(ds.extreme_ratio.sel(V=V, Jm=Jm)), float(ext.ratio[0]), rtol=1e-12)
     # the table the points were solved with (65 nodes for Ro = 2), not the default one (17)
     assert ds.attrs["method"] == repr(SolverSettings().impedance_method([sc])) and "nodes=65" in ds.attrs["method"]
+    # m_cr at an end of the modes searched (5, the highest; 3, the lowest above 2) is flagged, and said
+    m_cr = ds.m_cr.values
+    np.testing.assert_array_equal(ds.m_cr_at_edge.values, ((m_cr == 5) | (m_cr == 3)).astype(np.int8))
+    assert ds.m_cr_at_edge.values.sum() >= 1 and ds.m_cr_at_edge.attrs["long_name"].startswith("1 where m_cr is an end")
+    from egjax import records
+
+    rec = records.sweep_record(ds, str(tmp_path / "labels.nc"), "labels.toml", already_complete=False, devices=1,
+                               workers=2, export=str(tmp_path / "labels_export.nc"), seconds=1.0)
+    text = " ".join(records.render(rec).split())
+    assert rec["extreme_at_edge"] == int(ds.m_cr_at_edge.values.sum())
+    assert f"{rec['extreme_at_edge']} point(s) with m_cr at an end of the modes searched" in text
+    assert "s on 2 worker process(es)" in text and f"exported {tmp_path / 'labels_export.nc'}" in text
 
 
 def test_changed_solver_at_an_existing_path_is_refused(tmp_path):

@@ -46,7 +46,7 @@ import numpy as np
 from ._files import replacing
 from ._programs import cache_dir
 from ._sweep.config import ConfigError, load_sweep_config
-from ._sweep.points import EXTREME, FIELDS, solve_points, sweep_method
+from ._sweep.points import EXTREME, FIELDS, dtype_fill, solve_points, sweep_method
 from ._sweep.store import dataset_attrs, variable_attrs
 
 __all__ = ["SweepIncomplete", "plan_tasks", "pool", "run_task", "local_cluster", "worker_env", "sweep_zarr",
@@ -298,11 +298,11 @@ def _dataset_template(cfg, digest: str):
     chunks = (*[1] * max(len(pdims) - 1, 0), *([chunk] if pdims else []))
     data = {}
     for f in FIELDS:
-        dtype, fill = (np.int8, -1) if f == "status" else (np.float64, np.nan)
+        dtype, fill = dtype_fill(f)
         data[f] = xr.DataArray(da.full((*shape, len(modes)), fill, dtype=dtype, chunks=(*chunks, len(modes))),
                                dims=[*pdims, "m"], attrs=variable_attrs(f))
     for f in EXTREME:
-        dtype, fill = {"m_cr": (np.int32, -1), "extreme_status": (np.int8, -1)}.get(f, (np.float64, np.nan))
+        dtype, fill = dtype_fill(f)
         data[f] = xr.DataArray(da.full(tuple(shape), fill, dtype=dtype, chunks=chunks), dims=pdims,
                                attrs=variable_attrs(f))
     grid = _task_grid(cfg)
@@ -323,10 +323,9 @@ def _write_region(path: str, cfg, task: dict, out: Mapping[str, np.ndarray]) -> 
     region = (*lead, slice(j0, j1)) if cfg.point_dims else ()
     for f in FIELDS:
         a = np.asarray(out[f])
-        g[f][region] = (a.astype(np.int8) if f == "status" else a) if cfg.point_dims else a[0]
+        g[f][region] = a.astype(dtype_fill(f)[0]) if cfg.point_dims else a[0]
     for f in EXTREME:
-        a = np.asarray(out[f])
-        a = a.astype({"m_cr": np.int32, "extreme_status": np.int8}.get(f, np.float64))
+        a = np.asarray(out[f]).astype(dtype_fill(f)[0])
         g[f][region] = a if cfg.point_dims else a[0]
     g["task_done"][(*lead, task["b"])] = 1
 

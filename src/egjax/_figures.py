@@ -122,15 +122,17 @@ def _centres(edges, log: bool):
     return np.sqrt(e[1:] * e[:-1]) if log else 0.5 * (e[1:] + e[:-1])
 
 
-def _label_cells(ax, xs, ys, Z, M):
+def _label_cells(ax, xs, ys, Z, M, edge=None):
     """m_cr printed at the centre of each finite cell (`xs`, `ys`: the cell centres), black on a
-    white outline (readable on any colour)."""
+    white outline (readable on any colour); `edge` (bool, like Z): a star where m_cr is an end of
+    the modes searched (`at_edge`)."""
     from matplotlib import patheffects
 
     for i, x in enumerate(xs):
         for j, y in enumerate(ys):
             if np.isfinite(Z[i, j]):
-                ax.text(x, y, str(int(M[i, j])), ha="center", va="center", fontsize=8, color="k",
+                star = "*" if edge is not None and edge[i, j] else ""
+                ax.text(x, y, f"{int(M[i, j])}{star}", ha="center", va="center", fontsize=8, color="k",
                         path_effects=[patheffects.withStroke(linewidth=2, foreground="w")])
 
 

@@ -181,12 +181,19 @@ def critical_record(scene, path, seconds: float | None = None, png: str | None =
 
 
 def events_record(scene, ev: dict, modes, *, png: str | None = None, seconds: float | None = None) -> dict:
-    """The record of `first_events` (`egjax events`): one entry per (Vbar, Ro or Gv)."""
+    """The record of `first_events` (`egjax events`): one entry per (Vbar, Ro or Gv); `at_edge` where
+    the first wrinkling mode is an end of the modes searched (`at_edge`: a mode beyond them may
+    wrinkle first)."""
     from ._events import EVENTS
 
     x = ev["x_name"]
+
+    def m_cr(i, j):
+        return int(ev["m_cr"][i, j]) if ev["m_cr"][i, j] >= 0 else None
+
     pts = [{"V": float(V), x: float(xv), "event": EVENTS[int(ev["event"][i, j])], "eta": number(ev["eta"][i, j]),
-            "m_cr": int(ev["m_cr"][i, j]) if ev["m_cr"][i, j] >= 0 else None, "ratio": number(ev["ratio"][i, j])}
+            "m_cr": m_cr(i, j), "ratio": number(ev["ratio"][i, j]),
+            "at_edge": EVENTS[int(ev["event"][i, j])] == "wrinkling" and at_edge(m_cr(i, j), modes)}
            for i, V in enumerate(ev["V"]) for j, xv in enumerate(ev["x"])]
     fields = {"V": [float(v) for v in ev["V"]], x: [float(v) for v in ev["x"]]}
     return envelope("events", scene, scene_fields=fields, modes=list(modes), points=pts, png=png, seconds=seconds,
@@ -224,10 +231,12 @@ def sensitivity_map_record(scene, smap, modes, settings: SolverSettings, *, png:
                     convention=scene.convention.name)
 
 
-def sweep_record(ds, path: str, config: str, *, already_complete: bool, devices: int, export: str | None = None,
-                 png: str | None = None, seconds: float | None = None) -> dict:
+def sweep_record(ds, path: str, config: str, *, already_complete: bool, devices: int, workers: int | None = None,
+                 scheduler: str | None = None, export: str | None = None, png: str | None = None,
+                 seconds: float | None = None) -> dict:
     """The summary of the sweep store at `path` (`egjax sweep`); the store's attributes hold its
-    configuration (given as the record's scene)."""
+    configuration (given as the record's scene). `ran_on` says what computed it: this process's
+    `devices`, `workers` local processes, or the dask cluster at `scheduler`."""
     import json
 
     st = np.asarray(ds["extreme_status"].values).ravel()
@@ -236,6 +245,10 @@ def sweep_record(ds, path: str, config: str, *, already_complete: bool, devices:
                     dims={d: int(ds.sizes[d]) for d in ds["ratio"].dims},
                     points_ok=int((ds["status"].values == 0).sum()), points=int(ds["status"].size),
                     extreme_ok=int((st == 0).sum()), extreme_points=int(st.size), seconds=seconds, devices=devices,
+                    extreme_at_edge=int((np.asarray(ds["m_cr_at_edge"].values) == 1).sum()) if "m_cr_at_edge" in ds
+                    else None,
+                    ran_on=(f"{workers} worker process(es)" if workers else f"the dask cluster at {scheduler}"
+                            if scheduler else f"{devices} device(s)"), workers=workers, scheduler=scheduler,
                     already_complete=already_complete, tasks_run=ds.attrs.get("tasks_run"), export=export, png=png)
 
 

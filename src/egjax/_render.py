@@ -151,9 +151,12 @@ def _events(rec):
     lines = _head(rec, f"the first event along the growth path, modes {m[0]}-{m[-1]}")
     xn = next(k for k in ("Ro", "Gv") if k in rec["points"][0]) if rec["points"] else "Ro"
     for p in rec["points"]:
-        extra = f" m_cr = {p['m_cr']}, eta/gamma = {p['ratio']:.6f}" if p["event"] == "wrinkling" else ""
+        extra = (f" m_cr = {p['m_cr']}{'*' if p.get('at_edge') else ''}, eta/gamma = {p['ratio']:.6f}"
+                 if p["event"] == "wrinkling" else "")
         eta = "-" if p["eta"] is None else f"{p['eta']:.8g}"
         lines.append(f"  Vbar = {p['V']:<8g} {xn} = {p[xn]:<8g} {p['event']:<15} eta = {eta:<12}{extra}")
+    if any(p.get("at_edge") for p in rec["points"]):
+        lines.append("  *: m_cr is an end of the modes searched: a mode beyond them may wrinkle first (widen --modes)")
     return lines + _wrote(rec)
 
 
@@ -213,7 +216,10 @@ def _sweep(rec):
             "store's attributes hold the configuration and the solver)",
             f"  {'already complete' if rec['already_complete'] else 'wrote'} {rec['path']}: dims {rec['dims']}, "
             f"{rec['points_ok']}/{rec['points']} (point, mode) pairs ok, extreme CGR ok at {rec['extreme_ok']}/"
-            f"{rec['extreme_points']} points, {rec['seconds']:.1f} s on {rec['devices']} device(s)"] + _wrote(rec)
+            f"{rec['extreme_points']} points, {rec['seconds']:.1f} s on {rec.get('ran_on') or rec['devices']}"] + (
+        [f"  exported {rec['export']} (netCDF)"] if rec.get("export") else []) + (
+        [f"  {rec['extreme_at_edge']} point(s) with m_cr at an end of the modes searched (m_cr_at_edge = 1): "
+         "a mode beyond them may give the extreme; widen grid.m"] if rec.get("extreme_at_edge") else []) + _wrote(rec)
 
 
 def _demo(rec):

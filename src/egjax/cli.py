@@ -445,7 +445,7 @@ def cmd_events(args) -> int:
         from . import plot
 
         plot.events_figure(ev, png, f"egjax {__version__}: first event along the growth path; "
-                           + records.describe_scene(scene, **rec["scene"]) + f"; modes {modes[0]}-{modes[-1]}")
+                           + records.describe_scene(scene, **rec["scene"]) + f"; modes {modes[0]}-{modes[-1]}", modes)
     _emit(args, rec)
     return 0
 
@@ -627,7 +627,8 @@ def cmd_sweep(args) -> int:
 
         plot.sweep_figure(ds, png)
     _emit(args, records.sweep_record(ds, cfg.path, args.config, already_complete=existed, devices=len(jax.devices()),
-                                     export=export, png=png, seconds=time.perf_counter() - t0))
+                                     workers=workers, scheduler=args.scheduler, export=export, png=png,
+                                     seconds=time.perf_counter() - t0))
     return 0
 
 

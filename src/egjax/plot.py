@@ -176,30 +176,44 @@ def sensitivity_map_figure(smap, path: str, title: str) -> str:
     return save_figure(fig, path, dpi=150)
 
 
-def events_figure(ev: dict, path: str, title: str) -> str:
+def _on_grid(xs, edges):
+    """Where a cell's label goes: at its grid value, or at the cell's centre where the grid value is
+    the cell's edge (a range's end kept inside the physical range, e.g. Vbar = 0)."""
+    xs, e = np.asarray(xs, float), np.asarray(edges, float)
+    on_edge = np.isclose(xs, e[:-1]) | np.isclose(xs, e[1:])
+    return np.where(on_edge, 0.5 * (e[:-1] + e[1:]), xs)
+
+
+def events_figure(ev: dict, path: str, title: str, modes=None) -> str:
     """The first event along the growth path over (Vbar, Ro or Gv) (`first_events`): colour per
-    event, m_cr printed on the wrinkling cells."""
+    event, m_cr printed at the centre of each wrinkling cell, starred where it is an end of `modes`
+    (the modes searched; `at_edge`). The legend stands beside the map, never over a cell."""
     from matplotlib.colors import ListedColormap
 
     from ._events import EVENTS
+    from ._results import at_edge
 
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = plt.subplots(figsize=(9, 5))
     colors = ["tab:green", "tab:red", "tab:purple", "lightgrey", "black"]
-    V, x = ev["V"], ev["x"]
-    ax.pcolormesh(_figures._edges(x, ev["x_name"]), _figures._edges(V, "V"), ev["event"], cmap=ListedColormap(colors),
-                  vmin=-0.5, vmax=len(EVENTS) - 0.5, shading="flat")
-    for i in range(V.size):
-        for j in range(x.size):
-            if ev["event"][i, j] == 0:
-                ax.text(x[j], V[i], str(int(ev["m_cr"][i, j])), ha="center", va="center", fontsize=7)
-    for c, name in zip(colors, ("wrinkling (m_cr printed)", "fold (pull-in / growth limit)", "Gent locking",
-                                "nothing up to the end of the path", "method failure"), strict=True):
+    V, x = np.asarray(ev["V"]), np.asarray(ev["x"])
+    xe, ye = _figures._edges(x, ev["x_name"]), _figures._edges(V, "V")
+    ax.pcolormesh(xe, ye, ev["event"], cmap=ListedColormap(colors), vmin=-0.5, vmax=len(EVENTS) - 0.5, shading="flat")
+    wrinkles = np.asarray(ev["event"]) == EVENTS.index("wrinkling")
+    m = np.asarray(ev["m_cr"])
+    edge = np.array([[bool(w) and modes is not None and at_edge(mm, modes) for w, mm in zip(wr, mr, strict=True)]
+                     for wr, mr in zip(wrinkles, m, strict=True)])
+    _figures._label_cells(ax, _on_grid(x, xe), _on_grid(V, ye), np.where(wrinkles, 1.0, np.nan).T, m.T, edge.T)
+    names = ["wrinkling (m_cr printed)", "fold (pull-in / growth limit)", "Gent locking",
+             "nothing up to the end of the path", "method failure"]
+    for c, name in zip(colors, names, strict=True):
         ax.plot([], [], "s", color=c, label=name)
-    ax.legend(fontsize=7, loc="upper right")
+    if edge.any():
+        ax.plot([], [], " ", label="*: m_cr is an end of the modes searched")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     ax.set_xlabel(_figures.SYMBOL.get(ev["x_name"], ev["x_name"]))
     ax.set_ylabel(_figures.SYMBOL["V"])
-    ax.set_title(_wrap(title, 7, 8), fontsize=8)
+    ax.set_title(_wrap(title, 6.5, 8), fontsize=8)
     fig.tight_layout()
     return save_figure(fig, path, dpi=150)
 
@@ -278,12 +292,18 @@ def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> 
     single = not others
     fig, ax = plt.subplots(1, 3 if single else 2, figsize=(15 if single else 11, 4.2))
     xs = ds[x].values
+    drew_edge = False
     for combo in combos:
         sel = ds.isel({d: i for d, i in zip(others, combo, strict=True)})
         ok = sel["extreme_status"].values == 0
         label = ", ".join(f"{d} = {ds[d].values[i]}" for d, i in zip(others, combo, strict=True)) or "extreme"
         ax[-2].plot(xs, np.where(ok, sel["extreme_ratio"].values, np.nan), "o-", ms=3, label=label)
         ax[-1].step(xs, np.where(ok, sel["m_cr"].values, np.nan), where="mid", label=label)
+        if "m_cr_at_edge" in sel:  # an m_cr at an end of the modes searched: circled
+            edge = ok & (sel["m_cr_at_edge"].values == 1)
+            ax[-1].plot(xs[edge], sel["m_cr"].values[edge], "o", mfc="none", mec="k", ms=7,
+                        label="m_cr at an end of the modes searched" if edge.any() and not drew_edge else None)
+            drew_edge = drew_edge or bool(edge.any())
     if single:
         R = np.where(ds["status"].values == 0, ds["ratio"].values, np.nan)
         if ds["ratio"].dims[0] != x:

@@ -25,14 +25,29 @@ from .._energies import DIELECTRICS, MATERIALS, energy_from_function
 from .._scene import Scene, make_scene
 from .._settings import SolverSettings
 
-__all__ = ["EXTREME", "FIELDS", "LOAD_FIELDS", "LOAD_POINT", "fields", "import_energy", "material_spec", "plan_chunks",
-           "point_scene", "solve_points", "structure"]
+__all__ = ["EXTREME", "FIELDS", "LOAD_FIELDS", "LOAD_POINT", "dtype_fill", "edge_flags", "fields", "import_energy",
+           "material_spec", "plan_chunks", "point_scene", "solve_points", "structure"]
 
 FIELDS = ("ratio", "eta", "gamma", "lambda_i", "lambda_o", "status", "eta_end")  # per point and mode
-EXTREME = ("extreme_ratio", "m_cr", "extreme_status", "gap")  # per point
+EXTREME = ("extreme_ratio", "m_cr", "extreme_status", "gap", "m_cr_at_edge")  # per point
 # along a load path ([path] along = "V" or "P"): per point and mode, per point (the first event)
 LOAD_FIELDS = ("critical_load", "lambda_i", "lambda_o", "status", "folds_before")
-LOAD_POINT = ("first_load", "first_m", "first_event")
+LOAD_POINT = ("first_load", "first_m", "first_event", "first_m_at_edge")
+# the integer variables of a store: dtype and the fill of a point not (yet) computed; the rest float64, NaN
+INTEGER = dict(status=np.int8, extreme_status=np.int8, first_event=np.int8, m_cr=np.int32, first_m=np.int32,
+               m_cr_at_edge=np.int8, first_m_at_edge=np.int8)
+
+
+def dtype_fill(field: str) -> tuple[type, float]:
+    """The dtype of a store variable and what an unwritten point reads as (-1 for integers)."""
+    return (INTEGER[field], -1) if field in INTEGER else (np.float64, np.nan)
+
+
+def edge_flags(m, modes) -> np.ndarray:
+    """1 where a mode m (-1: none) is an end of the modes searched (`_results.at_edge`), else 0."""
+    from .._results import at_edge
+
+    return np.array([int(at_edge(int(x), modes)) if x >= 0 else 0 for x in np.ravel(m)], np.int8).reshape(np.shape(m))
 
 
 def fields(along: str = "growth") -> tuple[tuple, tuple]:
@@ -165,7 +180,8 @@ def solve_points(
             res = api_solve_points([scenes[i] for i in idx], modes_s, method=method, search=search, progress=say,
                                    batch=None if len(devices) == 1 else len(devices),
                                    devices=devices if len(devices) > 1 else None)
-            out = {f: res[_API_NAME[f]] for f in FIELDS + EXTREME}
+            out = {f: res[_API_NAME[f]] for f in FIELDS + EXTREME if f in _API_NAME}
+            out["m_cr_at_edge"] = edge_flags(out["m_cr"], modes_s)
         if save is not None:
             save(k, idx, out)
         else:
@@ -223,4 +239,5 @@ def _load_points(scenes: Sequence[Scene], modes: Sequence[int], load_path: Mappi
         out["first_load"][i] = first.get("load", np.nan)
         out["first_m"][i] = first.get("m", -1)
         out["first_event"][i] = EVENTS.index(_KIND.get(first["kind"], "fold"))
+    out["first_m_at_edge"] = edge_flags(out["first_m"], modes)
     return out

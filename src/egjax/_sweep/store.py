@@ -22,7 +22,7 @@ from .._files import replacing
 from .._results import STATUS_NAMES
 from .._settings import refine_rtol
 from .config import ConfigError, SweepConfig, json_default
-from .points import EXTREME, FIELDS, fields, sweep_method
+from .points import EXTREME, FIELDS, dtype_fill, fields, sweep_method
 
 __all__ = ["Lock", "Manifest", "assemble", "atomic_save", "dataset_attrs", "preflight", "sha256", "variable_attrs"]
 
@@ -167,6 +167,9 @@ _LONG_NAMES = dict(
             "or Gent locking (no_equilibrium, gent_locking), or the failed grid point; NaN where ok",
     extreme_ratio="extreme CGR over m (Eq. 63): max for Gv < 1, min for Gv > 1",
     m_cr="mode of the extreme CGR (-1 where extreme_status is not ok)",
+    m_cr_at_edge="1 where m_cr is an end of the modes searched (the highest, or the lowest above m = 2): the "
+                 "extreme of the modes searched only, a mode beyond them may give a larger (smaller) ratio",
+    first_m_at_edge="1 where first_m is an end of the modes searched: a mode beyond them may wrinkle first",
     gap="distance of the extreme to the runner-up mode (derivative jumps where small)",
     critical_load="first critical load along the path per mode (Vbar or Pbar, egjax.critical_loads)",
     folds_before="folds of the traced branch before the mode's root along the path",
@@ -218,12 +221,9 @@ def assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, m
     data = {}
     for f in per:
         arr = per_mode[f].reshape(*shape, M)
-        data[f] = xr.DataArray(arr.astype(np.int8) if f == "status" else arr, dims=[*pdims, "m"],
-                               attrs=variable_attrs(f))
+        data[f] = xr.DataArray(arr.astype(dtype_fill(f)[0]), dims=[*pdims, "m"], attrs=variable_attrs(f))
     for f in point:
-        arr = per_point[f].reshape(shape)
-        if f in ("m_cr", "extreme_status", "first_m", "first_event"):
-            arr = arr.astype(np.int8 if f in ("extreme_status", "first_event") else np.int32)
+        arr = per_point[f].reshape(shape).astype(dtype_fill(f)[0])
         data[f] = xr.DataArray(arr, dims=pdims, attrs=variable_attrs(f))
     attrs = dataset_attrs(cfg, digest, method)
     ds = xr.Dataset(data, coords=coords, attrs=attrs).transpose(*cfg.dims)
