@@ -394,12 +394,12 @@ def test_a_dielectric_table_builds_the_scenes_it_names(tmp_path):
             assert (float(el.alpha), float(el.beta), float(el.gamma6)) == (p["alpha"], 0.4, 0.25)
     assert cfg.digest() != egjax.load_sweep_config(dict(base, dielectric=dict(name="k6", gamma6=0.3))).digest()
     no_alpha = dict(base, grid=dict(V=[0.1], m=[8]))
-    with pytest.raises(egjax.ConfigError, match="saturating has no K4 term"):
+    with pytest.raises(egjax.ConfigError, match=r"grid.alpha must be 0 for \[dielectric\] saturating \(its"):
         egjax.load_sweep_config(dict(base, dielectric=dict(name="saturating", d_sat=0.5)))
     with pytest.raises(egjax.ConfigError, match="paper convention is defined"):
         egjax.load_sweep_config(dict(no_alpha, scene=dict(base["scene"], convention="paper"),
                                      dielectric=dict(name="k6", gamma6=0.1)))
-    with pytest.raises(egjax.ConfigError, match="dielectric.gamma6 is required"):
+    with pytest.raises(egjax.ConfigError, match=r"\[dielectric\] k6 needs dielectric.gamma6"):
         egjax.load_sweep_config(dict(no_alpha, dielectric=dict(name="k6")))
     with pytest.raises(egjax.ConfigError, match="dielectric.d_sat must be a number > 0"):
         egjax.load_sweep_config(dict(no_alpha, dielectric=dict(name="saturating", d_sat=0)))

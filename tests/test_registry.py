@@ -225,3 +225,52 @@ print(json.dumps(dict(make=float(egjax.make_scene().Ro), beta=float(egjax.make_s
     rows = dict(re.findall(r"^\| (?:`\[scene\]`)? *\| `(\w+)` \| [^|]+ \| `?\"?([\w.]+)\"?`? \|$", text, re.M))
     for k, v in egjax.DEFAULT_SCENE.params.items():
         assert rows[k] == str(v), (k, rows.get(k), v)
+
+
+# one choice per rule of `check_choice`: (material, dielectric, flags, config patch, the key refused)
+CHOICES = [
+    ("rule 1: a key the energies do not take", ["--c2", "0.2"], dict(scene=dict(c2=0.2)), "c2"),
+    ("rule 2: a required parameter missing", ["--material", "mooney-rivlin"], dict(material=dict(name="mooney-rivlin")),
+     "c2"),
+    ("rule 3: J_m = inf for Gent", ["--material", "gent", "--Jm", "inf"],
+     dict(material=dict(name="gent"), scene=dict(Jm="inf")), "Jm"),
+    ("rule 4: paper convention, another coupling", ["--dielectric", "k6", "--gamma6", "0.1", "--convention", "paper"],
+     dict(dielectric=dict(name="k6", gamma6=0.1), scene=dict(convention="paper")), "convention"),
+    ("rule 5: alpha without K4", ["--dielectric", "saturating", "--d-sat", "0.5", "--alpha", "0.1"],
+     dict(dielectric=dict(name="saturating", d_sat=0.5), scene=dict(alpha=0.1)), "alpha"),
+]
+
+
+@pytest.mark.parametrize("what, flags, patch, key", CHOICES, ids=[c[0] for c in CHOICES])
+def test_each_energy_rule_is_stated_once_and_both_fronts_refuse_by_it(what, flags, patch, key, capsys, monkeypatch,
+                                                                      tmp_path):
+    """The command line and a sweep's config refuse the same choice of energies through the one
+    `check_choice` (each naming the parameter its own way): a spy on it sees both refusals, by
+    the same key (the fronts refuse through it, not through a rule of their own)."""
+    from egjax._energies import _registry
+
+    assert cli.main(["base", *flags]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    cfg = dict(scene=dict(Gv=0.5), grid=dict(V=[0.1], m=[3]), output=dict(path=str(tmp_path / "x.nc")))
+    for k, v in patch.items():
+        cfg[k] = dict(cfg.get(k, {}), **v)
+    with pytest.raises(egjax.ConfigError) as e:
+        egjax.load_sweep_config(cfg)
+    seen = []
+    real = _registry.check_choice
+
+    def spy(*a, **kw):
+        try:
+            return real(*a, **kw)
+        except egjax.ChoiceError as err:
+            seen.append(err.key)
+            raise
+
+    monkeypatch.setattr(_registry, "check_choice", spy)
+    monkeypatch.setattr(egjax, "check_choice", spy)
+    monkeypatch.setattr("egjax._sweep.config.check_choice", spy)
+    cli.main(["base", *flags])
+    with pytest.raises(egjax.ConfigError):
+        egjax.load_sweep_config(cfg)
+    assert seen == [key, key], (seen, err, e.value)

@@ -101,6 +101,8 @@ _EXPORTS = {
     "energy_from_function": "_energies",
     "MATERIALS": "_energies",
     "DIELECTRICS": "_energies",
+    "check_choice": "_energies",
+    "ChoiceError": "_energies",
     "CONVENTIONS": "_scene",
     "Paper": "_scene",
     "Scene": "_scene",
@@ -178,6 +180,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         MATERIALS as MATERIALS,
         AbstractDielectric as AbstractDielectric,
         AbstractMaterial as AbstractMaterial,
+        ChoiceError as ChoiceError,
         Electric as Electric,
         ElectricK6 as ElectricK6,
         Gent as Gent,
@@ -186,6 +189,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         NeoHookean as NeoHookean,
         Ogden as Ogden,
         SaturatingDielectric as SaturatingDielectric,
+        check_choice as check_choice,
         energy_from_function as energy_from_function,
     )
     from ._events import EVENTS as EVENTS, first_events as first_events

@@ -33,7 +33,6 @@ from . import (
     programs,
     records,
 )
-from ._files import replacing
 
 _SCENE = DEFAULT_SCENE.params  # the defaults shown in --help (`--scene NAME` starts from another scene)
 _SOLVER = SolverSettings()
@@ -192,52 +191,46 @@ def _flag_of(key: str) -> str:
     return "--" + key.replace("_", "-")
 
 
+def _spell(key: str) -> str:
+    """How the flags name a key in the registry's rules (`check_choice`): `--c2`, `--material`,
+    `--ogden MU1:ALPHA1[,...]` for a term parameter."""
+    if key in ("material", "dielectric", "convention"):
+        return f"--{key}"
+    for name, entry in _terms_energies().items():
+        if key in entry.keys:
+            return f"--{name} {':'.join(q.field.upper() + '1' for q in entry.terms)}[,...]"
+    return _flag_of(key)
+
+
 def _energies(args) -> tuple[str, str, dict]:
-    """(material name, dielectric name, their parameters by key) from the flags; a flag that the
-    chosen energies do not take, a missing required one or a conflicting pair is refused."""
+    """(material name, dielectric name, their parameters by key) from the flags, under the
+    registry's rules (`check_choice`: a flag that the chosen energies do not take, a missing
+    required one, a conflicting pair is refused)."""
+    from . import ChoiceError, check_choice
+
     Jm = _value(args, "--Jm", inf=True) if "Jm" in args.ref.params or _given(args, "Jm") else None
-    name = args.material
-    selects = args.material is None and _given(args, "Jm") and math.isinf(Jm)  # --Jm inf: the neo-Hookean material
-    if name is None:
-        name = "neo-hookean" if selects else "gent"
-    elif _given(args, "Jm") and math.isinf(Jm) and "Jm" in MATERIALS[name].keys:
-        raise InputError(f"--Jm inf is the neo-Hookean material: --material {name} takes a finite --Jm > 0 "
-                         "(or use --material neo-hookean)")
     dname = args.dielectric or "paper"
-    mat, diel = MATERIALS[name], DIELECTRICS[dname]
     terms = _terms_energies()
-    material_keys = {prm.key for e in MATERIALS.values() for prm in e.params}
-    for key in (*_keys(), *terms):
-        if getattr(args, key, None) is None or (key == "Jm" and selects):
-            continue
-        if key in terms or key in material_keys:
-            kind, entry, applies = "material", mat, key == name if key in terms else key in mat.keys
-        else:
-            kind, entry, applies = "dielectric", diel, key in diel.keys
-        if not applies:
-            these = ", ".join(dict.fromkeys(_flag_of(k) for k in entry.keys)) or "no parameters"
-            raise InputError(f"{_flag_of(key)} does not apply to --{kind} {entry.name} (it takes {these})")
+    given = [k for k in _keys() if _given(args, k)] + [p.key for n, e in terms.items() if _given(args, n)
+                                                        for p in e.terms]
+    try:
+        check_choice(args.material, dname, given, spell=_spell, conventions=[args.convention],
+                     Jm=[Jm] if _given(args, "Jm") else [],
+                     alpha=[_num("--alpha", args.alpha)] if _given(args, "alpha") else [])
+    except ChoiceError as e:
+        raise InputError(str(e)) from None
+    name = args.material or ("neo-hookean" if _given(args, "Jm") and math.isinf(Jm) else "gent")  # --Jm inf
     values = {}
-    for entry in (mat, diel):
+    for entry in (MATERIALS[name], DIELECTRICS[dname]):
+        if entry.terms:
+            values.update(_terms(_flag_of(entry.terms[0].key), entry, getattr(args, entry.name)))
         for p in entry.params:
-            flag = _flag_of(p.key)
             if p.terms:
-                text = getattr(args, entry.name, None)
-                if text is None:
-                    raise InputError(f"--material {entry.name} needs {flag} "
-                                     f"{':'.join(q.field.upper() + '1' for q in entry.terms)}[,...] "
-                                     f"({'; '.join(q.text for q in entry.terms)})")
-                values.update(_terms(flag, entry, text))
                 continue
-            if getattr(args, p.key, None) is not None:
-                values[p.key] = _num(flag, getattr(args, p.key), inf=p.key == "Jm")
+            if _given(args, p.key):
+                values[p.key] = _num(_flag_of(p.key), getattr(args, p.key), inf=p.key == "Jm")
             elif p.key in args.ref.params:
                 values[p.key] = args.ref.params[p.key]
-            elif p.default is None:
-                raise InputError(f"--{entry.kind} {entry.name} needs {flag} ({p.text}: {p.allowed})")
-    if dname != "paper" and args.convention == "paper":
-        raise InputError(f"--dielectric {dname}: the paper convention is defined for the paper's coupling only; "
-                         "use --convention consistent")
     return name, dname, values
 
 
@@ -656,7 +649,7 @@ def cmd_report(args) -> int:
     text = report.render(data)
     if out is not None:
         try:
-            with replacing(out) as tmp, open(tmp, "w") as f:
+            with records.replacing(out) as tmp, open(tmp, "w") as f:
                 f.write(text)
         except OSError as e:
             raise InputError(f"--out: cannot write {out} ({e.strerror or e})") from None

@@ -10,12 +10,14 @@ that state the full scene, the solver and the egjax version.
 - `solver_record(settings or method=, search=)`, `describe_solver(record)`: the solver;
 - `cgr_results(solution, Gv)`: the per-voltage, per-mode results of `critical_ratios`;
 - `check_output(path, flag=...)`: refuse an output file before computing; `data_path(png)`: where
-  the numbers of a figure go (`FILE.png.json`);
+  the numbers of a figure go (`FILE.png.json`); `replacing(path)`: write an output whole (a
+  temporary name renamed into place, removed if the write fails or is interrupted);
 - `to_json(record)`: strict JSON (inf as "inf", NaN as null);
 - `number(x)`: a finite float, or None.
 """
 
 from ._energies import describe as describe_energy
+from ._files import replacing
 from ._records import (
     BASE_SOLVER,
     TRACE_SOLVER,
@@ -44,7 +46,7 @@ from ._render import describe_record, describe_solver, render
 from ._savefig import data_path
 
 __all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output", "critical_record",
-           "data_path",
+           "data_path", "replacing",
            "demo_record", "describe_energy", "describe_record", "describe_scene", "describe_solver", "envelope",
            "events_record", "figures_record", "limits_record", "number", "render", "report_record", "scene_record",
            "sensitivity_map_record", "sensitivity_record", "solver_record", "sweep_record", "to_json",

@@ -37,7 +37,19 @@ the command line, sweep configs, derivative labels, result records, the docs - r
 """
 
 from ._abstract import AbstractDielectric, AbstractMaterial, family_invariants, invariants
-from ._registry import DIELECTRICS, MATERIALS, Energy, Parameter, describe, energy_of, parameters_of, record
+from ._registry import (
+    DIELECTRICS,
+    MATERIALS,
+    ChoiceError,
+    Energy,
+    Parameter,
+    check_choice,
+    describe,
+    energy_of,
+    keys_taken,
+    parameters_of,
+    record,
+)
 from .dielectrics import Electric, ElectricK6, SaturatingDielectric
 from .gent import Gent, GentGent
 from .mooney_rivlin import MooneyRivlin
@@ -62,9 +74,12 @@ __all__ = [
     "family_invariants",
     "MATERIALS",
     "DIELECTRICS",
+    "ChoiceError",
     "Energy",
     "Parameter",
+    "check_choice",
     "describe",
+    "keys_taken",
     "energy_of",
     "parameters_of",
     "record",

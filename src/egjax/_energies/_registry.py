@@ -17,7 +17,8 @@ electric coupling), the key carries the energy's name (`ogden_alpha`); inside th
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+import math
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import equinox as eqx
@@ -33,7 +34,8 @@ from .neo_hookean import NeoHookean
 from .ogden import Ogden
 from .user import FunctionMaterial
 
-__all__ = ["DIELECTRICS", "Energy", "MATERIALS", "Parameter", "energy_of", "parameters_of", "describe", "record"]
+__all__ = ["DIELECTRICS", "ChoiceError", "Energy", "MATERIALS", "Parameter", "check_choice", "energy_of", "keys_taken",
+           "parameters_of", "describe", "record"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,6 +166,74 @@ DIELECTRICS: dict[str, Energy] = {e.name: e for e in (
             Parameter("d_sat", "the displacement d_sat", example=0.5)),
            note="E not linear in D; no K4 term (no alpha)"),
 )}
+
+class ChoiceError(ValueError):
+    """A choice of energies that breaks one of `check_choice`'s rules; `key` is the parameter (or
+    `material`, `dielectric`, `convention`) it concerns, the message spells it as the caller does."""
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        super().__init__(message)
+
+
+def keys_taken(material: str | None, dielectric: str, *, user_material: bool = False) -> set[str]:
+    """The flat keys that a choice of energies takes: the dielectric's and the material's (`material`
+    None: the default material, which takes `Jm`; a user's own energy: none)."""
+    if user_material:
+        return set(DIELECTRICS[dielectric].keys)
+    return set(DIELECTRICS[dielectric].keys) | ({"Jm"} if material is None else set(MATERIALS[material].keys))
+
+
+def check_choice(material: str | None, dielectric: str, given: Iterable[str], *, spell: Callable[[str], str] = str,
+                 conventions: Iterable[str] = (), Jm: Iterable[float] = (), alpha: Iterable[float] = (),
+                 user_material: bool = False) -> None:
+    """The rules of a choice of energies by name, stated once for the command line's flags and a
+    sweep's configuration (each spells a key its own way: `spell("c2")` is `--c2` or
+    `material.c2`; `spell("material")` is `--material` or `[material]`). Raises `ChoiceError`:
+
+    1. a parameter in `given` that neither energy takes (`material` None: the default material,
+       Gent, or neo-Hookean where J_m = inf, which takes `Jm`; `user_material`: a user's own
+       energy, which takes none of the registry's keys); alpha is rule 5's;
+    2. a required parameter of either energy not in `given`;
+    3. J_m = inf (in `Jm`) for a named material that takes a finite J_m (inf is the neo-Hookean
+       material);
+    4. the paper convention (in `conventions`) with a dielectric other than the paper's coupling
+       (the class attribute `paper`, which `Paper.check` reads for energy objects);
+    5. alpha != 0 (in `alpha`) for a dielectric without K4 term (alpha = 0, the default scene's,
+       is allowed).
+
+    `make_scene` keeps its keyword semantics (J_m, alpha, beta defaults ignored where they do not
+    apply) and checks the energy objects themselves."""
+    mat = None if material is None or user_material else MATERIALS[material]
+    diel = DIELECTRICS[dielectric]
+    implicit = material is None and not user_material
+    takes = keys_taken(material, dielectric, user_material=user_material)
+    material_keys = {p.key for e in MATERIALS.values() for p in e.params}
+    alpha = [float(a) for a in alpha]
+    for key in given:
+        if key in takes or (key == "alpha" and "alpha" not in diel.keys):  # alpha: rule 5 says it
+            continue
+        own = key in material_keys
+        entry = (MATERIALS["gent"] if implicit else mat) if own else diel
+        name = entry.name if entry is not None else str(material)
+        these = ", ".join(dict.fromkeys(spell(k) for k in entry.keys)) if entry is not None else ""
+        raise ChoiceError(key, f"{spell(key)} does not apply to {spell('material' if own else 'dielectric')} {name} "
+                               f"(it takes {these or 'no parameters'})")
+    for entry in (mat, diel):
+        for p in entry.params if entry is not None else ():
+            if p.default is None and p.key not in given:
+                what = "; ".join(q.text for q in entry.terms) if p.terms else f"{p.text}: {p.allowed}"
+                raise ChoiceError(p.key, f"{spell(entry.kind)} {entry.name} needs {spell(p.key)} ({what})")
+    if mat is not None and "Jm" in mat.keys and any(math.isinf(float(j)) for j in Jm):
+        raise ChoiceError("Jm", f"{spell('Jm')} = inf is the neo-Hookean material: {spell('material')} {mat.name} "
+                                f"takes a finite J_m > 0 (or choose {spell('material')} neo-hookean)")
+    if not diel.cls.paper and "paper" in conventions:
+        raise ChoiceError("convention", f"{spell('dielectric')} {diel.name}: the paper convention is defined for the "
+                                        f"paper's coupling only; use the consistent convention ({spell('convention')})")
+    if "alpha" not in diel.keys and any(a != 0.0 for a in alpha):
+        raise ChoiceError("alpha", f"{spell('alpha')} must be 0 for {spell('dielectric')} {diel.name} (its energy has "
+                                   "no K4 term)")
+
 
 def energy_of(obj) -> Energy | None:
     """The registry entry of an energy object (None for a user's own class or function)."""

@@ -23,7 +23,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from .._checks import RANGES, ParameterError
-from .._energies import DIELECTRICS, MATERIALS
+from .._energies import DIELECTRICS, MATERIALS, ChoiceError, check_choice, keys_taken
 from .._methods import METHOD_NAMES
 from .._scene import CONVENTIONS as _SCENE_CONVENTIONS
 from .._scenes import DEFAULT_SCENE as _DEFAULT
@@ -398,42 +398,55 @@ def _dielectric_table(d: Mapping) -> dict:
     return _table_values("dielectric", name, d, DIELECTRICS)
 
 
+def _choice(material: Mapping, dielectric: Mapping) -> tuple[str | None, str, bool]:
+    """(material name or None, dielectric name, whether the material is a user's own energy)."""
+    user = bool(material) and material.get("name") is None
+    return (material.get("name") or material.get("energy")) if material else None, dielectric.get("name", "paper"), user
+
+
 def _takes(material: Mapping, dielectric: Mapping) -> set:
     """The energy keys of [scene]/[grid] that the chosen material and dielectric take."""
-    mat = MATERIALS.get(material.get("name")) if material else None
-    diel = DIELECTRICS[dielectric.get("name", "paper")]
-    implicit = not material  # Gent, or neo-Hookean where J_m is inf
-    return set(diel.keys) | ({"Jm"} if implicit else set() if mat is None else set(mat.keys))
+    name, dname, user = _choice(material, dielectric)
+    return keys_taken(name, dname, user_material=user)
 
 
 def _check_energies(scene: Mapping, grid: Mapping, given: Mapping, material: Mapping, dielectric: Mapping) -> None:
-    """The energies' parameters: each in one place (its table, or [scene]/[grid]), required ones
-    given, keys that the chosen energies do not take refused, the energy objects constructible."""
-    mat = MATERIALS.get(material.get("name")) if material else None
-    diel = DIELECTRICS[dielectric.get("name", "paper")]
-    takes = _takes(material, dielectric)
-    what = (f"[material] {material.get('name') or material.get('energy')!r}" if material else "the Gent material")
-    for k, where in given.items():
-        if k in energy_keys() and k not in takes and not (k == "alpha" and diel.name == "saturating"):
-            raise ConfigError(f"{where}.{k} does not apply to {what} and [dielectric] {diel.name!r}")
-    for section, table, entry in (("material", material, mat), ("dielectric", dielectric, diel)):
+    """The energies' parameters: each in one place (its table, or [scene]/[grid]), then the
+    registry's rules (`check_choice`: keys that the chosen energies do not take, required ones,
+    conflicting pairs), then one point's energy objects built."""
+    name, dname, user = _choice(material, dielectric)
+    tables = (("material", material, None if user or not material else MATERIALS[name]),
+              ("dielectric", dielectric, DIELECTRICS[dname]))
+    in_tables = set()
+    for section, table, entry in tables:
         for p in entry.params if entry is not None else ():
-            in_table = p.field in table
-            if in_table and p.key in given:
-                raise ConfigError(f"{section}.{p.field} and {given[p.key]}.{p.key} give the same parameter twice")
-            if p.default is None and not in_table and p.key not in given:
-                raise ConfigError(f"{section}.{p.field} is required for {entry.name!r}")
-    if mat is not None and "Jm" in mat.keys and "Jm" not in material:
-        if any(math.isinf(j) for j in grid.get("Jm", [scene.get("Jm", 20.0)])):
-            raise ConfigError(f"{given.get('Jm', 'scene')}.Jm must be finite for [material] {mat.name!r} "
-                              "(J_m = inf is the neo-Hookean material)")
-    if diel.name != "paper":
-        convs = grid.get("convention", [scene.get("convention", "consistent")])
-        if "paper" in convs:
-            raise ConfigError(f"[dielectric] {diel.name}: the paper convention is defined for the paper's coupling "
-                              "only")
-    if diel.name == "saturating" and ("alpha" in grid or scene.get("alpha", 0.0) != 0.0):
-        raise ConfigError("[dielectric] saturating has no K4 term: scene.alpha must be 0 and alpha not swept")
+            if p.field in table:
+                if p.key in given:
+                    raise ConfigError(f"{section}.{p.field} and {given[p.key]}.{p.key} give the same parameter twice")
+                in_tables.add(p.key)
+
+    def spell(key: str) -> str:
+        if key in ("material", "dielectric"):
+            return f"[{key}]"
+        if key == "convention":
+            return f"{given.get('convention', 'scene')}.convention"
+        if key not in given and key not in in_tables:  # a required one: its table's field
+            for section, _, entry in tables:
+                if entry is not None and key in entry.keys:
+                    return f"{section}.{entry.param(key).field}"
+        return ".".join(_where(key, material, dielectric, given))
+
+    def values(key: str) -> list:
+        if key in in_tables:
+            return [material.get(key, dielectric.get(key))]
+        return list(grid.get(key, [scene[key]] if key in scene else []))
+
+    try:
+        check_choice(name, dname, [k for k in given if k in energy_keys()] + sorted(in_tables), spell=spell,
+                     conventions=grid.get("convention", [scene.get("convention", DEFAULT_SCENE["convention"])]),
+                     Jm=values("Jm"), alpha=values("alpha"), user_material=user)
+    except ChoiceError as e:
+        raise ConfigError(str(e)) from None
     # one point of each energy built now: what involves several parameters (Ogden's sum of mu alpha)
     probe = dict(scene, **{k: v[0] for k, v in grid.items() if k != "m"})
     if any(v != 0.0 for v in grid.get("V", [scene.get("V", 0.0)])):
