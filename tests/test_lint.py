@@ -16,3 +16,30 @@ def test_ruff_check_passes():
                        capture_output=True, text=True, timeout=300)
     assert "No module named ruff" not in p.stderr, "ruff is missing: pip install -e '.[test]' installs it"
     assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-2000:]
+
+
+def test_a_status_is_named_by_the_enumeration_not_by_a_string():
+    """Outside `_results.py` no status is a string literal: records, text, JSON and exit codes
+    compare and write statuses through `STATUS` (derived from `egjax.RESULTS`), so a misspelt
+    one fails where it is written. Not counted: a subscript or dict key (`res["ok"]`, a field
+    name, an attribute's name in `setattr`), and `gent_locking`, which is also a stop reason of a
+    trace and an event (their own vocabularies, `TRACE_ENDS`, `EVENTS`)."""
+    import ast
+
+    from egjax._results import STATUS_NAMES
+
+    names = set(STATUS_NAMES) - {"gent_locking"}
+    src = pathlib.Path(__file__).resolve().parent.parent / "src" / "egjax"
+    found = []
+    for path in sorted(src.rglob("*.py")):
+        if path.name == "_results.py":
+            continue
+        tree = ast.parse(path.read_text())
+        keys = {id(n.slice) for n in ast.walk(tree) if isinstance(n, ast.Subscript)}
+        keys |= {id(k) for n in ast.walk(tree) if isinstance(n, ast.Dict) for k in n.keys if k is not None}
+        keys |= {id(n.args[1]) for n in ast.walk(tree) if isinstance(n, ast.Call) and len(n.args) > 1  # an attribute
+                 and getattr(n.func, "attr", getattr(n.func, "id", "")).strip("_") in ("setattr", "getattr")}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and node.value in names and id(node) not in keys:
+                found.append(f"{path.relative_to(src)}:{node.lineno}: {node.value!r}")
+    assert found == []

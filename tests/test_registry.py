@@ -274,3 +274,31 @@ def test_each_energy_rule_is_stated_once_and_both_fronts_refuse_by_it(what, flag
     with pytest.raises(egjax.ConfigError):
         egjax.load_sweep_config(cfg)
     assert seen == [key, key], (seen, err, e.value)
+
+
+def _same_tree(a, b) -> bool:
+    la, lb = jax.tree.leaves(a), jax.tree.leaves(b)
+    if jax.tree.structure(a) != jax.tree.structure(b):
+        return False
+    return all(np.array_equal(x, y) for x, y in zip(la, lb, strict=True))
+
+
+def test_scene_params_is_the_inverse_of_make_scene_for_every_energy():
+    """`make_scene(**scene_params(s))` rebuilds s (same tree, equal leaves) for every registered
+    material and dielectric (their example values), without field, under both conventions, and
+    for a user's own energy (kept as the object); the flat form names the energies as the
+    registry does."""
+    scenes = [egjax.make_scene(V=0.0), egjax.make_scene(Jm=None), egjax.make_scene(convention="paper", V=0.3)]
+    for entry in egjax.MATERIALS.values():
+        scenes.append(egjax.make_scene(material=entry.name, **{p.key: p.example for p in entry.params}))
+    for entry in egjax.DIELECTRICS.values():
+        scenes.append(egjax.make_scene(dielectric=entry.name, V=0.2, **{p.key: p.example for p in entry.params}))
+    user = egjax.energy_from_function(lambda I1, I2, c: (I1 - 3.0) / 2 + c * (I2 - 3.0), c=0.0)
+    scenes.append(egjax.make_scene(material=user, V=0.0))
+    for s in scenes:
+        flat = egjax.scene_params(s)
+        assert _same_tree(egjax.make_scene(**flat), s), flat
+    flat = egjax.scene_params(egjax.make_scene(material="mooney-rivlin", c2=0.2, dielectric="k6", gamma6=0.1))
+    assert (flat["material"], flat["c2"], flat["dielectric"], flat["gamma6"], flat["Jm"]) == (
+        "mooney-rivlin", 0.2, "k6", 0.1, None)
+    assert egjax.scene_params(egjax.DEFAULT_SCENE)["material"] == "gent"

@@ -107,6 +107,7 @@ _EXPORTS = {
     "Paper": "_scene",
     "Scene": "_scene",
     "make_scene": "_scene",
+    "scene_params": "_scene",
     "DEFAULT_SCENE": "_scenes",
     "SECTION_52": "_scenes",
     "SCENES": "_scenes",
@@ -232,6 +233,7 @@ if _TYPE_CHECKING:  # pragma: no cover - static analysers see the real imports
         Paper as Paper,
         Scene as Scene,
         make_scene as make_scene,
+        scene_params as scene_params,
     )
     from ._scenes import (
         DEFAULT_SCENE as DEFAULT_SCENE,

@@ -16,7 +16,7 @@ import numpy as np
 
 from ._api import solve_points
 from ._methods import AbstractImpedanceMethod
-from ._results import METHOD_FAILURES, STATUS_NAMES
+from ._results import METHOD_FAILURES, STATUS, STATUS_NAMES
 from ._scene import Scene, as_scene
 from ._search import GrowthSearch
 
@@ -31,15 +31,15 @@ EVENTS = ("wrinkling", "fold", "gent_locking", "nothing", "method_failure")
 def _event(result, eta, eta_end, modes, ratio):
     """(event index, eta of the event, m_cr, ratio) for one point's per-mode results."""
     status = np.asarray(STATUS_NAMES)[np.asarray(result)]  # names from the enumeration
-    ok = status == "ok"
+    ok = status == STATUS.ok
     if np.any(np.isin(status, METHOD_FAILURES)):
         return EVENTS.index("method_failure"), np.nan, -1, np.nan
     if np.any(ok):
         j = int(np.nanargmin(np.where(ok, eta, np.nan)))  # the first along the path
         return EVENTS.index("wrinkling"), float(eta[j]), int(modes[j]), float(ratio[j])
-    if np.any(status == "no_equilibrium"):
+    if np.any(status == STATUS.no_equilibrium):
         return EVENTS.index("fold"), float(np.nanmin(eta_end)), -1, np.nan
-    if np.any(status == "gent_locking"):
+    if np.any(status == STATUS.gent_locking):
         return EVENTS.index("gent_locking"), float(np.nanmin(eta_end)), -1, np.nan
     return EVENTS.index("nothing"), float(np.nanmax(eta_end)), -1, np.nan
 

@@ -43,7 +43,7 @@ from jaxtyping import Array, Bool, Float, Int
 from ._base_state import _finish, _residual, admissible_interval
 from ._continuation import Path, fold_system, follow, locate_fold
 from ._kinematics import path_gamma
-from ._results import RESULTS, status_code, status_name
+from ._results import RESULTS, STATUS, status_code, status_name
 from ._scene import Scene, as_scene, require_electric
 
 __all__ = ["ALONG", "Branch", "Limits", "STRETCH_MAX", "STRETCH_MIN", "TRACE_ENDS", "default_mu_max", "trace",
@@ -345,7 +345,7 @@ def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=N
     end = dict(reason=reason, description=TRACE_ENDS[reason], along=along, mu=mu_end, V=float(sc.V), P=float(sc.P),
                gamma=float(g), eta=float(e), lambda_i=float(br["lam_end"]), mu_max=float(br["mu_max"]),
                stretch_max=float(br["stretch_max"]), stretch_min=float(br["stretch_min"]))
-    status = "no_equilibrium" if reason == "no_start" else ("ok" if out else "no_fold")
+    status = STATUS.no_equilibrium if reason == "no_start" else (STATUS.ok if out else STATUS.no_fold)
     return Limits(along, out, status, end)
 
 

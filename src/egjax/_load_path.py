@@ -61,7 +61,7 @@ from ._limits import TRACE_ENDS, branch
 from ._methods import AbstractImpedanceMethod, InnerRiccati, TabulatedRiccati
 from ._methods._choice import Auto
 from ._programs import Bound, mode_bucket
-from ._results import CODES, METHOD_FAILURES, STATUS_NAMES
+from ._results import CODES, METHOD_FAILURES, STATUS, STATUS_NAMES
 from ._scene import Scene, as_scene, require_electric
 from ._search import accept_root, dip_rule
 
@@ -279,7 +279,7 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
     reason = end["reason"]
     stats = dict(evaluations=0, methods=[])
     if reason == "no_start" or n < 2:
-        results = [_row(int(m), "no_equilibrium") for m in modes]
+        results = [_row(int(m), STATUS.no_equilibrium) for m in modes]
         return _finish_path(along, gamma, eta, modes, results, folds, end, stats)
     lam_t, mu_t = np.array(br["lam_i"][:n]), np.array(br["mu"][:n])
     auto = Auto() if method is None else method if isinstance(method, Auto) else None
@@ -317,7 +317,7 @@ def critical_loads(scene: Scene, along: str, modes, *, gamma=1.0, eta=1.0, load_
             row["method"] = _method_name(meth)
             if row["status"] in METHOD_FAILURES:
                 failed.setdefault(i, (row["status"], row["method"]))
-                (coarse if row["status"] == "coarse_table" else other).append(i)
+                (coarse if row["status"] == STATUS.coarse_table else other).append(i)
             elif i in failed:
                 row["note"] = f"{failed[i][1]} ended in {failed[i][0]}; {row['method']} answered"
             results[i] = row
@@ -487,13 +487,13 @@ def _search_modes(lanes: _Lanes, modes: np.ndarray, lam: np.ndarray, reason: str
             continue
         if bad[j] < n and base_ok[bad[j]]:  # the method could not look there
             rows[j] = _row(int(modes[j]), STATUS_NAMES[int(res.result[bad[j], j])] if res.result[bad[j], j] else
-                           "riccati_blowup")
+                           STATUS.riccati_blowup)
         elif reason == "gent_locking" or (bad[j] < n and st.result[bad[j]] == CODES.gent_locking):
-            rows[j] = _row(int(modes[j]), "gent_locking")
+            rows[j] = _row(int(modes[j]), STATUS.gent_locking)
         elif bad[j] < n:
-            rows[j] = _row(int(modes[j]), "no_equilibrium")
+            rows[j] = _row(int(modes[j]), STATUS.no_equilibrium)
         else:
-            rows[j] = _row(int(modes[j]), "gent_locking" if reason == "gent_locking" else "no_bifurcation")
+            rows[j] = _row(int(modes[j]), STATUS.gent_locking if reason == "gent_locking" else STATUS.no_bifurcation)
     return rows
 
 
@@ -571,9 +571,9 @@ def _refine(lanes: _Lanes, modes, brackets, search: LoadSearch) -> list:
     out = []
     for i in range(T):
         if not state.done[i]:
-            out.append(("root_failed", None, None, None))
+            out.append((STATUS.root_failed, None, None, None))
         elif ok[i]:
-            out.append(("ok", float(state.aux_best[0][i]), float(state.x_best[i]), float(state.aux_best[1][i])))
+            out.append((STATUS.ok, float(state.aux_best[0][i]), float(state.x_best[i]), float(state.aux_best[1][i])))
         else:
             out.append(None)
     return out
@@ -583,13 +583,13 @@ def _finish_path(along, gamma, eta, modes, results, folds, end, stats, d=1.0, ke
     """The events along the path in order (by lambda_i in the direction of the trace; by eta
     along the growth path)."""
     events = [dict(kind="wrinkling", m=r["m"], load=r["load"], lam_i=r["lam_i"]) for r in results
-              if r["status"] == "ok"]
+              if r["status"] == STATUS.ok]
     events += [dict(kind="fold", load=f["load"], lam_i=f["lam_i"], status=f["status"]) for f in folds]
     events.sort(key=lambda e: (d * e[key], e.get("m", 0)))
     kind = "gent_locking" if end["reason"] == "gent_locking" else "end"
     if end["reason"] != "no_start":
         events.append(dict(kind=kind, load=end["load"], lam_i=end["lam_i"], reason=end["reason"]))
-    first = events[0] if events else dict(kind="no_equilibrium")
+    first = events[0] if events else dict(kind=STATUS.no_equilibrium)  # no equilibrium to start from
     return LoadPath(along=along, gamma=gamma, eta=eta, modes=[int(m) for m in modes], results=results, folds=folds,
                     end=end, events=events, first=first, stats=stats)
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from ._energies import describe as describe_energy, record as energy_record
 from ._render import describe_record
-from ._results import at_edge, status_name
+from ._results import STATUS, at_edge, status_name
 from ._settings import SolverSettings
 
 __all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output",
@@ -128,7 +128,7 @@ def cgr_results(sol, Gv: float) -> list[dict[str, Any]]:
                        # where the search of a non-ok mode ended: the end of the path (no_bifurcation),
                        # the fold or locking point (no_equilibrium, gent_locking), or the failed point
                        "eta_end": end, "ratio_end": None if end is None else end / ((end - 1) / Gv + 1)})
-        ok = status_name(e["result"][i]) == "ok"
+        ok = status_name(e["result"][i]) == STATUS.ok
         m_cr = int(e["m"][i]) if ok else None
         res.append({"V": float(V), "modes": ms, "extreme": {"ratio": number(e["ratio"][i]), "m": m_cr,
                                                              "status": status_name(e["result"][i]),
@@ -140,7 +140,7 @@ def base_record(scene, out: dict, *, gamma: float, eta: float, lambda_i: float |
                 seconds: float | None = None) -> dict[str, Any]:
     """The record of `base_profile`'s result (`egjax base`)."""
     status = status_name(out["result"])
-    prof = None if status != "ok" else {k: [float(v) for v in out[k]] for k in ("R", "lambda", "tau_rr", "tau_tt",
+    prof = None if status != STATUS.ok else {k: [float(v) for v in out[k]] for k in ("R", "lambda", "tau_rr", "tau_tt",
                                                                                 "D_R")}
     V = number(out["V"])
     shown_V = V if lambda_i is not None else float(scene.V)  # with a prescribed stretch, the solved voltage

@@ -7,7 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from ._energies import DIELECTRICS, MATERIALS
-from ._results import EDGE_NOTE
+from ._results import EDGE_NOTE, STATUS
 from ._savefig import data_path
 
 __all__ = ["describe_record", "render"]
@@ -167,14 +167,14 @@ def _cgr(rec):
         lines += [f"  Vbar = {r['V']:g}",
                   f"  {'m':>3} {'status':<22} {'eta/gamma':>12} {'eta':>12} {'lambda_i':>10} {'lambda_o':>10}"]
         for mm in r["modes"]:
-            searched = mm["status"] != "ok" and mm["eta_end"] is not None
+            searched = mm["status"] != STATUS.ok and mm["eta_end"] is not None
             tail = f"   (searched to eta = {mm['eta_end']:.6g})" if searched else ""
-            if r["extreme"]["status"] == "ok" and mm["m"] == r["extreme"]["m"]:
+            if r["extreme"]["status"] == STATUS.ok and mm["m"] == r["extreme"]["m"]:
                 tail += "   <- m_cr"
             lines.append(f"  {mm['m']:>3} {mm['status']:<22} {_fmt(mm['ratio'])} {_fmt(mm['eta'])} "
                          f"{_fmt(mm['lambda_i'], 10, 5)} {_fmt(mm['lambda_o'], 10, 5)}{tail}")
         ex = r["extreme"]
-        ext = f"{ex['ratio']:.10f} at m = {ex['m']}" if ex["status"] == "ok" else ex["status"]
+        ext = f"{ex['ratio']:.10f} at m = {ex['m']}" if ex["status"] == STATUS.ok else ex["status"]
         if ex.get("at_edge"):
             ext += f" (m = {ex['m']} is {EDGE_NOTE}; widen --modes)"
         lines.append(f"  extreme CGR: {ext}")
@@ -190,7 +190,7 @@ def _cgr(rec):
 def _sensitivity(rec):
     lines = _head(rec, f"critical ratio of mode {rec['m']} and its derivatives (implicit differentiation)")
     lines += [f"  status    {rec['status']}", f"  eta/gamma = {rec['ratio'] if rec['ratio'] is not None else '-'}"]
-    if rec["status"] != "ok":  # no root, so no derivative of one (the JSON holds null)
+    if rec["status"] != STATUS.ok:  # no root, so no derivative of one (the JSON holds null)
         return lines + [f"  no derivatives: mode {rec['m']} has no critical state here ({rec['status']})"]
     return lines + [f"  d(ratio)/d{k:<5} = {v}" for k, v in rec["grad"].items()]
 
@@ -232,7 +232,7 @@ def _demo(rec):
     edge = False
     for row in rec["table"]:
         p, c = row["paper"], row["consistent"]
-        cons = f"{c['ratio']:.10f} (m = {c['m']}{'*' if c.get('at_edge') else ''})" if c["status"] == "ok" \
+        cons = f"{c['ratio']:.10f} (m = {c['m']}{'*' if c.get('at_edge') else ''})" if c["status"] == STATUS.ok \
             else c["status"]
         rp = "nan" if p["ratio"] is None else f"{p['ratio']:16.10f}"
         lines.append(f"  {row['Gv']:5.1f} {row['V']:5.1f} {row['printed']:9.5f} {row['printed_m']:3d} | {rp:>16} "

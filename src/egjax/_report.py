@@ -19,7 +19,7 @@ from ._constitutive import elastic_moduli
 from ._continuation import base_state
 from ._limits import limit_points
 from ._records import number
-from ._results import at_edge, status_name
+from ._results import STATUS, at_edge, status_name
 from ._scene import make_scene
 from ._scenes import PAPER_TABLE, SECTION_52 as _SECTION_52
 from ._settings import SolverSettings
@@ -37,8 +37,8 @@ def _solve(points: list[dict], progress=None) -> list[dict]:
     rows = []
     for i in range(len(points)):
         st = status_name(out["extreme_result"][i])
-        rows.append(dict(ratio=float(out["extreme_ratio"][i]) if st == "ok" else None,
-                         m=int(out["extreme_m"][i]) if st == "ok" else None, status=st))
+        rows.append(dict(ratio=float(out["extreme_ratio"][i]) if st == STATUS.ok else None,
+                         m=int(out["extreme_m"][i]) if st == STATUS.ok else None, status=st))
     return rows
 
 
@@ -67,9 +67,9 @@ def section_52(modes=None, *, eta_max: float = math.inf, progress=None) -> dict:
         worst = max(worst, abs(rp - cgr) / cgr)
         rows.append({"Gv": Gv, "V": V, "printed": cgr, "printed_m": mcr,
                      "paper": {"ratio": number(rp), "m": mp, "status": sp,
-                               "at_edge": sp == "ok" and at_edge(mp, modes)},
-                     "consistent": {"ratio": number(rc), "m": mc if sc == "ok" else None, "status": sc,
-                                    "at_edge": sc == "ok" and at_edge(mc, modes)}})
+                               "at_edge": sp == STATUS.ok and at_edge(mp, modes)},
+                     "consistent": {"ratio": number(rc), "m": mc if sc == STATUS.ok else None, "status": sc,
+                                    "at_edge": sc == STATUS.ok and at_edge(mc, modes)}})
     return dict(rows=rows, max_relative_deviation=worst)
 
 
@@ -143,7 +143,7 @@ def compute(progress=None) -> dict:
 
 
 def _r(row: dict, digits: int = 10) -> str:
-    return f"{row['ratio']:.{digits}f} (m = {row['m']})" if row["status"] == "ok" else f"`{row['status']}`"
+    return f"{row['ratio']:.{digits}f} (m = {row['m']})" if row["status"] == STATUS.ok else f"`{row['status']}`"
 
 
 def render(d: dict) -> str:

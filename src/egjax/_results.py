@@ -16,7 +16,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["CODES", "METHOD_FAILURES", "RESULTS", "STATUS_NAMES", "as_outcome", "status_code", "status_name"]
+__all__ = ["CODES", "METHOD_FAILURES", "RESULTS", "STATUS", "STATUS_NAMES", "as_outcome", "status_code", "status_name"]
 
 
 class RESULTS(eqx.Enumeration):
@@ -81,9 +81,14 @@ def status_name(c) -> str:
 # RESULTS, not a second table.
 CODES = types.SimpleNamespace(**{name: i for i, name in enumerate(STATUS_NAMES)})
 
+# The names by name, for the records' statuses (`rec["status"] == STATUS.ok`): a status is never a
+# string literal outside this module, so a misspelt one fails where it is written (AttributeError),
+# not silently in a comparison. Derived from RESULTS.
+STATUS = types.SimpleNamespace(**{name: name for name in STATUS_NAMES})
+
 # Failures of a numerical method (not physics outcomes): the method could not answer there.
-METHOD_FAILURES = ("riccati_blowup", "root_failed", "singular_coordinate", "precision_loss", "ode_failed",
-                   "budget_exhausted", "coarse_table")
+METHOD_FAILURES = (STATUS.riccati_blowup, STATUS.root_failed, STATUS.singular_coordinate, STATUS.precision_loss,
+                   STATUS.ode_failed, STATUS.budget_exhausted, STATUS.coarse_table)
 METHOD_FAILURE_CODES = np.asarray([STATUS_NAMES.index(n) for n in METHOD_FAILURES], np.int32)
 
 

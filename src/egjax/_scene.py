@@ -35,6 +35,7 @@ __all__ = [
     "convention_of",
     "make_scene",
     "require_electric",
+    "scene_params",
 ]
 
 
@@ -296,3 +297,30 @@ def make_scene(
     if unknown:
         raise TypeError(f"make_scene got parameters that neither the material nor the dielectric takes: {unknown}")
     return Scene(Ro=Ro, P=P, V=V, Gv=Gv, material=mat, electric=coupling, convention=conv)
+
+
+def scene_params(scene: Scene) -> dict:
+    """The flat parameters of a scene, the inverse of `make_scene`: `make_scene(**scene_params(s))`
+    rebuilds `s` (the same tree, equal leaves). Registered energies by their registry name and
+    keys (`material="gent", Jm=20.0`, `dielectric="k6", gamma6=0.2`, ...), a user's own energy
+    or convention as the object itself, `electric=False` for a scene without field. Concrete
+    scenes only (the values are read as Python numbers)."""
+    from ._energies import energy_of
+
+    scene = as_scene(scene)
+    out = dict(Ro=float(scene.Ro), P=float(scene.P), V=float(scene.V), Gv=float(scene.Gv),
+               convention=scene.convention)
+    mat = energy_of(scene.material)
+    if mat is None:
+        out["material"] = scene.material
+    else:
+        out.update(material=mat.name, **mat.values(scene.material))
+    if scene.electric is None:
+        out["electric"] = False
+    elif (diel := energy_of(scene.electric)) is None:
+        out["electric"] = scene.electric
+    else:
+        out.update(dielectric=diel.name, electric=True, **diel.values(scene.electric))
+    if "Jm" not in out:
+        out["Jm"] = None  # (not the default J_m: a material without one)
+    return out

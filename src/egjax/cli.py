@@ -304,7 +304,7 @@ def cmd_base(args) -> int:
     out = base_profile(scene, gamma, eta, lambda_i=lam_i, points=points, progress=_progress(args))
     rec = records.base_record(scene, out, gamma=gamma, eta=eta, lambda_i=lam_i, seconds=time.perf_counter() - t0)
     _emit(args, rec)
-    return 0 if rec["status"] == "ok" else 1
+    return 0 if rec["status"] == records.STATUS.ok else 1
 
 
 # -------------------------------------------------------------------------------------- limits
@@ -497,12 +497,13 @@ def _why_no_equilibrium(rec: dict, scene, progress) -> None:
     from . import limit_points
 
     for r in rec["results"]:
-        if not r["modes"] or any(mm["status"] != "no_equilibrium" or mm["eta_end"] != 1.0 for mm in r["modes"]):
+        if not r["modes"] or any(mm["status"] != records.STATUS.no_equilibrium or mm["eta_end"] != 1.0
+                                 for mm in r["modes"]):
             continue
         charged = r["V"] > 0 and scene.electric is not None
         along = "V" if charged else "P"
         sc = eqx.tree_at(lambda s: s.V, scene, 0.0) if charged else scene
-        folds = [f for f in limit_points(sc, along, progress=progress) if f["status"] == "ok"]
+        folds = [f for f in limit_points(sc, along, progress=progress) if f["status"] == records.STATUS.ok]
         if folds:
             f = folds[0]
             r["note"] = (f"no equilibrium before any growth: the ungrown shell pulls in at Vbar = {f['V']:.6g} "
@@ -541,7 +542,7 @@ def cmd_sensitivity(args) -> int:
     out = sensitivity(m[0], scene=scene, search=GrowthSearch(), progress=_progress(args))
     rec = records.sensitivity_record(scene, out, m[0], SolverSettings(), seconds=time.perf_counter() - t0)
     _emit(args, rec)
-    return 0 if rec["status"] == "ok" else 1
+    return 0 if rec["status"] == records.STATUS.ok else 1
 
 
 def _sensitivity_map(args, material: str, dielectric: str) -> int:
@@ -568,7 +569,7 @@ def _sensitivity_map(args, material: str, dielectric: str) -> int:
         plot.sensitivity_map_figure(smap, png, f"egjax {__version__}: " + records.describe_scene(scene)
                                     + f" (beta, J_m varied); modes {modes[0]}-{modes[-1]}")
     _emit(args, rec)
-    return 0 if all(p["status"] == "ok" for p in rec["map"]) else 1
+    return 0 if all(p["status"] == records.STATUS.ok for p in rec["map"]) else 1
 
 
 # --------------------------------------------------------------------------------------- sweep

@@ -15,6 +15,7 @@ import numpy as np
 from . import _figures
 from ._base_state import pressure_voltage, profile, voltage_for_stretch
 from ._continuation import base_state
+from ._results import STATUS
 from ._savefig import data_path, figure_data, pyplot, save_figure, set_dpi
 from ._scene import make_scene
 
@@ -51,7 +52,7 @@ def base_state_figures(out: str, *, quick: bool = False) -> list[str]:
         line, = a.plot(np.where(rising, lam, np.nan), np.where(rising, y, np.nan), label=label)
         a.plot(np.where(~rising, lam, np.nan), np.where(~rising, y, np.nan), "--", color=line.get_color(), lw=1)
         for p in limit_points(sc, along, g, e):
-            if p["status"] == "ok" and p["lambda_i"] <= float(lam[-1]):
+            if p["status"] == STATUS.ok and p["lambda_i"] <= float(lam[-1]):
                 a.plot(p["lambda_i"], p[along], "o", ms=4, color=line.get_color())
 
     def P_curve(a, g, e, label, **kw):
@@ -228,8 +229,8 @@ def cgr_figure(results: list[dict], path: str, title: str) -> str:
         ys = [np.nan if mm["ratio"] is None else mm["ratio"] for mm in r["modes"]]
         ex = r["extreme"]
         line, = ax.plot(ms, ys, "o-", ms=4, label=f"Vbar = {r['V']:g}: " + (
-            f"m_cr = {ex['m']}, {ex['ratio']:.6f}" if ex["status"] == "ok" else ex["status"]))
-        if ex["status"] == "ok":
+            f"m_cr = {ex['m']}, {ex['ratio']:.6f}" if ex["status"] == STATUS.ok else ex["status"]))
+        if ex["status"] == STATUS.ok:
             ax.plot(ex["m"], ex["ratio"], "*", ms=14, color=line.get_color())
     ax.set_xlabel("mode m")
     _integer_ticks(ax.xaxis)

@@ -13,7 +13,8 @@ that state the full scene, the solver and the egjax version.
   the numbers of a figure go (`FILE.png.json`); `replacing(path)`: write an output whole (a
   temporary name renamed into place, removed if the write fails or is interrupted);
 - `to_json(record)`: strict JSON (inf as "inf", NaN as null);
-- `number(x)`: a finite float, or None.
+- `number(x)`: a finite float, or None;
+- `STATUS`: the status names by name (`rec["status"] == STATUS.ok`), from `egjax.RESULTS`.
 """
 
 from ._energies import describe as describe_energy
@@ -43,10 +44,11 @@ from ._records import (
     warmup_record,
 )
 from ._render import describe_record, describe_solver, render
+from ._results import STATUS
 from ._savefig import data_path
 
-__all__ = ["BASE_SOLVER", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output", "critical_record",
-           "data_path", "replacing",
+__all__ = ["BASE_SOLVER", "STATUS", "TRACE_SOLVER", "base_record", "cgr_record", "cgr_results", "check_output",
+           "critical_record", "data_path", "replacing",
            "demo_record", "describe_energy", "describe_record", "describe_scene", "describe_solver", "envelope",
            "events_record", "figures_record", "limits_record", "number", "render", "report_record", "scene_record",
            "sensitivity_map_record", "sensitivity_record", "solver_record", "sweep_record", "to_json",

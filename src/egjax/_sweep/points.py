@@ -22,7 +22,7 @@ import numpy as np
 
 from .._api import solve_points as api_solve_points
 from .._energies import DIELECTRICS, MATERIALS, energy_from_function
-from .._scene import Scene, make_scene
+from .._scene import Scene, make_scene, scene_params
 from .._settings import SolverSettings
 
 __all__ = ["EXTREME", "FIELDS", "LOAD_FIELDS", "LOAD_POINT", "dtype_fill", "edge_flags", "fields", "import_energy",
@@ -208,8 +208,6 @@ def solve_points(
 def _load_points(scenes: Sequence[Scene], modes: Sequence[int], load_path: Mapping, settings: SolverSettings,
                  say) -> dict:
     """`critical_loads` of each scene along the `[path]` (`LOAD_FIELDS`, `LOAD_POINT` arrays)."""
-    import equinox as eqx
-
     from .._events import _KIND, EVENTS
     from .._load_path import LoadSearch, critical_loads
     from .._results import STATUS_NAMES
@@ -223,8 +221,7 @@ def _load_points(scenes: Sequence[Scene], modes: Sequence[int], load_path: Mappi
     method = Auto(rtol=settings.rtol) if settings.method == "auto" else settings.impedance_method(list(scenes))
     for i, sc in enumerate(scenes):
         if along == "V" and sc.electric is None:  # the traced voltage needs the field: the default coupling
-            sc = make_scene(Ro=sc.Ro, P=sc.P, V=1.0, Gv=sc.Gv, material=sc.material, convention=sc.convention)
-            sc = eqx.tree_at(lambda s: s.V, sc, 0.0)
+            sc = make_scene(**dict(scene_params(sc), electric=True, dielectric="paper"))
         path = critical_loads(sc, along, modes, gamma=load_path.get("gamma", 1.0), eta=load_path.get("eta", 1.0),
                               load_max=load_path.get("load_max"), stretch_max=load_path.get("stretch_max"),
                               stretch_min=load_path.get("stretch_min"), method=method,
