@@ -46,9 +46,9 @@ import time
 
 T_START = time.perf_counter()
 
-import jobs  # noqa: E402
-import numpy as np  # noqa: E402
-from numba import njit  # noqa: E402
+import jobs  # noqa: E402 - after T_START: the import time is measured
+import numpy as np  # noqa: E402 - (the same)
+from numba import njit  # noqa: E402 - (the same)
 
 T_IMPORT = time.perf_counter() - T_START
 # cached to disk; NumPy's error model: a division by zero gives inf/NaN (then an invalid residual, as in
@@ -769,7 +769,7 @@ def quadrature_check():
                     cases.append({"Ro": Ro, "integral": what, "vs_quad_64": abs(ref - quad) / abs(quad),
                                   "rel_err": {n: abs(_gauss(f, L, n) - ref) / abs(ref) for n in ns},
                                   "err_over_int_abs": {n: abs(_gauss(f, L, n) - ref) / size for n in ns}})
-    worst = lambda key, Ro: {n: max(c[key][n] for c in cases if c["Ro"] == Ro) for n in ns}  # noqa: E731
+    worst = lambda key, Ro: {n: max(c[key][n] for c in cases if c["Ro"] == Ro) for n in ns}
     return {"n_gauss": N_GAUSS, "cases": len(cases),
             "worst_rel_err": {f"Ro={Ro}": worst("rel_err", Ro) for Ro in (1.1, 1.5)},
             "worst_err_over_int_abs": {f"Ro={Ro}": worst("err_over_int_abs", Ro) for Ro in (1.1, 1.5)},

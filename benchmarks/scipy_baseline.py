@@ -35,10 +35,10 @@ import time
 
 T_START = time.perf_counter()
 
-import jobs  # noqa: E402
-import numpy as np  # noqa: E402
-import scipy.integrate as si  # noqa: E402
-import scipy.optimize as so  # noqa: E402
+import jobs  # noqa: E402 - after T_START: the import time is measured
+import numpy as np  # noqa: E402 - (the same)
+import scipy.integrate as si  # noqa: E402 - (the same)
+import scipy.optimize as so  # noqa: E402 - (the same)
 
 OK, NO_EQ, NO_BIF, BLOWUP, ROOT_FAILED = "ok", "no_equilibrium", "no_bifurcation", "riccati_blowup", "root_failed"
 
@@ -96,7 +96,7 @@ class Shell:
     def base(self, g, e, V, guess, P=None):
         """lambda_i near `guess`, or NaN (no equilibrium bracketed within 15 %)."""
         P = self.P if P is None else P
-        f = lambda li: self.pressure(li, g, e, V) - P  # noqa: E731
+        f = lambda li: self.pressure(li, g, e, V) - P
         lo, hi = guess * 0.99, guess * 1.01
         for _ in range(14):
             flo, fhi = f(lo), f(hi)

@@ -13,17 +13,17 @@ if "xla_backend_optimization_level" not in os.environ["XLA_FLAGS"]:
 # so test files share compiled programs (as a user's commands do); run alone, pytest uses none.
 os.environ.setdefault("EGJAX_CACHE", "")
 
-import jax  # noqa: E402
+import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from egjax import _programs  # noqa: E402
+from egjax import _programs  # noqa: E402 - after XLA_FLAGS and x64 are set
 
 # every jit of the run (egjax's and the tests' own) goes to the run's persistent XLA cache, so a
 # function compiled by one test file is loaded by the next (nothing when EGJAX_CACHE is "")
 _programs._configure()
 
-import pytest  # noqa: E402
+import pytest  # noqa: E402 - (the same)
 
 
 @pytest.fixture(autouse=True, scope="module")

@@ -123,32 +123,28 @@ MUTATIONS = {
                                               "j = int(np.nanargmax(np.where(ok, eta, np.nan)))", ["test_safety_rules.py"]),
     "a padding lane searched and counted": ("_api.py", "jnp.asarray(np.arange(b) < m.size)", "jnp.asarray(np.arange(b) <= m.size)",
                                             ["test_padding.py"]),
-    "m_cr stored as int8 (netCDF)": ("_sweep/store.py",
-                                     'arr = arr.astype(np.int8 if f in ("extreme_status", "first_event") else np.int32)',
-                                     "arr = arr.astype(np.int8)", ["test_padding.py"]),
-    "m_cr stored as int8 (zarr)": ("_distributed.py", '{"m_cr": (np.int32, -1), "extreme_status": (np.int8, -1)}',
-                                   '{"m_cr": (np.int8, -1), "extreme_status": (np.int8, -1)}', ["test_padding.py"]),
+    "m_cr stored as int8 (netCDF and zarr)": ("_sweep/points.py", "m_cr=np.int32", "m_cr=np.int8", ["test_padding.py"]),
     "pool task gets one retry fewer": ("_distributed.py", "if attempts[k] > retries:", "if attempts[k] >= retries:",
                                        ["test_exit_codes.py"]),
     "in-process task gets one retry fewer": ("_distributed.py",
                                              "for attempt in range(retries + 1):\n                try:\n"
                                              "                    res = run_task(cfg_json, k, zarr_path)\n"
-                                             "                    break\n                except Exception as e:  # noqa: BLE001 - "
+                                             "                    break\n                except Exception as e:  # "
                                              "reported with the task's points\n                    if attempt == retries:",
                                              "for attempt in range(retries):\n                try:\n"
                                              "                    res = run_task(cfg_json, k, zarr_path)\n"
-                                             "                    break\n                except Exception as e:  # noqa: BLE001 - "
+                                             "                    break\n                except Exception as e:  # "
                                              "reported with the task's points\n                    if attempt == retries - 1:",
                                              ["test_exit_codes.py"]),
-    "sensitivity --map exits 0 with a failed point": ("cli.py", 'return 0 if all(p["status"] == "ok" for p in rec["map"]) else 1',
+    "sensitivity --map exits 0 with a failed point": ("cli.py", 'return 0 if all(p["status"] == records.STATUS.ok for p in rec["map"]) else 1',
                                                       "return 0", ["test_exit_codes.py"]),
     "cgr exit 1 only for riccati_blowup": ("cli.py", 'for r in rec["results"]} & set(METHOD_FAILURES))',
                                            'for r in rec["results"]} & {"riccati_blowup"})',
                                            ["test_exit_codes.py"]),
-    "sensitivity exits 0 at a non-ok status": ("cli.py", 'seconds=time.perf_counter() - t0)\n    _emit(args, rec)\n    return 0 if rec["status"] == "ok" else 1\n\n\n#',
+    "sensitivity exits 0 at a non-ok status": ("cli.py", 'seconds=time.perf_counter() - t0)\n    _emit(args, rec)\n    return 0 if rec["status"] == records.STATUS.ok else 1\n\n\n#',
                                                'seconds=time.perf_counter() - t0)\n    _emit(args, rec)\n    return 0\n\n\n#',
                                                ["test_exit_codes.py"]),
-    "base exits 0 at a non-ok status": ("cli.py", 'gamma=gamma, eta=eta, lambda_i=lam_i, seconds=time.perf_counter() - t0)\n    _emit(args, rec)\n    return 0 if rec["status"] == "ok" else 1\n',
+    "base exits 0 at a non-ok status": ("cli.py", 'gamma=gamma, eta=eta, lambda_i=lam_i, seconds=time.perf_counter() - t0)\n    _emit(args, rec)\n    return 0 if rec["status"] == records.STATUS.ok else 1\n',
                                         'gamma=gamma, eta=eta, lambda_i=lam_i, seconds=time.perf_counter() - t0)\n    _emit(args, rec)\n    return 0\n', ["test_exit_codes.py"]),
     "voltage for a stretch always from the quadratic": ("_base_state.py", "    if type(scene.electric).linear:\n        return V\n",
                                                          "    if True:\n        return V\n",
@@ -197,6 +193,8 @@ MUTATIONS = {
                                                     ["test_sweep_faults.py"]),
     "a failed write leaves its temporary file": ("_files.py", "    except BaseException:\n        _remove(tmp)\n",
                                                  "    except BaseException:\n        pass\n", ["test_sweep_faults.py"]),
+    "no Ctrl-C handler while the command starts": ("__init__.py", '== "egjax":  # the console script', '== "-":  #',
+                                                   ["test_exit_codes.py"]),
 }
 
 

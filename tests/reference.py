@@ -114,7 +114,7 @@ class Model:
 
     def base_state(self, g, e, guess, width=0.03, P=None, V=None):
         """lambda_i near `guess` (brentq in an expanding bracket)."""
-        f = lambda li: self.outer_traction(li, g, e, P, V)  # noqa: E731
+        f = lambda li: self.outer_traction(li, g, e, P, V)
 
         def finite_towards(x, x0):  # past Gent locking f is NaN: back off to the locking stretch
             fx = f(x)

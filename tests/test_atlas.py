@@ -141,7 +141,7 @@ def locking_closure(kw):
 
     def width(eta):
         rho = ((eta - 1) / Gv + 1) / eta
-        inv = lambda ao: np.cbrt(max(Ro**3 * (ao**3 - rho) + rho, 0.0))  # noqa: E731
+        inv = lambda ao: np.cbrt(max(Ro**3 * (ao**3 - rho) + rho, 0.0))
         return min(amax, inv(amax)) - max(amin, inv(amin))
 
     return so.brentq(width, 1.0 + 1e-12, 100.0)

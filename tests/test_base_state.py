@@ -196,7 +196,7 @@ def test_pressure_beyond_the_limit_point_ends_the_branch():
     from reference import Model
 
     md = Model(Ro=1.2, P=0.0, V=0.0, Jm=20.0, electric=False)
-    need = lambda li: md.outer_traction(li, 1.0, 1.0, P=0.0)  # noqa: E731  pressure holding li
+    need = lambda li: md.outer_traction(li, 1.0, 1.0, P=0.0)  # pressure holding li
     peak = so.minimize_scalar(lambda li: -need(li), bounds=(1.05, 2.0), method="bounded", options=dict(xatol=1e-10))
     Pmax, lmax = -peak.fun, peak.x
     below = egjax.base_state(make_scene(Ro=1.2, Jm=20.0, V=0.0, P=0.98 * Pmax))

@@ -10,7 +10,7 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-import tables  # noqa: E402
+import tables  # noqa: E402 - from benchmarks/, put on the path first
 
 
 def test_latency_tables_on_the_pages_are_rendered_from_the_results():

@@ -40,8 +40,8 @@ def test_pull_in_is_located_and_the_branch_followed_to_it():
     pts = egjax.limit_points(egjax.make_scene(**PULL, V=1.0), "V")
     assert pts[0]["kind"] == "fold" and pts[0]["status"] == "ok"
     md = Model(**{k: v for k, v in PULL.items()}, V=1.0)
-    p0 = lambda li: md.outer_traction(li, 1.0, 1.0, P=0.0, V=0.0)  # noqa: E731
-    p1 = lambda li: md.outer_traction(li, 1.0, 1.0, P=0.0, V=1.0)  # noqa: E731
+    p0 = lambda li: md.outer_traction(li, 1.0, 1.0, P=0.0, V=0.0)
+    p1 = lambda li: md.outer_traction(li, 1.0, 1.0, P=0.0, V=1.0)
     ref = so.minimize_scalar(lambda li: -np.sqrt(p0(li) / (p0(li) - p1(li))), bounds=(1.3, 2.3), method="bounded",
                              options=dict(xatol=1e-10))
     V_pull, lam_pull = -ref.fun, ref.x
@@ -251,7 +251,7 @@ def test_path_derivatives_are_one_sided_at_the_kinks(on_path, kinks):
 
     sc = egjax.make_scene(Ro=1.5, P=0.05, V=0.05, Gv=0.5)
     path = Path(gamma_t=jnp.asarray(1.6), eta_t=jnp.asarray(1.3), on_path=on_path)
-    f = lambda s: jnp.stack(path.at(sc, s))  # noqa: E731
+    f = lambda s: jnp.stack(path.at(sc, s))
     h = 1e-7
     for s in kinks:
         d = np.asarray(jax.jacfwd(f)(jnp.asarray(s)))

@@ -162,7 +162,7 @@ def test_a_worker_killed_mid_task_is_replaced_and_the_store_is_identical(referen
     def run():
         try:
             result["ds"] = sweep(config(path, chunk=1), executor=client, progress=False)
-        except Exception as e:  # noqa: BLE001
+        except Exception as e:
             errors.append(e)
 
     pids = _worker_pids(client)
@@ -196,7 +196,7 @@ def test_the_client_killed_mid_sweep_resumes_from_the_finished_regions(reference
     while time.time() - t0 < 240 and p.poll() is None:
         try:
             done_at_kill = int(np.asarray(zarr.open_group(str(tmp_path / "r.zarr"), mode="r")["task_done"][:]).sum())
-        except Exception:  # noqa: BLE001 - the template is not written yet
+        except Exception:  # the template is not written yet
             done_at_kill = 0
         if done_at_kill >= 1:
             break

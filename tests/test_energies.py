@@ -211,7 +211,7 @@ def test_mooney_rivlin_large_m_trend_towards_the_surface_instability():
     beta2 = A["A1111"] + A["A2222"] - 2 * A["A1122"] - 2 * A["A1221"]
     assert abs(alp * beta2 + 2 * alp * gam + np.sqrt(alp * gam) * (alp - gam)) < 1e-12 * alp * gam
     sc = egjax.Scene(Ro=2.0, P=0.0, V=0.0, Gv=0.2, material=egjax.MooneyRivlin(c2))
-    path_gamma = lambda eta: (eta - 1.0) / 0.2 + 1.0  # noqa: E731
+    path_gamma = lambda eta: (eta - 1.0) / 0.2 + 1.0
 
     def a_inner(eta):
         return float(egjax.base_state(sc, path_gamma(eta), eta).lam_i) / eta

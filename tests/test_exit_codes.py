@@ -248,3 +248,28 @@ def test_ctrl_c_while_a_program_is_built_ends_with_130_and_one_line(tmp_path):
     err = "".join(seen) + rest
     assert p.returncode == 130 and "Traceback" not in err, (p.returncode, err[-2000:])
     assert err.strip().splitlines()[-1] == "egjax: error: interrupted", err[-500:]
+
+
+def test_ctrl_c_at_any_moment_of_the_commands_start_ends_with_130_and_one_line(tmp_path):
+    """SIGINT to the `egjax` console script 0.25-2 s after it starts, while Python imports JAX and
+    egjax (before the command's own handler is installed) and then while it computes: exit 130
+    and the one line, never a KeyboardInterrupt traceback. (Earlier than egjax's first line, in
+    the interpreter's own start-up, Python answers Ctrl-C as for any script.)"""
+    import shutil
+    import signal
+    import time
+
+    script = shutil.which("egjax", path=os.path.dirname(sys.executable)) or shutil.which("egjax")
+    if script is None:
+        pytest.skip("the egjax console script is not installed")
+    # (a child started with SIGINT ignored, as in a background job, would ignore it: restore the default)
+    launch = [sys.executable, "-c", "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+              "os.execv(sys.argv[1], sys.argv[1:])", script, "cgr", "--modes", "2-3", "--Ro", "1.3"]
+    for delay in (0.25, 0.6, 2.0):
+        p = subprocess.Popen(launch, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                             env=dict(os.environ, EGJAX_CACHE=str(tmp_path / "cache")))
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        err = p.communicate(timeout=120)[1]
+        assert p.returncode == 130 and "Traceback" not in err, (delay, p.returncode, err[-2000:])
+        assert err.strip().splitlines()[-1] == "egjax: error: interrupted", (delay, err[-500:])

@@ -43,3 +43,29 @@ def test_a_status_is_named_by_the_enumeration_not_by_a_string():
             if isinstance(node, ast.Constant) and node.value in names and id(node) not in keys:
                 found.append(f"{path.relative_to(src)}:{node.lineno}: {node.value!r}")
     assert found == []
+
+
+def test_every_suppression_says_why_and_every_planted_bug_still_has_its_line():
+    """Each suppression in the project names its rule and its reason (`noqa: E402 - why`; ruff's
+    RUF100 refuses one that suppresses nothing), and each entry of the mutation catalogue
+    (`tests/mutations.py`) still finds its exact text once in src (a refactor that moves a line
+    must move its planted bug too)."""
+    import re
+
+    root = pathlib.Path(__file__).resolve().parent.parent
+    bare = []
+    for path in sorted([*root.glob("src/**/*.py"), *root.glob("tests/*.py"), *root.glob("benchmarks/*.py"),
+                        *root.glob("notebooks/*.py")]):
+        if path.name == "mutations.py":  # its noqa texts are the source lines it plants bugs in
+            continue
+        for i, line in enumerate(path.read_text().splitlines(), 1):
+            m = re.search(r"#\s*noqa\b(.*)$", line)
+            if m and not re.match(r":\s*[A-Z]+[0-9]+(,\s*[A-Z]+[0-9]+)*\s+-\s+\S", m.group(1)):
+                bare.append(f"{path.relative_to(root)}:{i}: {line.strip()}")
+    assert bare == []
+    sys.path.insert(0, str(root / "tests"))
+    import mutations
+
+    src = root / "src" / "egjax"
+    lost = [name for name, (f, old, _, _) in mutations.MUTATIONS.items() if (src / f).read_text().count(old) != 1]
+    assert lost == []

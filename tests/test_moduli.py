@@ -57,7 +57,7 @@ def test_objectivity():
     A, D = random_state()
     Q, _ = np.linalg.qr(rng.standard_normal((3, 3)))
     Dg = np.linalg.solve(A, D)
-    f = lambda a: egjax.omega(egjax.Gent(5.0), egjax.Electric(0.3, 0.5), jnp.asarray(a), jnp.asarray(Dg))  # noqa: E731
+    f = lambda a: egjax.omega(egjax.Gent(5.0), egjax.Electric(0.3, 0.5), jnp.asarray(a), jnp.asarray(Dg))
     assert abs(float(f(Q @ A)) - float(f(A))) < 1e-13
 
 

@@ -16,7 +16,7 @@ import pytest
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
 
-import scipy_baseline as sb  # noqa: E402
+import scipy_baseline as sb
 
 
 @pytest.fixture(scope="module")

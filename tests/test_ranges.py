@@ -32,8 +32,8 @@ def neo_hookean_pressure(li, Ro):
 
 def reference_pull_in(md: Model, bounds):
     """(Vbar, lambda_i) of the maximum of Vbar(lambda_i) on the branch, from the SciPy base state."""
-    p0 = lambda li: md.outer_traction(li, 1.0, 1.0, P=md.P, V=0.0)  # noqa: E731
-    p1 = lambda li: md.outer_traction(li, 1.0, 1.0, P=md.P, V=1.0)  # noqa: E731
+    p0 = lambda li: md.outer_traction(li, 1.0, 1.0, P=md.P, V=0.0)
+    p1 = lambda li: md.outer_traction(li, 1.0, 1.0, P=md.P, V=1.0)
     r = so.minimize_scalar(lambda li: -np.sqrt(p0(li) / (p0(li) - p1(li))), bounds=bounds, method="bounded",
                            options=dict(xatol=1e-10))
     return -r.fun, r.x

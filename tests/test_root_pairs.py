@@ -16,14 +16,14 @@ def test_dip_rule_on_synthetic_residuals():
     0.4 without a sign change: flagged; a monotone residual, a shallow minimum with pair_factor
     0.5 and a sign change are not (the sign test takes the last)."""
     x = np.array([0.3, 0.4, 0.5])
-    def flag(f, factor=1.0):  # noqa: E306
+    def flag(f, factor=1.0):
         v = jnp.asarray(f(x))
         return bool(dip_rule(v[0], True, v[1], True, v[2], True, True, factor))
 
-    pair = lambda t: (t - 0.43) ** 2 - 1e-4  # noqa: E731
+    pair = lambda t: (t - 0.43) ** 2 - 1e-4
     assert flag(pair) and flag(pair, 0.5)
     assert not flag(lambda t: 1.0 + t)  # monotone
-    shallow = lambda t: 1.0 + (t - 0.4) ** 2  # noqa: E731
+    shallow = lambda t: 1.0 + (t - 0.4) ** 2
     assert flag(shallow) and not flag(shallow, 0.5)
     assert not flag(lambda t: t - 0.45)  # a sign change: a bracket, not a dip
     assert not flag(pair, 0.0)  # off

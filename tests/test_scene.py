@@ -30,7 +30,7 @@ def test_the_kept_coupling_is_inert_at_zero_voltage_and_acts_above_it():
     """At V = 0 the field constant is 0, so the electric scene's pressure-stretch relation
     (Eq. 27) is the mechanical one; at V > 0 it is not."""
     lam = jnp.linspace(1.05, 2.0, 7)
-    P = lambda sc: np.asarray(jax.vmap(lambda li: egjax.pressure_voltage(sc, li, 1.1, 1.2))(lam))  # noqa: E731
+    P = lambda sc: np.asarray(jax.vmap(lambda li: egjax.pressure_voltage(sc, li, 1.1, 1.2))(lam))
     mech, elec = egjax.make_scene(Ro=2.0, V=0.0), egjax.make_scene(Ro=2.0, V=0.0, beta=0.5)
     np.testing.assert_allclose(P(elec), P(mech), rtol=1e-13, atol=1e-15)
     assert np.max(np.abs(P(egjax.make_scene(Ro=2.0, V=0.3, beta=0.5)) - P(mech))) > 1e-3

@@ -65,12 +65,12 @@ def test_pole_rejection():
 
 
 def _solve(f, lo, hi, rtol=1e-12):
-    g = lambda x, _: (f(x), x)  # noqa: E731
+    g = lambda x, _: (f(x), x)
     return bracket_root(g, jnp.asarray(lo), jnp.asarray(hi), f(jnp.asarray(lo)), f(jnp.asarray(hi)), rtol=rtol)
 
 
 def test_chandrupatla_simple_root_inside_the_bracket():
-    f = lambda x: jnp.cos(x) - x  # noqa: E731  root 0.7390851332151607
+    f = lambda x: jnp.cos(x) - x  # root 0.7390851332151607
     sol = _solve(f, 0.0, 1.0)
     assert sol.result == optx.RESULTS.successful
     assert abs(float(sol.value) - 0.7390851332151607) < 1e-12
@@ -83,7 +83,7 @@ def test_chandrupatla_simple_root_inside_the_bracket():
 def test_chandrupatla_reports_a_pole_as_large_residual():
     """f = 1/(x - 0.3) changes sign at the pole x = 0.3 but has no root: the search's pole test
     rejects what the bracketing method converges to."""
-    f = lambda x: 1.0 / (x - 0.3)  # noqa: E731
+    f = lambda x: 1.0 / (x - 0.3)
     sol = _solve(f, 0.0, 1.0)
     assert abs(float(sol.state.a) - 0.3) < 1e-9 and abs(float(sol.state.b) - 0.3) < 1e-9  # bracket -> pole
     scale = max(abs(float(f(0.0))), abs(float(f(1.0))))

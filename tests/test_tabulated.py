@@ -73,7 +73,7 @@ def test_forward_hessian_and_hoop_stress_equal_reverse_mode(material, electric):
     if not material.principal:
         # the family's invariants (`family_invariants`) against the general ones on its matrices
         H = C._restricted_hessian(lambda z: C._on_family(material, electric, a, None if electric is None else Dg, z), n)
-        fz = lambda z: f(*C._family(a, None if electric is None else Dg, z))  # noqa: E731
+        fz = lambda z: f(*C._family(a, None if electric is None else Dg, z))
         H0 = jax.hessian(fz)(jnp.zeros(7))
         for i, j in C._PAIRS:
             if i < n and j < n:

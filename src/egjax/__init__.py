@@ -4,13 +4,32 @@ The public names are imported on first use (PEP 562), so that `import egjax` and
 start fast: a command loads only the modules it needs.
 """
 
-import jax as _jax
+import os as _os
+import signal as _signal
+import sys as _sys
+
+
+def _interrupted_while_starting(signum, frame) -> None:
+    """The `egjax` command, Ctrl-C while it imports JAX and egjax (before `egjax.cli.entry`
+    installs its own handler): one line and exit 130, no traceback (nothing is written yet)."""
+    _sys.stderr.write("egjax: error: interrupted\n")
+    _os._exit(130)
+
+
+if _os.path.basename(_sys.argv[0] if _sys.argv else "") == "egjax":  # the console script, nothing else
+    try:
+        if _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:  # (a background job ignores it)
+            _signal.signal(_signal.SIGINT, _interrupted_while_starting)
+    except ValueError:  # not the main thread: not the command's start
+        pass
+
+import jax as _jax  # noqa: E402 - after the Ctrl-C handler of the command's start
 
 _jax.config.update("jax_enable_x64", True)
 
-from importlib import import_module as _import_module  # noqa: E402
-from importlib.metadata import PackageNotFoundError as _PNF, version as _version  # noqa: E402
-from typing import TYPE_CHECKING as _TYPE_CHECKING  # noqa: E402
+from importlib import import_module as _import_module  # noqa: E402 - (the same)
+from importlib.metadata import PackageNotFoundError as _PNF, version as _version  # noqa: E402 - (the same)
+from typing import TYPE_CHECKING as _TYPE_CHECKING  # noqa: E402 - (the same)
 
 # public name -> private module that defines it
 _EXPORTS = {

@@ -156,14 +156,14 @@ def admissible_interval(scene: Scene, gamma, eta):
     Jm = getattr(scene.material, "Jm", None)
     if Jm is None:
         return jnp.zeros(()), jnp.full((), jnp.inf)
-    f = lambda a: a**-4 + 2 * a * a - 3.0 - Jm  # noqa: E731
-    df = lambda a: -4 * a**-5 + 4 * a  # noqa: E731
+    f = lambda a: a**-4 + 2 * a * a - 3.0 - Jm
+    df = lambda a: -4 * a**-5 + 4 * a
     # Newton from the dominant terms (2 a^2 for a > 1, a^-4 for a < 1): convex, monotone convergence
     # (12 steps, in a loop: the program holds one copy of the step).
     a0 = jnp.stack([jnp.sqrt((3.0 + Jm) / 2.0), (3.0 + Jm) ** -0.25])
     a_max, a_min = jax.lax.fori_loop(0, 12, lambda _, a: a - f(a) / df(a), a0)
     rho = gamma / eta
-    inv = lambda ao: jnp.cbrt(jnp.maximum(scene.Ro**3 * (ao**3 - rho) + rho, 0.0))  # noqa: E731  a_i giving a_o
+    inv = lambda ao: jnp.cbrt(jnp.maximum(scene.Ro**3 * (ao**3 - rho) + rho, 0.0))  # a_i giving a_o
     lo = jnp.maximum(a_min, inv(a_min))
     hi = jnp.minimum(a_max, inv(a_max))
     return lo * eta, hi * eta

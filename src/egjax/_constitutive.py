@@ -101,9 +101,9 @@ def radial_field(material: AbstractMaterial, electric: AbstractDielectric, a: Fl
     Dg = D / a
     zero = jnp.zeros_like(a[0])
     if material.principal:
-        f = lambda z5: _electric_on_family(electric, a, Dg, (0.0, 0.0, 0.0, 0.0, 0.0, z5, 0.0))  # noqa: E731
+        f = lambda z5: _electric_on_family(electric, a, Dg, (0.0, 0.0, 0.0, 0.0, 0.0, z5, 0.0))
     else:
-        f = lambda z5: _on_family(material, electric, a, Dg, (0.0, 0.0, 0.0, 0.0, 0.0, z5, 0.0))  # noqa: E731
+        f = lambda z5: _on_family(material, electric, a, Dg, (0.0, 0.0, 0.0, 0.0, 0.0, z5, 0.0))
     return jax.jvp(f, (zero,), (jnp.ones_like(zero),))[1] / a[0]
 
 
@@ -184,7 +184,7 @@ def electroelastic_moduli(material: AbstractMaterial, electric: AbstractDielectr
     """(A0, Gamma0, K0) at the elastic deformation A and the Eulerian displacement D = A D_g."""
     Ainv = jnp.linalg.inv(A)
     Dg = Ainv @ D
-    f = lambda a, d: omega(material, electric, a, d)  # noqa: E731
+    f = lambda a, d: omega(material, electric, a, d)
     (HAA, HAD), (_, HDD) = jax.hessian(f, argnums=(0, 1))(A, Dg)
     A0 = jnp.einsum("ja,lb,iakb->jilk", A, A, HAA)
     G0 = jnp.einsum("ja,bk,iab->jik", A, Ainv, HAD)
@@ -195,7 +195,7 @@ def electroelastic_moduli(material: AbstractMaterial, electric: AbstractDielectr
 def _hessians(material, electric, A, Dg):
     if electric is None:
         return jax.hessian(material.energy)(A), None, None
-    f = lambda a, d: omega(material, electric, a, d)  # noqa: E731
+    f = lambda a, d: omega(material, electric, a, d)
     (HAA, HAD), (_, HDD) = jax.hessian(f, argnums=(0, 1))(A, Dg)
     return HAA, HAD, HDD
 

@@ -284,6 +284,6 @@ def _base_state(scene: Scene, gamma, eta, max_steps: int) -> BaseState:
     """`base_state` compiled once per scene structure (every number is an array argument)."""
     tr, st = follow(scene, Path(gamma_t=gamma, eta_t=eta), 2.0, max_steps=max_steps)
     ok = st.result == status_code(RESULTS.ok)
-    nan = lambda v: jnp.where(ok, v, jnp.nan)  # noqa: E731  a failed state is not a number
+    nan = lambda v: jnp.where(ok, v, jnp.nan)  # a failed state is not a number
     return BaseState(lam_i=nan(st.lam_i), lam_o=nan(st.lam_o), gamma=gamma, eta=eta, c=nan(st.c),
                      locking=st.locking, result=st.result)

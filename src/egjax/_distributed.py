@@ -223,7 +223,7 @@ def run_tasks(cfg, todo: Sequence[int], *, executor=None, zarr_path: str | None 
                 try:
                     res = run_task(cfg_json, k, zarr_path)
                     break
-                except Exception as e:  # noqa: BLE001 - reported with the task's points
+                except Exception as e:  # reported with the task's points
                     if attempt == retries:
                         fail(k, e)
                         res = None
@@ -253,7 +253,7 @@ def run_tasks(cfg, todo: Sequence[int], *, executor=None, zarr_path: str | None 
             k = futures[fut]
             try:
                 res = fut.result()
-            except Exception as e:  # noqa: BLE001
+            except Exception as e:
                 fail(k, e)
             else:
                 if on_result is not None:
@@ -270,7 +270,7 @@ def run_tasks(cfg, todo: Sequence[int], *, executor=None, zarr_path: str | None 
                 k = pending.pop(fut)
                 try:
                     res = fut.result()
-                except Exception as e:  # noqa: BLE001
+                except Exception as e:
                     attempts[k] += 1
                     if attempts[k] > retries:
                         fail(k, e)
@@ -353,7 +353,7 @@ def sweep_zarr(cfg, *, executor=None, workers: int | None = None, scheduler: str
     if os.path.exists(path):
         try:
             stored = _open_store(path).attrs.get("config_hash")
-        except Exception:  # noqa: BLE001 - a store that cannot be read is not ours to overwrite
+        except Exception:  # a store that cannot be read is not ours to overwrite
             stored = None
         if stored != digest:
             raise ConfigError(f"output.path {path} holds a different sweep (or no egjax store); "

@@ -166,7 +166,7 @@ class Kernels:
         base_ok = act & (st.result == 0)
         res, stepped = self._residual_lanes(scenes, st, base_ok, self._pad(m, 2.0)[:, None], base_ok[:, None],
                                             roots, self._pad(goals, 1.0), scan)
-        cut = lambda v: v[:n]  # noqa: E731
+        cut = lambda v: v[:n]
         return (HostState(*(cut(v) for v in st)), HostResidual(cut(res.value), cut(res.ok), res.num_steps,
                                                                cut(res.result)),
                 ChandrupatlaState(*(cut(v) for v in stepped[:-1]), tuple(cut(v) for v in stepped[-1])))
@@ -194,7 +194,7 @@ class Kernels:
             out = self._step_b(self._lanes(np.zeros(1, np.int64)), self.path,
                                HostTracker(*(self._pad(v, v[0]) for v in trackers)), self._pad(goals, 1.0),
                                self._pad(active, False), progress=self.progress)
-            cut = lambda d: {k: np.asarray(v)[:1] for k, v in d.items()}  # noqa: E731
+            cut = lambda d: {k: np.asarray(v)[:1] for k, v in d.items()}
             return HostTracker(**cut(out["tracker"])), HostState(**cut(out["state"])), np.asarray(out["reached"])[:1]
         out = self._step_p(trackers, goals, active, progress=self.progress)
         return HostTracker(**_host(out["tracker"])), HostState(**_host(out["state"])), np.asarray(out["reached"])

@@ -195,7 +195,7 @@ def trace(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=None, st
         # fold: the mu-component of the tangent changed sign
         fold = good & (jnp.sign(tn[1]) != jnp.sign(t[1])) & (nf < n_folds)
         yf, okf = _refine_fold(scene, along, 0.5 * (x + y), gamma, eta)
-        put = lambda arr, v: jnp.where(fold, arr.at[jnp.minimum(nf, n_folds - 1)].set(v), arr)  # noqa: E731
+        put = lambda arr, v: jnp.where(fold, arr.at[jnp.minimum(nf, n_folds - 1)].set(v), arr)
         fl, fm = put(fl, yf[0]), put(fm, yf[1])
         fs = put(fs, status_code(RESULTS.where(okf, RESULTS.ok, RESULTS.root_failed)))
         nf = nf + fold
@@ -359,7 +359,7 @@ def fold_value(scene: Scene, along: str, lam_guess, mu_guess, gamma=1.0, eta=1.0
     from ._programs import _configure
 
     _configure()
-    f64 = lambda x: jnp.asarray(x, jnp.float64)  # noqa: E731
+    f64 = lambda x: jnp.asarray(x, jnp.float64)
     return _fold_value(scene, along, f64(lam_guess), f64(mu_guess), f64(gamma), f64(eta))
 
 

@@ -176,7 +176,7 @@ class _Lanes:
         # one mode per lane (a refinement, a root-pair trial) is the growth search's bracket-lane shape
         # (B, 1), whose executables it shares; a scan's modes are padded to a mode bucket
         B, Mb = self.B, (1 if M == 1 else mode_bucket(M))
-        pad = lambda x, fill: np.concatenate([x, np.full((B - n,) + x.shape[1:], fill, x.dtype)])  # noqa: E731
+        pad = lambda x, fill: np.concatenate([x, np.full((B - n,) + x.shape[1:], fill, x.dtype)])
         used = pad(np.asarray(st.result == 0), False)
         st_b = _where_state(used, HostState(*(pad(np.asarray(v), v[0] if len(v) else 0) for v in st)))
         m_b = np.full((B, Mb), 2.0)
@@ -632,7 +632,7 @@ def critical_load(scene: Scene, m: int, along: str, *, gamma=1.0, eta=1.0, metho
     def host(sc, g, e):
         r = critical_loads(sc, along, [int(m)], gamma=float(g), eta=float(e), method=method,
                            **{"check_start": False, **kw}).results[0]
-        val = lambda x: np.asarray(np.nan if x is None else x, np.float64)  # noqa: E731
+        val = lambda x: np.asarray(np.nan if x is None else x, np.float64)
         return val(r["load"]), val(r["lam_i"]), np.asarray(STATUS_NAMES.index(r["status"]), np.int32)
 
     def forward(sc, g, e, *, callback: bool):

@@ -346,7 +346,7 @@ def _program(name: str, fn: Callable, args, in_memory: bool, progress, poly=None
         if prog is None:
             try:
                 disk = not _foreign(args)
-            except Exception:  # noqa: BLE001 - when in doubt, keep the program off the disk
+            except Exception:  # when in doubt, keep the program off the disk
                 disk = False
             prog = _MEMO[key] = _Program(name, fn, treedef, specs, key, disk=disk)
     if in_memory:

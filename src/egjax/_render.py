@@ -121,7 +121,7 @@ def _critical(rec):
                   without=("Gv",) if along != "growth" else ())
     lines.append(f"  {'m':>3} {'status':<22} {name:>16} {'lambda_i':>12} {'lambda_o':>12} {'folds before':>12}  method")
     for r in rec["modes"]:
-        num = lambda x, w, p: f"{x:{w}.{p}f}" if x is not None else f"{'-':>{w}}"  # noqa: E731
+        num = lambda x, w, p: f"{x:{w}.{p}f}" if x is not None else f"{'-':>{w}}"
         fb = "-" if r["folds_before"] is None else str(r["folds_before"])
         note = f" ({r['note']})" if r.get("note") else ""
         lines.append(f"  {r['m']:>3} {r['status']:<22} {num(r['load'], 16, 10)} {num(r['lam_i'], 12, 8)} "
@@ -200,7 +200,7 @@ def _sensitivity_map(rec):
     lines = _head(rec, f"extreme CGR over modes {m[0]}-{m[-1]} and its derivatives on a (beta, J_m) grid "
                   "(in place of the scene's beta and J_m)")
     lines.append(f"  {'beta':>8} {'Jm':>8} {'status':<14} {'m_cr':>4} {'CGR':>12} {'dCGR/dbeta':>12} {'dCGR/dJm':>12}")
-    g = lambda v: f"{'-':>12}" if v is None else f"{v:12.6g}"  # noqa: E731
+    g = lambda v: f"{'-':>12}" if v is None else f"{v:12.6g}"
     lines += [f"  {p['beta']:8.4g} {p['Jm']:8.4g} {p['status']:<14} {p['m_cr']:4d} {g(p['ratio'])} "
               f"{g(p['dratio_dbeta'])} {g(p['dratio_dJm'])}" + ("  (near-tie)" if p["near_tie"] else "")
               for p in rec["map"]]

@@ -61,7 +61,7 @@ class Chandrupatla(optx.AbstractRootFinder):
     # The optimistix.AbstractRootFinder interface.
     def init(self, fn, y, args, options, f_struct, aux_struct, tags):
         del fn, args, tags
-        as_f = lambda v: jnp.asarray(v, f_struct.dtype)  # noqa: E731
+        as_f = lambda v: jnp.asarray(v, f_struct.dtype)
         aux0 = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), aux_struct)
         return self.start(y, as_f(options["lower"]), as_f(options["upper"]), as_f(options["f_lower"]),
                           as_f(options["f_upper"]), aux0)

@@ -502,7 +502,7 @@ class PairPhase:
         v = np.stack([_at(w, j_new) for w in (md.v_prev3, md.v_prev2, md.v_prev)])
         sign = np.sign(v[1])
         lam = np.stack([sc.lam_k2, sc.lam_k1, sc.lam_k])
-        w = lambda a, b: np.where(start_at, a, b)  # noqa: E731  (the (3, P) leaves broadcast on their last axis)
+        w = lambda a, b: np.where(start_at, a, b)  # (the (3, P) leaves broadcast on their last axis)
         return Pair(j=w(j_new, pair.j), x=w(x, pair.x), u=w(sign * v, pair.u), lam=w(lam, pair.lam),
                     sign=w(sign, pair.sign), steps=w(0, pair.steps))
 
@@ -606,7 +606,7 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
     path_obj = _growth_path(method)
     search = _numbers(search)  # the settings as plain numbers (an eqx.Module's attributes are slow to read)
     refine_phase, pair_phase = RefinePhase(search), PairPhase(search)
-    f64 = lambda v: np.full((P, M), v, np.float64)  # noqa: E731
+    f64 = lambda v: np.full((P, M), v, np.float64)
     resolved0 = ~np.broadcast_to(np.asarray(active, bool), (P, M)) | no_growth[:, None]
     no = np.zeros((P, M), bool)
     bracket0 = Bracket(f64(1.0), f64(2.0), f64(-1.0), f64(1.0), f64(1.0), f64(1.0))
@@ -649,7 +649,7 @@ def search_points(scenes: Scene, m, active, method: AbstractImpedanceMethod, sea
     eta_end = np.where(open_, stood, eta_end)
     code = np.where(no_growth[:, None], CODES.no_differential_growth, code)
     good = code == CODES.ok
-    nan = lambda v: np.where(good, v, np.nan)  # noqa: E731
+    nan = lambda v: np.where(good, v, np.nan)
     stats = dict(s.stats, scan_points=int(np.sum(s.scan.k)), path_steps=int(np.sum(s.scan.steps)),
                  kernel_calls=kernels.calls, diffrax_steps=kernels.diffrax_steps)
     return dict(eta=nan(fd.eta), lam_i=nan(fd.lam_i), lam_o=nan(fd.lam_o), result=code.astype(np.int32),
@@ -711,7 +711,7 @@ def _iteration(s: Search, kernels: Kernels, search, refine_phase: RefinePhase, p
     # --- the refinement of every bracket
     refine, found = rf, s.found
     if nr:
-        cut = lambda x: x[:nr]  # noqa: E731
+        cut = lambda x: x[:nr]
         refine, found = refine_phase.update(
             rf, s.found, md, rp, rj, rxt, HostState(*(cut(v) for v in st_t)),
             HostResidual(cut(res_t.value), cut(res_t.ok), res_t.num_steps, cut(res_t.result)),

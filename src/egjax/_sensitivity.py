@@ -329,7 +329,7 @@ def sensitivity_map(
               for b in betas for J in Jms]
     rows = _extremes(scenes, modes, method, search, tie_rtol, progress)
     shape = (betas.size, Jms.size)
-    grid = lambda k: jnp.asarray(np.array([np.asarray(r[k]) for r in rows]).reshape(shape))  # noqa: E731
+    grid = lambda k: jnp.asarray(np.array([np.asarray(r[k]) for r in rows]).reshape(shape))
     return SensitivityMap(beta=jnp.asarray(betas), Jm=jnp.asarray(Jms), ratio=grid("ratio"), m=grid("m"),
                           result=grid("result"), gap=grid("gap"), near_tie=grid("near_tie"),
                           dratio_dbeta=grid("d_beta"), dratio_dJm=grid("d_Jm"))

@@ -101,7 +101,7 @@ def _entries(r: dict):
     electric entries are None for a mechanical scene (they are not in its 4x4 layout)."""
     e = "rho_w" in r
     one = 1.0
-    get = lambda k, f=lambda v: v: f(r[k]) if e else None  # noqa: E731  electric-only entries
+    get = lambda k, f=lambda v: v: f(r[k]) if e else None  # electric-only entries
     return [
         -2.0 * one, one,
         -r["w_tau"], r["w_tau"], r["inv_w"], get("rho_w"),

@@ -123,7 +123,7 @@ class AbstractImpedanceMethod(eqx.Module):
         state is its own `residual` solve, vmapped (each with its own steps); `TabulatedRiccati`
         integrates the whole batch as one ODE."""
         del prepared
-        one = lambda sc, st, mm, act: self.residual(sc, st, mm, scan=scan, active=act)  # noqa: E731
+        one = lambda sc, st, mm, act: self.residual(sc, st, mm, scan=scan, active=act)
         r = jax.vmap(one)(scenes, states, m, active)
         return Residual(r.value, r.ok, jnp.max(r.num_steps), r.result)
 
