@@ -117,3 +117,33 @@ def test_the_events_map_keeps_every_label_clear_and_stars_an_m_cr_at_the_modes_e
     assert [p["at_edge"] for p in rec["points"]] == [False] * 8 + [True]
     text = records.render(rec)
     assert "m_cr = 12*," in text and "*: m_cr is an end of the modes searched" in text
+
+
+def test_the_limits_figure_draws_what_limit_points_returns(tmp_path, capsys):
+    """`egjax limits --plot` (pull-in of the default shell along V): the figure's numbers (its
+    JSON) are the branch and folds that `egjax.limit_points` returns; the first fold is the
+    stable branch's highest voltage (pull-in), and the title names egjax's version and the scene
+    without the growth path's Gv (fixed growth along V)."""
+    import numpy as np
+
+    import egjax
+    from egjax import cli
+
+    png = tmp_path / "limits.png"
+    assert cli.main(["limits", "--plot", str(png), "--json", "-q"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    data = json.loads((tmp_path / "limits.png.json").read_text())
+    lines = {ln["label"]: ln for ln in data["panels"][0]["lines"]}
+    api = egjax.limit_points(egjax.DEFAULT_SCENE.scene(electric=True), "V")
+    folds = lines["folds (2)"]
+    np.testing.assert_allclose(folds["x"], [f["lambda_i"] for f in api], rtol=1e-12)
+    np.testing.assert_allclose(folds["y"], [f["V"] for f in api], rtol=1e-12)
+    assert [p["V"] for p in rec["points"]] == [f["V"] for f in api]
+    stable = np.array([np.nan if v is None else v for v in lines["traced branch (stable)"]["y"]], float)
+    mu, lam = np.asarray(api.branch["mu"]), np.asarray(api.branch["lam_i"])
+    np.testing.assert_array_equal(stable, np.where(api.branch["stable"], mu, np.nan))
+    before = lam < api[0]["lambda_i"]  # up to pull-in the branch is stable and its voltage rises to the fold's
+    assert np.isfinite(stable[before]).all() and 0 < api[0]["V"] - stable[before].max() < 2e-3
+    assert lines[f"end: {api.end['reason']}"]["x"] == [api.end["lambda_i"]]
+    title = " ".join(data["title"].split())
+    assert title.startswith(f"egjax {egjax.__version__}: limit points along V") and "Gv" not in title

@@ -295,10 +295,12 @@ class Limits:
     none up to its end, `no_equilibrium` where the branch does not reach the start value), and
     the `end` of the trace: `reason` (a name of `TRACE_ENDS`), its `description`, the state it
     reached (`V`, `P`, `gamma`, `eta`, `lambda_i`) and the range it was given (`mu_max`,
-    `stretch_max`)."""
+    `stretch_max`); `branch`: the traced points (`lam_i`, `mu` the traced parameter, `stable`
+    lists, in order along the branch)."""
 
-    def __init__(self, along: str, folds: list[dict], status: str, end: dict):
+    def __init__(self, along: str, folds: list[dict], status: str, end: dict, branch: dict | None = None):
         self.along, self.folds, self.status, self.end = along, folds, status, end
+        self.branch = branch or dict(lam_i=[], mu=[], stable=[])
 
     def __len__(self):
         return len(self.folds)
@@ -346,7 +348,10 @@ def limit_points(scene: Scene, along: str = "V", gamma=1.0, eta=1.0, *, mu_max=N
                gamma=float(g), eta=float(e), lambda_i=float(br["lam_end"]), mu_max=float(br["mu_max"]),
                stretch_max=float(br["stretch_max"]), stretch_min=float(br["stretch_min"]))
     status = STATUS.no_equilibrium if reason == "no_start" else (STATUS.ok if out else STATUS.no_fold)
-    return Limits(along, out, status, end)
+    n = int(br["n"])
+    traced = dict(lam_i=[float(x) for x in br["lam_i"][:n]], mu=[float(x) for x in br["mu"][:n]],
+                  stable=[bool(x) for x in br["stable"][:n]])
+    return Limits(along, out, status, end, traced)
 
 
 def fold_value(scene: Scene, along: str, lam_guess, mu_guess, gamma=1.0, eta=1.0):

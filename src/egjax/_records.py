@@ -151,7 +151,8 @@ def base_record(scene, out: dict, *, gamma: float, eta: float, lambda_i: float |
                     seconds=seconds)
 
 
-def limits_record(scene, along: str, gamma: float, eta: float, points, seconds: float | None = None) -> dict:
+def limits_record(scene, along: str, gamma: float, eta: float, points, seconds: float | None = None,
+                  png: str | None = None) -> dict:
     """The record of `limit_points` (`egjax limits`): the traced parameter is marked in the scene;
     `status` (`ok`, `no_fold`, `no_equilibrium`) and `end` (where the trace stopped and why, and
     its range) come from the `Limits` it returned."""
@@ -159,7 +160,7 @@ def limits_record(scene, along: str, gamma: float, eta: float, points, seconds: 
     traced = {"V": dict(V="traced"), "P": dict(P="traced"), "growth": {}}[along]
     return envelope("limits", scene, solver=TRACE_SOLVER, scene_fields=traced, along=along, **growth,
                     status=points.status, end=points.end, points=list(points), convention=scene.convention.name,
-                    seconds=seconds)
+                    seconds=seconds, png=png)
 
 
 def critical_record(scene, path, seconds: float | None = None, png: str | None = None) -> dict:

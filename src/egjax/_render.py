@@ -109,7 +109,7 @@ def _limits(rec):
     else:
         lines.append(f"  traced to {name} = {_g(end['mu'])}, lambda_i = {_g(end['lambda_i'])} ({rng}): "
                      f"stopped, {end['reason']}: {end['description']}")
-    return lines
+    return lines + _wrote(rec)
 
 
 def _critical(rec):

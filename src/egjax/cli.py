@@ -336,13 +336,21 @@ def cmd_limits(args) -> int:
     stretch_max = _bound("--stretch-max", args.stretch_max, 1.0, "the bound of the elastic inner hoop stretch "
                          "lambda_i/eta, a number > 1")
     # along V the trace sets the voltage itself; the scene's V only makes it electric
+    png = _output(args, "--plot", args.plot)
     scene = _scene(args, electric=True) if along == "V" else _scene(args, V=_value(args, "--V"))
     _start()
     from . import limit_points
 
     t0 = time.perf_counter()
     pts = limit_points(scene, along, gamma, eta, mu_max=mu_max, stretch_max=stretch_max, progress=_progress(args))
-    _emit(args, records.limits_record(scene, along, gamma, eta, pts, seconds=time.perf_counter() - t0))
+    rec = records.limits_record(scene, along, gamma, eta, pts, seconds=time.perf_counter() - t0, png=png)
+    if png is not None:
+        from . import plot
+
+        where = "" if along == "growth" else f" at gamma = {gamma:g}, eta = {eta:g}"
+        fixed = records.describe_scene(scene, without=("Gv",) if along != "growth" else (), **rec["scene"])
+        plot.limits_figure(rec, pts.branch, png, f"egjax {__version__}: limit points along {along}{where}; {fixed}")
+    _emit(args, rec)
     return 0
 
 
@@ -811,6 +819,7 @@ def build_parser() -> argparse.ArgumentParser:
          metavar="MU_MAX")
     _opt(lp, "--stretch-max", "the trace also ends where the elastic inner hoop stretch lambda_i/eta reaches this "
          "(> 1)", default=10.0, dest="stretch_max")
+    _picture(lp, "--plot", "also draw the traced branch (the traced parameter against lambda_i) with its folds")
     _scene_command(lp, cmd_limits)
 
     cr = sub.add_parser("critical", help="the first critical load of every mode along V, P or the growth path, "

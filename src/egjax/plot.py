@@ -20,6 +20,7 @@ from ._savefig import data_path, figure_data, pyplot, save_figure, set_dpi
 from ._scene import make_scene
 
 __all__ = ["base_state_figures", "cgr_figure", "consistent_figure", "critical_figure", "data_path", "events_figure",
+           "limits_figure",
            "figure_data", "figure_files", "perturbation_figures", "save_figure", "sensitivity_map_figure", "set_dpi",
            "sweep_figure"]
 
@@ -237,6 +238,36 @@ def cgr_figure(results: list[dict], path: str, title: str) -> str:
     ax.set_ylabel("critical eta/gamma")
     ax.set_title(_wrap(title, 6.4, 9), fontsize=9)
     ax.legend(fontsize=7)
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=150)
+
+
+def limits_figure(rec: dict, branch: dict, path: str, title: str) -> str:
+    """`egjax limits --plot`: the traced branch from the unloaded shell (the traced parameter
+    against lambda_i; `branch`: `Limits.branch`), stable parts solid and unstable ones dashed,
+    its folds (`rec`: the record of `egjax limits --json`) and where the trace ended, and why."""
+    plt = _plt()
+    name = {"V": "Vbar", "P": "Pbar", "growth": "eta"}[rec["along"]]
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    lam, mu, stable = (np.asarray(branch.get(k, []), float) for k in ("lam_i", "mu", "stable"))
+    st = stable.astype(bool)
+    un = ~st  # each unstable stretch drawn with its neighbours, so that the two line styles meet
+    un_wide = un | np.r_[un[1:], False] | np.r_[False, un[:-1]]
+    ax.plot(lam, np.where(st, mu, np.nan), "k-", lw=1.2, label="traced branch (stable)")
+    if un.any():
+        ax.plot(lam, np.where(un_wide, mu, np.nan), "k--", lw=1.0, label="traced branch (unstable)")
+    folds = rec["points"]
+    value = {"V": "V", "P": "P", "growth": "eta"}[rec["along"]]
+    ax.plot([f["lambda_i"] for f in folds], [f[value] for f in folds], "rv", ms=8,
+            label=f"folds ({len(folds)})" if folds else "no fold")
+    end = rec["end"]
+    if end["reason"] != "no_start":
+        ax.plot([end["lambda_i"]], [end["mu"]], "kx", ms=8, label=f"end: {end['reason']}")
+    ax.set_xlabel("lambda_i")
+    ax.set_ylabel(name)
+    ax.set_title(f"status {rec['status']}", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.suptitle(_wrap(title, fig.get_figwidth(), 8), fontsize=8)
     fig.tight_layout()
     return save_figure(fig, path, dpi=150)
 
