@@ -223,3 +223,48 @@ def test_an_extreme_at_an_end_of_the_modes_is_said_to_be_one(capsys):
     from egjax._results import at_edge
 
     assert at_edge(2, [2, 3, 4]) is False and at_edge(3, [3, 4, 5]) and at_edge(5, [3, 4, 5])
+
+
+def _read_csv(path):
+    import csv
+
+    lines = path.read_text().splitlines()
+    comments = [ln for ln in lines if ln.startswith("# ")]
+    return comments, list(csv.DictReader([ln for ln in lines if not ln.startswith("#")]))
+
+
+@pytest.mark.parametrize("argv, rows_of", [
+    (["cgr", "--modes", "7-8", "--V", "0,0.1"], lambda rec: [dict(V=r["V"], **m) for r in rec["results"]
+                                                            for m in r["modes"]]),
+    (["base", "--eta", "1.4", "--gamma", "3"], lambda rec: [dict(zip(rec["profile"], v, strict=True))
+                                                          for v in zip(*rec["profile"].values(), strict=True)]),
+], ids=["cgr", "base"])
+def test_csv_holds_the_json_records_numbers_and_says_what_it_is(argv, rows_of, tmp_path, capsys):
+    """`--csv FILE.csv`: one row per mode (cgr) or radius (base) whose fields are the JSON
+    record's numbers to the last digit (empty where the JSON has null), under `# ` lines that
+    state the version, the full scene, the solver and the growth; refused before computing when
+    the path is not a .csv or exists."""
+    import egjax
+
+    out = tmp_path / "t.csv"
+    assert cli.main([*argv, "--json", "-q", "--csv", str(out)]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["csv"] == str(out)
+    comments, rows = _read_csv(out)
+    assert comments[0] == f"# egjax {egjax.__version__}: {rec['kind']}"
+    assert comments[1] == f"# scene: {egjax.records.describe_record(rec['scene'])}"
+    assert comments[2].startswith("# solver: ")
+    want = rows_of(rec)
+    assert len(rows) == len(want) > 1
+    for got, exp in zip(rows, want, strict=True):
+        for k, v in exp.items():
+            if isinstance(v, float):
+                assert float(got[k]) == v, (k, got[k], v)
+            elif v is None:
+                assert got[k] == "", k
+            elif isinstance(v, (str, int)) and not isinstance(v, bool):
+                assert got[k] == str(v), k
+    if rec["kind"] == "base":
+        assert "gamma = 3.0" in comments[3] and "eta = 1.4" in comments[3]
+    assert cli.main([*argv, "--csv", str(out)]) == 2 and "--csv" in capsys.readouterr().err  # exists
+    assert cli.main([*argv, "--csv", str(tmp_path / "t.txt")]) == 2 and ".csv" in capsys.readouterr().err

@@ -277,11 +277,20 @@ def _output(args, flag: str, path: str | None, *, suffix: str | None = ".png", p
 
 
 def _emit(args, rec: dict) -> None:
-    """Print a record: one JSON document with --json, else its text (`egjax.records.render`)."""
+    """Print a record: one JSON document with --json, else its text (`egjax.records.render`); with
+    --csv also write its table (`egjax.records.to_csv`), whole."""
+    csv_path = getattr(args, "csv_path", None)
+    if csv_path is not None:
+        try:
+            with records.replacing(csv_path) as tmp, open(tmp, "w") as f:
+                f.write(records.to_csv(rec))
+        except OSError as e:
+            raise InputError(f"--csv: cannot write {csv_path} ({e.strerror or e})") from None
+        rec = dict(rec, csv=csv_path)
     if args.json:
         print(records.to_json(rec))
     else:
-        print(records.render(rec))
+        print(records.render(rec) + (f"\n  wrote {csv_path} (the table as CSV)" if csv_path else ""))
 
 
 # ---------------------------------------------------------------------------------------- base
@@ -772,9 +781,13 @@ def _scene_flags(p, *, V: bool = True, Gv: bool = True, voltages: bool = False) 
 
 
 def _scene_command(p, func, **scene_flags) -> None:
-    """The flags every scene subcommand shares (the scene's, --json, -q) and its function."""
+    """The flags every scene subcommand shares (the scene's, --json, --csv, -q) and its function."""
     _scene_flags(p, **scene_flags)
     _common(p)
+    _opt(p, "--csv", "also write the result's table as CSV (one row per mode, point or fold; the scene, solver "
+         "and egjax version in '# ' lines above the header)", metavar="FILE.csv")
+    if "--force" not in p._option_string_actions:
+        p.add_argument("--force", action="store_true", help="overwrite an existing --csv")
     p.set_defaults(func=func)
 
 
@@ -977,6 +990,8 @@ def main(argv=None) -> int:
         args.ref = SCENES[getattr(args, "scene", "default")]  # the scene the flags change
         if getattr(args, "convention", "") is None:
             args.convention = args.ref["convention"]
+        args.csv_path = None if getattr(args, "csv", None) is None else \
+            _output(args, "--csv", args.csv, suffix=".csv", plot=False)  # refused before computing
         rc = args.func(args)
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
         return rc

@@ -12,11 +12,13 @@ that state the full scene, the solver and the egjax version.
 - `check_output(path, flag=...)`: refuse an output file before computing; `data_path(png)`: where
   the numbers of a figure go (`FILE.png.json`); `replacing(path)`: write an output whole (a
   temporary name renamed into place, removed if the write fails or is interrupted);
-- `to_json(record)`: strict JSON (inf as "inf", NaN as null);
+- `to_json(record)`: strict JSON (inf as "inf", NaN as null); `to_csv(record)`: its table as CSV
+  under `# ` lines that state the version, the scene and the solver;
 - `number(x)`: a finite float, or None;
 - `STATUS`: the status names by name (`rec["status"] == STATUS.ok`), from `egjax.RESULTS`.
 """
 
+from ._csv import to_csv
 from ._energies import describe as describe_energy
 from ._files import replacing
 from ._records import (
@@ -51,5 +53,5 @@ __all__ = ["BASE_SOLVER", "STATUS", "TRACE_SOLVER", "base_record", "cgr_record",
            "critical_record", "data_path", "replacing",
            "demo_record", "describe_energy", "describe_record", "describe_scene", "describe_solver", "envelope",
            "events_record", "figures_record", "limits_record", "number", "render", "report_record", "scene_record",
-           "sensitivity_map_record", "sensitivity_record", "solver_record", "sweep_record", "to_json",
+           "to_csv", "sensitivity_map_record", "sensitivity_record", "solver_record", "sweep_record", "to_json",
            "warmup_record"]
