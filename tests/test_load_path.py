@@ -302,7 +302,7 @@ def test_sweep_along_a_load_path(tmp_path):
            "output": dict(path=str(tmp_path / "ext.nc"))}
     ds = egjax.sweep(cfg, progress=False)
     assert set(ds.data_vars) == {"critical_load", "lambda_i", "lambda_o", "status", "folds_before", "first_load",
-                                 "first_m", "first_event"}
+                                 "first_m", "first_event", "first_m_at_edge"}
     assert json.loads(ds.attrs["config"])["path"] == {"along": "P", "load_max": -0.004}
     from egjax import plot
 
@@ -320,6 +320,8 @@ def test_sweep_along_a_load_path(tmp_path):
                 assert float(e.lambda_i[j]) == pytest.approx(r["lam_i"], rel=1e-12)
         assert egjax.EVENTS[int(e.first_event)] == {"wrinkling": "wrinkling", "end": "nothing"}[path.first["kind"]]
         assert float(e.first_load) == pytest.approx(path.first["load"], rel=1e-12)
+        first_m = path.first.get("m")  # an end of the modes searched (12; 6, the lowest above 2) is flagged
+        assert int(e.first_m_at_edge) == int(first_m is not None and first_m in (6, 12))
     for bad, msg in ((dict(grid=dict(P=[0.1], m=[4])), "grid.P cannot be swept along P"),
                      (dict(path=dict(along="P", load_max=0.0)), "path.load_max must be"),
                      (dict(path=dict(along="V", load_max=-1.0)), "path.load_max must be a voltage > 0"),
