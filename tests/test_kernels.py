@@ -11,6 +11,10 @@
   tolerance (the batch shares the Riccati solve's steps), with the same statuses.
 """
 
+import os
+import subprocess
+import sys
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -109,3 +113,31 @@ def test_warmup_prepares_every_executable_the_solve_then_runs(monkeypatch):
         solve_points(scenes, [4, 5, 6])
         monkeypatch.setattr(_programs.Bound, "__call__", call)
         assert ran and ran <= prepared, (len(scenes), ran - prepared)
+
+
+def test_show_progress_reports_the_building_of_programs_in_api_calls(capsys):
+    """The Python API is silent by default; `egjax.programs.show_progress()` (or EGJAX_PROGRESS=1)
+    reports each program it builds on stderr, and a caller's own callback still takes its place."""
+    from egjax import programs
+
+    def double(x):
+        return {"y": 2.0 * x}
+
+    x = jnp.arange(3.0)
+    programs.run("progress_probe_silent", double, x)
+    assert capsys.readouterr().err == ""
+    try:
+        programs.show_progress(True)
+        out = programs.run("progress_probe_shown", double, x)
+        err = capsys.readouterr().err
+        assert "egjax: tracing progress_probe_shown" in err and np.array_equal(out["y"], 2.0 * np.arange(3.0))
+        seen = []
+        programs.run("progress_probe_own", double, x, progress=seen.append)
+        assert capsys.readouterr().err == "" and any("progress_probe_own" in s for s in seen)
+    finally:
+        programs.show_progress(False)
+    env = dict(os.environ, EGJAX_PROGRESS="1", EGJAX_CACHE="")
+    code = ("import jax.numpy as jnp; from egjax import programs; "
+            "programs.run('env_probe', lambda x: {'y': x}, jnp.ones(2))")
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and "egjax: tracing env_probe" in p.stderr, p.stderr

@@ -284,6 +284,7 @@ class _Program:
 
     def executable(self, shapes: tuple, progress: Callable[[str], None] | None):
         """The compiled program for concrete leaf shapes `shapes` ((shape, dtype) per leaf)."""
+        progress = _progress(progress)
         with self.lock, BUILD_CLOCK:  # held while building: a second caller waits for this build, others go on
             ex = self.executables.get(shapes)
             if ex is not None:
@@ -330,6 +331,7 @@ def _program(name: str, fn: Callable, args, in_memory: bool, progress, poly=None
     concrete shapes. `poly`: per argument, the names of its leaves' symbolic leading axes (the
     program is then shared by every size of those axes)."""
     _configure()
+    progress = _progress(progress)
     leaves, treedef = jax.tree.flatten(args)
     leaves = [x if in_memory and isinstance(x, jax.Array) else _canonical(x) for x in leaves]
     shapes = tuple((np.shape(x), x.dtype) for x in leaves)
@@ -463,3 +465,18 @@ def say(msg: str) -> None:
     """Progress line on stderr (stdout stays clean for --json)."""
     sys.stderr.write(f"egjax: {msg}\n")
     sys.stderr.flush()
+
+
+# what a call without a progress callback reports: nothing, or `say` (`show_progress`, EGJAX_PROGRESS=1)
+_SHOW = {"on": os.environ.get("EGJAX_PROGRESS", "") not in ("", "0")}
+
+
+def show_progress(on: bool = True) -> None:
+    """Report the building of every program (tracing, compiling, loading: the minutes of a cold
+    call) on stderr also where the caller passed no `progress` callback (the Python API's
+    default is silence). `EGJAX_PROGRESS=1` in the environment does the same from the start."""
+    _SHOW["on"] = bool(on)
+
+
+def _progress(progress: Callable[[str], None] | None) -> Callable[[str], None] | None:
+    return progress if progress is not None else (say if _SHOW["on"] else None)

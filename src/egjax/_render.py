@@ -269,6 +269,14 @@ _KINDS = dict(base=_base, limits=_limits, critical=_critical, events=_events, cg
               figures=_figures)
 
 
+# the kinds whose text says its time itself (with what it spent it on)
+_TIMED = ("cgr", "sweep", "demo", "report", "warmup", "figures")
+
+
 def render(rec: dict[str, Any]) -> str:
-    """The text of a record (`egjax.records`), by its `kind`."""
-    return "\n".join(_KINDS[rec["kind"]](rec))
+    """The text of a record (`egjax.records`), by its `kind`, and the seconds it took from the
+    command's start of the computation (compilation included) where its own text does not say."""
+    lines = _KINDS[rec["kind"]](rec)
+    if rec.get("seconds") is not None and rec["kind"] not in _TIMED:
+        lines.append(f"  {rec['seconds']:.2f} s in all (loading or compiling its programs included)")
+    return "\n".join(lines)

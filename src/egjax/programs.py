@@ -12,16 +12,19 @@
 - `warmup(modes, progress=None)`: compile (or load) the critical-ratio programs of the common
   kinds of scene (`egjax warmup`);
 - `mode_bucket(n)`: the padded size of a mode axis of n modes;
-- `say(msg)`: a progress line on stderr (stdout stays clean for `--json`).
+- `say(msg)`: a progress line on stderr (stdout stays clean for `--json`);
+- `show_progress(on=True)`: report the building of programs (tracing, compiling, loading) also in
+  calls without a `progress` callback, e.g. in a notebook (`EGJAX_PROGRESS=1` does the same).
 """
 
 from __future__ import annotations
 
 import os
 
-from ._programs import build_summary, cache_dir, mode_bucket, prepare, run, say, stats
+from ._programs import build_summary, cache_dir, mode_bucket, prepare, run, say, show_progress, stats
 
-__all__ = ["build_summary", "cache_dir", "check_cache", "mode_bucket", "prepare", "run", "say", "stats", "warmup"]
+__all__ = ["build_summary", "cache_dir", "check_cache", "mode_bucket", "prepare", "run", "say", "show_progress",
+           "stats", "warmup"]
 
 
 def check_cache() -> None:
