@@ -125,6 +125,13 @@ def test_interrupted_sweep_resumes_to_an_identical_store(tmp_path):
     calls = []
     res = egjax.sweep(cfg, progress=False, on_chunk=lambda d, t: calls.append(d))
     assert calls == [2]  # only the missing chunk was computed
+    assert (res.attrs["parts_reused"], res.attrs["parts"], ref.attrs["parts_reused"]) == (1, 2, 0)  # and says so
+    from egjax import records
+
+    rec = records.sweep_record(res, cfg["output"]["path"], "r.toml", already_complete=False, devices=1, seconds=1.0)
+    assert f"resumed: 1 of 2 parts reused from {cfg['output']['path']}.parts" in records.render(rec)
+    with xr.open_dataset(cfg["output"]["path"], engine="h5netcdf") as a:
+        assert "parts_reused" not in a.attrs  # this run's, not the store's
     assert not os.path.exists(cfg["output"]["path"] + ".parts")
     with xr.open_dataset(cfg["output"]["path"], engine="h5netcdf") as a:
         for v in ref.data_vars:

@@ -250,7 +250,9 @@ def sweep_record(ds, path: str, config: str, *, already_complete: bool, devices:
                     else None,
                     ran_on=(f"{workers} worker process(es)" if workers else f"the dask cluster at {scheduler}"
                             if scheduler else f"{devices} device(s)"), workers=workers, scheduler=scheduler,
-                    already_complete=already_complete, tasks_run=ds.attrs.get("tasks_run"), export=export, png=png)
+                    already_complete=already_complete, tasks_run=ds.attrs.get("tasks_run"), export=export, png=png,
+                    reused=dict(parts=int(ds.attrs["parts_reused"]), of=int(ds.attrs["parts"]), where=path + ".parts")
+                    if ds.attrs.get("parts_reused") else None)
 
 
 def demo_record(table: dict, modes, settings: SolverSettings, seconds: float | None = None) -> dict:

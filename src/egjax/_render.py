@@ -218,6 +218,8 @@ def _sweep(rec):
             f"{rec['points_ok']}/{rec['points']} (point, mode) pairs ok, extreme CGR ok at {rec['extreme_ok']}/"
             f"{rec['extreme_points']} points, {rec['seconds']:.1f} s on {rec.get('ran_on') or rec['devices']}"] + (
         [f"  exported {rec['export']} (netCDF)"] if rec.get("export") else []) + (
+        [f"  resumed: {rec['reused']['parts']} of {rec['reused']['of']} parts reused from {rec['reused']['where']} "
+         "(their checksums verified)"] if rec.get("reused") else []) + (
         [f"  {rec['extreme_at_edge']} point(s) with m_cr at an end of the modes searched (m_cr_at_edge = 1): "
          "a mode beyond them may give the extreme; widen grid.m"] if rec.get("extreme_at_edge") else []) + _wrote(rec)
 

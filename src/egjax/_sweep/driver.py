@@ -109,6 +109,7 @@ def sweep(
             method = sweep_method(cfg)
             ds = assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, method)
             ds.attrs["tasks_run"] = len(todo)
+            ds.attrs.update(parts_reused=len(tasks) - len(todo), parts=len(tasks))  # this run's (not in the file)
             return ds
         jobs = plan_chunks([point_scene(p) for p in points], cfg.solver["chunk"])
         names = [f"g{g}_c{k}.npz" for k, (g, _, _) in enumerate(jobs)]
@@ -121,6 +122,9 @@ def sweep(
         def have(k):
             return manifest.verified(os.path.join(parts, names[k]), names[k])
 
+        reused = sum(bool(have(k)) for k in range(len(jobs)))  # a resumed sweep's verified chunks
         method = solve_points(points, modes, cfg.solver, devices=devices, progress=progress, skip=have, save=store,
                               on_chunk=on_chunk, load_path=cfg.load_path)
-        return assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, method)
+        ds = assemble(cfg, digest, final, parts, names, points, pdims, shape, modes, M, method)
+        ds.attrs.update(parts_reused=reused, parts=len(jobs))  # this run's (not in the file)
+        return ds
