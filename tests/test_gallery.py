@@ -176,3 +176,26 @@ def test_cgr_plot_draws_what_cgr_computed(tmp_path, capsys):
         np.testing.assert_allclose(ln["y"], [mm["ratio"] for mm in r["modes"]], rtol=1e-15)
         assert star["x"] == [r["extreme"]["m"]] and star["y"] == [r["extreme"]["ratio"]]
     assert cli.main(["cgr", "--plot", str(tmp_path / "x.pdf")]) == 2
+
+
+@pytest.mark.parametrize("conv", ["paper", "consistent"])
+def test_the_panel_table_is_the_gallery(conv):
+    """`_figures.perturbation_table` (what each panel of Fig. Perturbation-1..4 plots, from which
+    points) is what the committed gallery draws: one panel per place of each figure's grid, the
+    gallery's panel titles in order (a title that quotes a result, Fig. Perturbation-1 (a)-(f),
+    by its fixed part), and the points the table names are those the batch solves, each once."""
+    table = _figures.perturbation_table(conv, quick=True)
+    for fig in table:
+        places = [p.at for p in fig.panels]
+        assert sorted(places) == [divmod(k, fig.shape[1]) for k in range(fig.shape[0] * fig.shape[1])], fig.stem
+        drawn = [p["title"] for p in _data(f"{fig.stem}.png")["panels"]]
+        assert len(drawn) == len(fig.panels), fig.stem
+        gv6 = _figures._spec(conv, True)["gv6"]
+        for want, got in zip(sorted(fig.panels, key=lambda p: p.at), drawn, strict=True):
+            j = want.at[0] * fig.shape[1] + want.at[1]
+            fixed = f"({'abcdef'[j]}) Gv={gv6[j]};" if callable(want.title) else want.title
+            assert got.startswith(fixed), (fig.stem, fixed, got)
+    b = _figures._Batch(conv, _figures._spec(conv, True)["base"])
+    _figures._add_points(b, table)
+    heads = {sr.head for fig in table for p in fig.panels for sr in p.series}
+    assert len(b.tags) == len(set(b.tags)) and {t[: len(h)] for t in b.tags for h in heads if t[: len(h)] == h} == heads

@@ -11,13 +11,20 @@ growth where it does wrinkle (`SPECS["consistent"]`: Ro = 2, beta = 0.5, Gv = 0.
 below pull-in). Where the paper is silent the choice is ours and printed in the panel title.
 Points whose status is not ok are left blank and counted, never drawn as numbers; colour meshes
 end at the physical bounds of their axes (no cell in Ro < 1, beta < 0, Vbar < 0).
+
+Fig. Perturbation-1..4 are data: `perturbation_table` lists each `Figure`'s `Panel`s (place,
+title, axes) and their `Series` (what is drawn, from which tagged points); `_add_points` collects
+the points the table names, and `draw_figure` draws each panel by its kind (`_map_panel`,
+`_curve`, `_slice_panel`, steps of m_cr, a dashed neo-Hookean line).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -207,205 +214,259 @@ def _finish(fig, path, title):
     return save_figure(fig, path, dpi=DPI)
 
 
+@dataclasses.dataclass(frozen=True)
+class Series:
+    """What one element of a panel draws and from which points: the points tagged `head`, the
+    convention's base scene with `fixed` and the varied parameter `vary` at each value of `xs`
+    (a slice: `vary` = (x, y) over the grid `xs` = (xs, ys); a line `hline`: one point).
+
+    `draw`: "curve" (`field` of the extreme against x, `transform`ed, a gap at `split`), "map"
+    (the critical ratio over (x, m) with the stepped m_cr), "mcr" (m_cr against x, stepped),
+    "slice" (the extreme CGR over (x, y), m_cr printed), "hline" (one point's extreme CGR)."""
+
+    head: tuple
+    vary: str | tuple[str, str] | None
+    xs: Any = ()
+    fixed: Mapping = dataclasses.field(default_factory=dict)
+    label: str = ""
+    draw: str = "curve"
+    field: str | Callable = "extreme_ratio"
+    transform: Callable | None = None
+    split: float | None = None
+    color: str | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Panel:
+    """One panel: its place `at` (row, column), what it draws (`series`), its title (a string, or
+    a function of the solved batch for a title that quotes a result), its axes (`x`: the varied
+    parameter, a `SYMBOL` key; `ylabel`; `logx`; `int_y` integer ticks; `xticks` at most so many
+    ticks), `vline` a thin vertical line at an x (isotropic growth)."""
+
+    at: tuple[int, int]
+    series: tuple[Series, ...]
+    title: str | Callable[[_Batch], str]
+    x: str = ""
+    ylabel: str = CGR
+    logx: bool = False
+    int_y: bool = False
+    xticks: int | None = None
+    vline: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Figure:
+    """A figure of the gallery: its file stem, grid of panels, size (inches), panels and title."""
+
+    stem: str
+    shape: tuple[int, int]
+    size: tuple[float, float]
+    panels: tuple[Panel, ...]
+    title: str
+
+
+def _at_star(b: _Batch, Gv, Vs, star) -> str:
+    """The extreme CGR of Fig. Perturbation-1's panel at its starred voltage (or its status)."""
+    idx, _ = b.sel(("P1", Gv))
+    i = idx[int(np.argmin(np.abs(Vs - star[Gv])))]
+    return (f"{b.ext['extreme_ratio'][i]:.5f} (m={int(b.ext['m_cr'][i])})" if b.ext["extreme_status"][i] == 0
+            else status_name(b.ext["extreme_status"][i]))
+
+
+def perturbation_table(conv: str, quick: bool = False) -> tuple[Figure, ...]:
+    """Fig. Perturbation-1..4 of one convention as data: every panel, what it plots and from which
+    points (`_spec`: the paper's captions, or the thick shell where the consistent
+    model wrinkles). `perturbation_figures` solves the points the table names and draws it."""
+    s = _spec(conv, quick)
+    gv6, star, base, pair = s["gv6"], s["star"], s["base"], s["pair"]
+    Vs = np.unique(np.round(np.concatenate([s["Vs"], list(star.values())]), 12))
+    tag, where, vnote = f"{conv} convention", s["where"], s["note"]
+    paper = conv == "paper"
+
+    def curves(head, vary, xs, items, key, fixed=None, **kw):
+        return tuple(Series((head, v), vary, xs, dict(fixed or {}, **{key: v}), f"{lab}={v}", **kw) for v, lab in items)
+
+    # ---- Fig. Perturbation-1: the maps over (Vbar, m) per Gv, and the extreme CGR against Gv and Vbar
+    p1 = [Panel(divmod(j, 3), (Series(("P1", Gv), "V", Vs, dict(Gv=Gv), draw="map"),),
+                lambda b, j=j, Gv=Gv: f"({'abcdef'[j]}) Gv={Gv}; at Vbar={star[Gv]}: {_at_star(b, Gv, Vs, star)}")
+          for j, Gv in enumerate(gv6)]
+    p1.append(Panel((2, 0), curves("P1g", "Gv", s["p1g_Gv"], [(V, "Vbar") for V in s["p1g_V"]], "V", split=1.0),
+                    "(g) extreme CGR against Gv (split at isotropic growth Gv=1)" if paper else
+                    "(g) extreme CGR against Gv", x="Gv", vline=1.0 if paper else None))
+    lo, hi = ("area growth", "fibre growth") if paper else (f"Gv={gv6[0]}-{gv6[2]}", f"Gv={gv6[3]}-{gv6[5]}")
+    for col, (gvs, what, letter) in enumerate(((gv6[:3], lo, "h"), (gv6[3:], hi, "i")), start=1):
+        p1.append(Panel((2, col), tuple(Series(("P1", Gv), "V", Vs, dict(Gv=Gv), f"Gv={Gv}") for Gv in gvs),
+                        f"({letter}) {what}: extreme CGR against Vbar", x="V"))
+
+    # ---- Fig. Perturbation-2: beta and J_m at the pair of growth ratios
+    g0, g1 = pair
+    V2, betas, Jms = s["p2_V"], s["betas"], s["Jms"]
+    by_beta = {Gv: Series(("P2b", Gv), "beta", betas, dict(Gv=Gv, V=V2), f"Gv={Gv}") for Gv in pair}
+    by_Jm = {Gv: Series(("P2J", Gv), "Jm", Jms, dict(Gv=Gv, V=V2), f"Gv={Gv}") for Gv in pair}
+    nh = {Gv: Series(("P2NH", Gv), None, fixed=dict(Gv=Gv, V=V2, Jm=float("inf")), label=f"neo-Hookean, Gv={Gv}",
+                     draw="hline", color=c) for Gv, c in ((g0, "C0"), (g1, "C1"))}
+    p2 = [Panel((0, 0), (dataclasses.replace(by_beta[g0], draw="map"),), f"(a) Gv={g0}, Vbar={V2}, J_m=20"),
+          Panel((0, 1), (dataclasses.replace(by_beta[g1], draw="map"),), f"(b) Gv={g1}, Vbar={V2}, J_m=20"),
+          Panel((0, 2), tuple(by_beta.values()), "(c) extreme CGR against beta", x="beta"),
+          Panel((1, 0), (dataclasses.replace(by_Jm[g0], draw="map"),), f"(d) Gv={g0}, Vbar={V2}, beta={base['beta']}",
+                logx=True),
+          Panel((1, 1), (dataclasses.replace(by_Jm[g1], draw="map"),), f"(e) Gv={g1}, Vbar={V2}, beta={base['beta']}",
+                logx=True),
+          Panel((1, 2), (by_Jm[g0], nh[g0], by_Jm[g1], nh[g1]), "(f) extreme CGR against J_m (dashed: neo-Hookean)",
+                x="Jm", logx=True),
+          Panel((2, 0), tuple(dataclasses.replace(by_Jm[Gv], transform=lambda y: np.sqrt(1.0 / np.abs(y - 1.0)))
+                              for Gv in pair), "(g) sqrt(1/|CGR - 1|) against J_m", x="Jm",
+                ylabel=r"$\sqrt{1/|\mathrm{CGR} - 1|}$", logx=True),
+          Panel((2, 1), tuple(dataclasses.replace(by_Jm[Gv], field=_critical_stretch_ratio) for Gv in pair),
+                "(h) stretch ratio lambda_o/lambda_i at m_cr", x="Jm", ylabel=r"$\lambda_o/\lambda_i$ at $m_{cr}$",
+                logx=True),
+          Panel((2, 2), tuple(dataclasses.replace(by_Jm[Gv], draw="mcr") for Gv in pair),
+                "(i) m_cr against J_m\n(the paper's (i), tau_rr(lambda_o)/tau_rr(lambda_i),\n"
+                "is identically 0: traction-free outer face, Eq. 27)", x="Jm", ylabel=r"$m_{cr}$", logx=True,
+                int_y=True)]
+
+    # ---- Fig. Perturbation-3: slices of the extreme CGR over two parameters (the others fixed)
+    def fixed(key):
+        parts = [f"{'Vbar' if k == 'V' else k}={v}" for k, v in s["p3"][key].items()]
+        return f"({key}) " + ", ".join(parts) + (" (our choice)" if key in s["ours"] else "")
+
+    grids = dict(Ro=s["Ro_s"], Gv=s["Gv_s"], beta=s["be_s"], V=s["V_s"], Jm=s["J_s"])
+    p3 = [Panel(divmod(k, 3), (Series((f"P3{key}",), (x, y), (grids[x], grids[y]), s["p3"][key], draw="slice"),),
+                fixed(key), x=x)
+          for k, (key, x, y) in enumerate((("d", "Ro", "Gv"), ("e", "Ro", "beta"), ("f", "V", "Jm"), ("g", "Ro", "V"),
+                                           ("h", "Gv", "beta"), ("i", "Jm", "beta")))]
+
+    # ---- Fig. Perturbation-4: alpha and Pbar at fixed Gv, Vbar and Ro
+    n = 4 if quick else 16
+    alphas, Ps = np.linspace(0.0, 0.8, n), np.linspace(-0.02, 0.02, n)
+    p4, g4 = s["p4"], s["p4_Gv"]
+    p4_panels = []
+    for j, (key, items, t) in enumerate((("Gv", [(Gv, "Gv") for Gv in pair], "Gv"),
+                                         ("V", [(V, "Vbar") for V in s["p4_V"]], f"Vbar (Gv={g4})"),
+                                         ("Ro", [(Ro, "Ro") for Ro in s["p4_Ro"]], f"Ro (Gv={g4})"))):
+        at = p4 if key == "Gv" else dict(p4, Gv=g4)
+        p4_panels.append(Panel((0, j), curves(f"P4{'abc'[j]}", "alpha", alphas, items, key, at),
+                               f"({'abc'[j]}) {t}: extreme CGR against alpha", x="alpha"))
+        p4_panels.append(Panel((1, j), curves(f"P4{'def'[j]}", "P", Ps, items, key, at),
+                               f"({'def'[j]}) {t}: extreme CGR against Pbar", x="P", xticks=5))
+    p4s = ", ".join(f"{'Vbar' if k == 'V' else 'Pbar' if k == 'P' else k}={v}" for k, v in p4.items())
+
+    return (Figure(f"fig_perturbation1_{conv}", (3, 3), (15, 12.5), tuple(p1),
+                   f"Fig. Perturbation-1, {tag}: {where}; {vnote}"),
+            Figure(f"fig_perturbation2_{conv}", (3, 3), (15, 12.5), tuple(p2),
+                   f"Fig. Perturbation-2, {tag}: {where}; {vnote}"),
+            Figure(f"fig_perturbation3_{conv}", (2, 3), (15, 8.5), tuple(p3),
+                   f"Fig. Perturbation-3 slices, {tag}: others at {where}, Vbar={base['V']}; {vnote}"),
+            Figure(f"fig_perturbation4_{conv}", (2, 3), (15, 8.5), tuple(p4_panels),
+                   f"Fig. Perturbation-4, {tag}: {p4s} unless varied; {vnote}"))
+
+
+def _add_points(b: _Batch, figures: Sequence[Figure]) -> None:
+    """The points every series of `figures` needs, once per tag head, in table order."""
+    seen = set()
+    for fig in figures:
+        for panel in fig.panels:
+            for sr in panel.series:
+                if sr.head in seen:
+                    continue
+                seen.add(sr.head)
+                if sr.draw == "hline":
+                    b.add(sr.head, **sr.fixed)
+                elif sr.draw == "slice":
+                    (xn, yn), (xs, ys) = sr.vary, sr.xs
+                    for x in xs:
+                        for y in ys:
+                            b.add(sr.head + (x, y), **dict(sr.fixed, **{xn: x, yn: y}))
+                else:
+                    for x in sr.xs:
+                        b.add(sr.head + (x,), **dict(sr.fixed, **{sr.vary: x}))
+
+
+def _slice_panel(ax, b: _Batch, sr: Series, title: str) -> None:
+    """The extreme CGR over a 2-D slice (blank where not ok, the reason counted), m_cr printed."""
+    (xl, yl), (xs, ys) = sr.vary, sr.xs
+    idx, _ = b.sel(sr.head)
+    Z = _ok(b.ext["extreme_ratio"][idx], b.ext["extreme_status"][idx]).reshape(len(xs), len(ys))
+    M = b.ext["m_cr"][idx].reshape(len(xs), len(ys))
+    if np.all(np.isnan(Z)):
+        ax.text(0.5, 0.5, "no extreme CGR anywhere\n" + _why(b, idx), ha="center", va="center",
+                transform=ax.transAxes, fontsize=8)
+    else:
+        xe, ye = _edges(xs, xl, xl == "Jm"), _edges(ys, yl, yl == "Jm")
+        pc = ax.pcolormesh(xe, ye, Z.T, shading="flat", cmap="viridis")
+        ax.figure.colorbar(pc, ax=ax, label=CGR)
+        _label_cells(ax, _centres(xe, xl == "Jm"), _centres(ye, yl == "Jm"), Z, M)
+    if xl == "Jm":
+        ax.set_xscale("log")
+    if yl == "Jm":
+        ax.set_yscale("log")
+    _grid_ticks(ax, xs, ys, xl == "Jm", yl == "Jm")
+    ax.set_xlabel(SYMBOL[xl])
+    ax.set_ylabel(SYMBOL[yl])
+    nbad = int(np.sum(~np.isfinite(Z)))
+    ax.set_title(title + "; numbers: m_cr" + (f"; blank: {_why(b, idx)}" if nbad else ""), fontsize=8)
+
+
+def _draw_panel(ax, b: _Batch, panel: Panel) -> None:
+    """Draw one `Panel` from the solved batch."""
+    from matplotlib.ticker import MaxNLocator
+
+    title = panel.title(b) if callable(panel.title) else panel.title
+    first = panel.series[0]
+    if first.draw == "map":
+        _map_panel(ax, b, first.head, first.xs, first.vary, title, logx=panel.logx)
+        return
+    if first.draw == "slice":
+        _slice_panel(ax, b, first, title)
+        return
+    for sr in panel.series:
+        idx, _ = b.sel(sr.head)
+        if sr.draw == "curve":
+            _curve(ax, b, sr.head, sr.xs, sr.label, field=sr.field, transform=sr.transform, split=sr.split)
+        elif sr.draw == "mcr":
+            ax.step(sr.xs, np.where(b.ext["extreme_status"][idx] == 0, b.ext["m_cr"][idx], np.nan), where="mid",
+                    label=sr.label)
+        elif sr.draw == "hline" and np.isfinite(b.ext["extreme_ratio"][idx[0]]):
+            ax.axhline(b.ext["extreme_ratio"][idx[0]], color=sr.color, ls="--", lw=0.8, label=sr.label)
+    if panel.vline is not None:
+        ax.axvline(panel.vline, color="k", lw=0.5)
+    ax.set_title(title, fontsize=8)
+    if panel.logx:
+        ax.set_xscale("log")
+    ax.set_xlabel(SYMBOL[panel.x])
+    ax.set_ylabel(panel.ylabel)
+    ax.legend(fontsize=7)
+    if panel.int_y:
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    if panel.xticks:
+        ax.xaxis.set_major_locator(MaxNLocator(panel.xticks))  # no overprinted tick labels
+
+
+def draw_figure(spec: Figure, b: _Batch, out: str) -> str:
+    """Draw a `Figure` of the table from its solved batch into `out`/`spec.stem`.png."""
+    fig, ax = _figure(*spec.shape, spec.size)
+    for panel in spec.panels:
+        _draw_panel(ax[panel.at], b, panel)
+    return _finish(fig, os.path.join(out, f"{spec.stem}.png"), spec.title)
+
+
 def perturbation_figures(out: str, *, quick: bool = False, conventions: Sequence[str] = ("paper", "consistent"),
                          progress: bool = True, consistent_set: bool = True) -> list[str]:
-    """Write Fig. Perturbation-1..4 and mode-shape pictures per convention (PNG files in `out`)."""
+    """Write Fig. Perturbation-1..4 (`perturbation_table`: what each panel plots, from which
+    points) and the mode-shape pictures per convention (PNG files in `out`)."""
     os.makedirs(out, exist_ok=True)
     modes = range(2, 10) if quick else range(2, 21)
     solver = dict(rtol=1e-8, eta_max=20.0, n_scan=32 if quick else 48, chunk=8)
     files = []
     for conv in conventions:
         s = _spec(conv, quick)
-        gv6, star = s["gv6"], s["star"]
-        Vs = np.unique(np.round(np.concatenate([s["Vs"], list(star.values())]), 12))
+        table = perturbation_table(conv, quick)
         b = _Batch(conv, s["base"])
-        for Gv in gv6:
-            for V in Vs:
-                b.add(("P1", Gv, V), Gv=Gv, V=V)
-        Gvs = s["p1g_Gv"]
-        for V in s["p1g_V"]:
-            for Gv in Gvs:
-                b.add(("P1g", V, Gv), Gv=Gv, V=V)
-        betas, Jms, pair = s["betas"], s["Jms"], s["pair"]
-        for Gv in pair:
-            for be in betas:
-                b.add(("P2b", Gv, be), Gv=Gv, V=s["p2_V"], beta=be)
-            for J in Jms:
-                b.add(("P2J", Gv, J), Gv=Gv, V=s["p2_V"], Jm=J)
-            b.add(("P2NH", Gv), Gv=Gv, V=s["p2_V"], Jm=float("inf"))
-        Ro_s, Gv_s, be_s, V_s, J_s, p3 = s["Ro_s"], s["Gv_s"], s["be_s"], s["V_s"], s["J_s"], s["p3"]
-        for Ro in Ro_s:
-            for Gv in Gv_s:
-                b.add(("P3d", Ro, Gv), **dict(p3["d"], Ro=Ro, Gv=Gv))
-            for be in be_s:
-                b.add(("P3e", Ro, be), **dict(p3["e"], Ro=Ro, beta=be))
-            for V in V_s:
-                b.add(("P3g", Ro, V), **dict(p3["g"], Ro=Ro, V=V))
-        for V in V_s:
-            for J in J_s:
-                b.add(("P3f", V, J), **dict(p3["f"], V=V, Jm=J))
-        for Gv in Gv_s:
-            for be in be_s:
-                b.add(("P3h", Gv, be), **dict(p3["h"], Gv=Gv, beta=be))
-        for J in J_s:
-            for be in be_s:
-                b.add(("P3i", J, be), **dict(p3["i"], Jm=J, beta=be))
-        n = 4 if quick else 16
-        alphas = np.linspace(0.0, 0.8, n)
-        Ps = np.linspace(-0.02, 0.02, n)
-        p4, g4 = s["p4"], s["p4_Gv"]
-        for a in alphas:
-            for Gv in pair:
-                b.add(("P4a", Gv, a), **dict(p4, Gv=Gv, alpha=a))
-            for V in s["p4_V"]:
-                b.add(("P4b", V, a), **dict(p4, Gv=g4, V=V, alpha=a))
-            for Ro in s["p4_Ro"]:
-                b.add(("P4c", Ro, a), **dict(p4, Gv=g4, Ro=Ro, alpha=a))
-        for P in Ps:
-            for Gv in pair:
-                b.add(("P4d", Gv, P), **dict(p4, Gv=Gv, P=P))
-            for V in s["p4_V"]:
-                b.add(("P4e", V, P), **dict(p4, Gv=g4, V=V, P=P))
-            for Ro in s["p4_Ro"]:
-                b.add(("P4f", Ro, P), **dict(p4, Gv=g4, Ro=Ro, P=P))
+        _add_points(b, table)
         b.solve(modes, solver, progress)
-        from matplotlib.ticker import MaxNLocator
-
-        tag = f"{conv} convention"
-        where, vnote = s["where"], s["note"]
-        base = s["base"]
-
-        # ---- Fig. Perturbation-1
-        fig, ax = _figure(3, 3, (15, 12.5))
-        for j, Gv in enumerate(gv6):
-            idx, _ = b.sel(("P1", Gv))
-            i_star = idx[int(np.argmin(np.abs(Vs - star[Gv])))]
-            e = b.ext["extreme_ratio"][i_star]
-            st = (f"{e:.5f} (m={int(b.ext['m_cr'][i_star])})" if b.ext["extreme_status"][i_star] == 0 else
-                  status_name(b.ext["extreme_status"][i_star]))
-            _map_panel(ax.flat[j], b, ("P1", Gv), Vs, "V", f"({'abcdef'[j]}) Gv={Gv}; at Vbar={star[Gv]}: {st}")
-        for V in s["p1g_V"]:
-            _curve(ax[2, 0], b, ("P1g", V), Gvs, f"Vbar={V}", split=1.0)
-        if conv == "paper":
-            ax[2, 0].axvline(1.0, color="k", lw=0.5)
-            ax[2, 0].set_title("(g) extreme CGR against Gv (split at isotropic growth Gv=1)", fontsize=8)
-        else:
-            ax[2, 0].set_title("(g) extreme CGR against Gv", fontsize=8)
-        ax[2, 0].set_xlabel(SYMBOL["Gv"])
-        for Gv in gv6[:3]:
-            _curve(ax[2, 1], b, ("P1", Gv), Vs, f"Gv={Gv}")
-        for Gv in gv6[3:]:
-            _curve(ax[2, 2], b, ("P1", Gv), Vs, f"Gv={Gv}")
-        lo, hi = ("area growth", "fibre growth") if conv == "paper" else (f"Gv={gv6[0]}-{gv6[2]}",
-                                                                          f"Gv={gv6[3]}-{gv6[5]}")
-        ax[2, 1].set_title(f"(h) {lo}: extreme CGR against Vbar", fontsize=8)
-        ax[2, 2].set_title(f"(i) {hi}: extreme CGR against Vbar", fontsize=8)
-        for a in ax[2]:
-            a.legend(fontsize=7)
-            a.set_ylabel(CGR)
-        ax[2, 1].set_xlabel(SYMBOL["V"])
-        ax[2, 2].set_xlabel(SYMBOL["V"])
-        files.append(_finish(fig, os.path.join(out, f"fig_perturbation1_{conv}.png"),
-                             f"Fig. Perturbation-1, {tag}: {where}; {vnote}"))
-
-        # ---- Fig. Perturbation-2
-        fig, ax = _figure(3, 3, (15, 12.5))
-        g0, g1 = pair
-        V2 = s["p2_V"]
-        _map_panel(ax[0, 0], b, ("P2b", g0), betas, "beta", f"(a) Gv={g0}, Vbar={V2}, J_m=20")
-        _map_panel(ax[0, 1], b, ("P2b", g1), betas, "beta", f"(b) Gv={g1}, Vbar={V2}, J_m=20")
-        for Gv in pair:
-            _curve(ax[0, 2], b, ("P2b", Gv), betas, f"Gv={Gv}")
-        ax[0, 2].set_xlabel(SYMBOL["beta"])
-        ax[0, 2].set_ylabel(CGR)
-        ax[0, 2].set_title("(c) extreme CGR against beta", fontsize=8)
-        _map_panel(ax[1, 0], b, ("P2J", g0), Jms, "Jm", f"(d) Gv={g0}, Vbar={V2}, beta={base['beta']}", logx=True)
-        _map_panel(ax[1, 1], b, ("P2J", g1), Jms, "Jm", f"(e) Gv={g1}, Vbar={V2}, beta={base['beta']}", logx=True)
-        for Gv, c in ((g0, "C0"), (g1, "C1")):
-            _curve(ax[1, 2], b, ("P2J", Gv), Jms, f"Gv={Gv}")
-            i_nh, _ = b.sel(("P2NH", Gv))
-            e_nh = b.ext["extreme_ratio"][i_nh[0]]
-            if np.isfinite(e_nh):
-                ax[1, 2].axhline(e_nh, color=c, ls="--", lw=0.8, label=f"neo-Hookean, Gv={Gv}")
-            _curve(ax[2, 0], b, ("P2J", Gv), Jms, f"Gv={Gv}", transform=lambda y: np.sqrt(1.0 / np.abs(y - 1.0)))
-            _curve(ax[2, 1], b, ("P2J", Gv), Jms, f"Gv={Gv}", field=_critical_stretch_ratio)
-            idx, _ = b.sel(("P2J", Gv))
-            mcr = np.where(b.ext["extreme_status"][idx] == 0, b.ext["m_cr"][idx], np.nan)
-            ax[2, 2].step(Jms, mcr, where="mid", label=f"Gv={Gv}")
-        ax[1, 2].set_title("(f) extreme CGR against J_m (dashed: neo-Hookean)", fontsize=8)
-        ax[2, 0].set_title("(g) sqrt(1/|CGR - 1|) against J_m", fontsize=8)
-        ax[2, 1].set_title("(h) stretch ratio lambda_o/lambda_i at m_cr", fontsize=8)
-        ax[2, 2].set_title("(i) m_cr against J_m\n(the paper's (i), tau_rr(lambda_o)/tau_rr(lambda_i),\n"
-                           "is identically 0: traction-free outer face, Eq. 27)", fontsize=8)
-        for a, yl in ((ax[1, 2], CGR), (ax[2, 0], r"$\sqrt{1/|\mathrm{CGR} - 1|}$"),
-                      (ax[2, 1], r"$\lambda_o/\lambda_i$ at $m_{cr}$"), (ax[2, 2], r"$m_{cr}$")):
-            a.set_xscale("log")
-            a.set_xlabel(SYMBOL["Jm"])
-            a.set_ylabel(yl)
-            a.legend(fontsize=7)
-        ax[2, 2].yaxis.set_major_locator(MaxNLocator(integer=True))
-        ax[0, 2].legend(fontsize=7)
-        files.append(_finish(fig, os.path.join(out, f"fig_perturbation2_{conv}.png"),
-                             f"Fig. Perturbation-2, {tag}: {where}; {vnote}"))
-
-        # ---- Fig. Perturbation-3 (slices d-i; the modes of the red stars are in the mode-shape figure)
-        fig, ax = _figure(2, 3, (15, 8.5))
-
-        def fixed(key, s=s):
-            parts = [f"{'Vbar' if k == 'V' else k}={v}" for k, v in s["p3"][key].items()]
-            return f"({key}) " + ", ".join(parts) + (" (our choice)" if key in s["ours"] else "")
-
-        slices = [("P3d", Ro_s, Gv_s, "Ro", "Gv", fixed("d")), ("P3e", Ro_s, be_s, "Ro", "beta", fixed("e")),
-                  ("P3f", V_s, J_s, "V", "Jm", fixed("f")), ("P3g", Ro_s, V_s, "Ro", "V", fixed("g")),
-                  ("P3h", Gv_s, be_s, "Gv", "beta", fixed("h")), ("P3i", J_s, be_s, "Jm", "beta", fixed("i"))]
-        for a, (h, xs, ys, xl, yl, title) in zip(ax.flat, slices, strict=True):
-            idx, _ = b.sel((h,))
-            Z = _ok(b.ext["extreme_ratio"][idx], b.ext["extreme_status"][idx]).reshape(len(xs), len(ys))
-            M = b.ext["m_cr"][idx].reshape(len(xs), len(ys))
-            if np.all(np.isnan(Z)):
-                a.text(0.5, 0.5, "no extreme CGR anywhere\n" + _why(b, idx), ha="center", va="center",
-                       transform=a.transAxes, fontsize=8)
-            else:
-                xe, ye = _edges(xs, xl, xl == "Jm"), _edges(ys, yl, yl == "Jm")
-                pc = a.pcolormesh(xe, ye, Z.T, shading="flat", cmap="viridis")
-                fig.colorbar(pc, ax=a, label=CGR)
-                _label_cells(a, _centres(xe, xl == "Jm"), _centres(ye, yl == "Jm"), Z, M)
-            if xl == "Jm":
-                a.set_xscale("log")
-            if yl == "Jm":
-                a.set_yscale("log")
-            _grid_ticks(a, xs, ys, xl == "Jm", yl == "Jm")
-            a.set_xlabel(SYMBOL[xl])
-            a.set_ylabel(SYMBOL[yl])
-            nbad = int(np.sum(~np.isfinite(Z)))
-            a.set_title(title + "; numbers: m_cr" + (f"; blank: {_why(b, idx)}" if nbad else ""), fontsize=8)
-        files.append(_finish(fig, os.path.join(out, f"fig_perturbation3_{conv}.png"),
-                             f"Fig. Perturbation-3 slices, {tag}: others at {where}, Vbar={base['V']}; {vnote}"))
-
-        # ---- Fig. Perturbation-4
-        fig, ax = _figure(2, 3, (15, 8.5))
-        for Gv in pair:
-            _curve(ax[0, 0], b, ("P4a", Gv), alphas, f"Gv={Gv}")
-            _curve(ax[1, 0], b, ("P4d", Gv), Ps, f"Gv={Gv}")
-        for V in s["p4_V"]:
-            _curve(ax[0, 1], b, ("P4b", V), alphas, f"Vbar={V}")
-            _curve(ax[1, 1], b, ("P4e", V), Ps, f"Vbar={V}")
-        for Ro in s["p4_Ro"]:
-            _curve(ax[0, 2], b, ("P4c", Ro), alphas, f"Ro={Ro}")
-            _curve(ax[1, 2], b, ("P4f", Ro), Ps, f"Ro={Ro}")
-        for j, t in enumerate(("Gv", f"Vbar (Gv={g4})", f"Ro (Gv={g4})")):
-            ax[0, j].set_title(f"({'abc'[j]}) {t}: extreme CGR against alpha", fontsize=8)
-            ax[0, j].set_xlabel(SYMBOL["alpha"])
-            ax[1, j].set_title(f"({'def'[j]}) {t}: extreme CGR against Pbar", fontsize=8)
-            ax[1, j].set_xlabel(SYMBOL["P"])
-            ax[1, j].xaxis.set_major_locator(MaxNLocator(5))  # no overprinted tick labels
-        for a in ax.flat:
-            a.legend(fontsize=7)
-            a.set_ylabel(CGR)
-        p4s = ", ".join(f"{'Vbar' if k == 'V' else 'Pbar' if k == 'P' else k}={v}" for k, v in p4.items())
-        files.append(_finish(fig, os.path.join(out, f"fig_perturbation4_{conv}.png"),
-                             f"Fig. Perturbation-4, {tag}: {p4s} unless varied; {vnote}"))
-        files.append(mode_shape_figure(os.path.join(out, f"fig_modes_{conv}.png"), b, gv6, star, quick=quick))
+        files += [draw_figure(spec, b, out) for spec in table]
+        files.append(mode_shape_figure(os.path.join(out, f"fig_modes_{conv}.png"), b, s["gv6"], s["star"],
+                                       quick=quick))
     if consistent_set:
         files.append(consistent_figure(os.path.join(out, "fig_consistent_set.png"), quick=quick, progress=progress))
     return files
