@@ -141,3 +141,27 @@ def test_sweeps_page_example_is_what_its_configuration_computes(tmp_path):
     assert [int(x) for x in mcr.split(",")] == [int(m) for m in ds.m_cr.values]
     n_ok = int((ds.status.values == 0).sum())
     assert f"{n_ok}/{ds.status.size} (point, mode) pairs ok" in " ".join(text.split())
+
+
+def test_the_first_api_example_prints_what_its_comments_say(capsys):
+    """The critical-ratio example of README.md and docs/getting-started.md (the same code) run as
+    written: each `print` line's output is what its comment says (numbers to the digits shown,
+    the status by name)."""
+    import re
+
+    blocks = []
+    for page in (ROOT / "README.md", ROOT / "docs" / "getting-started.md"):
+        found = re.findall(r"```python\n(.*?)```", page.read_text(), re.S)
+        code = next(b for b in found if "critical_ratios(scene" in b)
+        blocks.append(code.replace("import jax.numpy as jnp, egjax\n\n", "import jax.numpy as jnp, egjax\n"))
+    assert blocks[0] == blocks[1], "the README and getting-started examples differ"
+    exec(compile(blocks[0], "README.md", "exec"), {})
+    printed = capsys.readouterr().out.splitlines()
+    said = [line.split("#", 1)[1].strip() for line in blocks[0].splitlines() if line.startswith("print(")]
+    assert len(printed) == len(said) == 2
+    num = re.compile(r"-?\d+\.?\d*(?:e-?\d+)?")
+    for out, comment in zip(printed, said, strict=True):
+        want = comment.split(" (")[0]
+        assert num.sub("#", out) == num.sub("#", want), (out, want)  # the same words and layout
+        for a, b in zip(num.findall(out), num.findall(want), strict=True):
+            assert abs(float(a) - float(b)) <= 0.6 * 10 ** -len(b.split(".")[1]) if "." in b else a == b, (a, b)
