@@ -82,6 +82,14 @@ def test_the_sweep_figure_says_its_axes_and_draws_m_cr_on_whole_modes(monkeypatc
     lo, hi = mcr.get_ylim()
     assert (lo, hi) == (7, 9) and all(float(t).is_integer() for t in mcr.get_yticks() if lo <= t <= hi)
     assert "egjax 9.9.9" in fig._suptitle.get_text() and '"Ro": 2.0' in fig._suptitle.get_text()
+    assert not any(ln.get_label().startswith("m_cr at an end") for ln in mcr.lines)  # m_cr_at_edge absent: none
+    # an m_cr at the last mode searched (9) is circled on the m_cr panel, at its V
+    drawn.clear()
+    plot.sweep_figure(ds.assign(m_cr=("V", np.array([8, 9, 9], np.int32)),
+                                m_cr_at_edge=("V", np.array([0, 1, 1], np.int8))), str(tmp_path / "e.png"))
+    mcr = next(a for a in drawn["fig"].axes if a.get_ylabel() == "m_cr")
+    circled = [ln for ln in mcr.lines if ln.get_label() == "m_cr at an end of the modes searched"]
+    assert len(circled) == 1 and list(circled[0].get_xdata()) == [0.05, 0.1] and list(circled[0].get_ydata()) == [9, 9]
 
 
 def test_the_events_map_keeps_every_label_clear_and_stars_an_m_cr_at_the_modes_end(monkeypatch, tmp_path):
