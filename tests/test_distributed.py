@@ -78,7 +78,9 @@ def test_two_workers_equal_the_in_process_engine_and_export_equals_its_store(ref
         assert sorted(e.data_vars) == sorted(reference.data_vars)
         assert {c: list(e[c].values) for c in e.coords} == {c: list(reference[c].values) for c in reference.coords}
         for k, v in reference.attrs.items():
-            if k in ("config", "config_hash"):  # the output path differs (.zarr / .nc), nothing else
+            if k in ("parts_reused", "parts"):  # the returned dataset's account of its run, not the store's
+                assert k not in e.attrs
+            elif k in ("config", "config_hash"):  # the output path differs (.zarr / .nc), nothing else
                 ce, cr = json.loads(e.attrs["config"]), json.loads(reference.attrs["config"])
                 ce["output"], cr["output"] = None, None
                 assert ce == cr
