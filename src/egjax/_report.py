@@ -27,13 +27,11 @@ from ._settings import SolverSettings
 # the Section 5.2 scene without its convention (each row below names one)
 SECTION_52 = {k: v for k, v in _SECTION_52.params.items() if k not in ("convention", "Gv", "V")}
 MODES = np.arange(_SECTION_52.modes[0], _SECTION_52.modes[1] + 1)
-SEARCH = SolverSettings().growth_search()
 
 
 def _solve(points: list[dict], progress=None) -> list[dict]:
     scenes = [make_scene(**p) for p in points]
-    method = SolverSettings().impedance_method(scenes)
-    out = solve_points(scenes, MODES, method=method, search=SEARCH, progress=progress)
+    out = solve_points(scenes, MODES, **SolverSettings().solver(scenes), progress=progress)
     rows = []
     for i in range(len(points)):
         st = status_name(out["extreme_result"][i])
@@ -51,12 +49,10 @@ def section_52(modes=None, *, eta_max: float = math.inf, progress=None) -> dict:
     second waits for its build, then the rows of both columns run on the threads, one point per core."""
     modes = MODES if modes is None else modes
     settings = SolverSettings(eta_max=eta_max)
-    search = settings.growth_search()
 
     def column(conv):  # the six rows of one convention: one program, rows on the thread pool
         scenes = [_SECTION_52.scene(Gv=Gv, V=V, convention=conv) for Gv, V, _, _ in PAPER_TABLE]
-        method = settings.impedance_method(scenes)
-        return solve_points(scenes, modes, method=method, search=search, progress=progress, share=True)
+        return solve_points(scenes, modes, **settings.solver(scenes), progress=progress, share=True)
 
     with ThreadPoolExecutor(2) as pool:
         paper, consistent = pool.map(column, ("paper", "consistent"))
@@ -123,7 +119,7 @@ def compute(progress=None) -> dict:
     pull_in = limit_points(make_scene(**SECTION_52, V=0.1, Gv=0.5, convention="consistent"), along="V")
     crit = paper[0]  # Gv = 0.5 at its critical state, for the push-forward comparison
     gv05 = [make_scene(**paper_pts[0])]
-    out_gv05 = solve_points(gv05, [crit["m"]], method=SolverSettings().impedance_method(gv05), search=SEARCH)
+    out_gv05 = solve_points(gv05, [crit["m"]], **SolverSettings().solver(gv05))
     eta_c, gamma_c, lam_c = (float(out_gv05[k][0, 0]) for k in ("eta", "gamma", "lam_i"))
     misprints = dict(
         gv09_at_printed_V=paper[n], Ro_variants=[dict(Ro=Ro, **paper[n + 1 + k]) for k, Ro in enumerate((1.05, 1.2))],

@@ -82,6 +82,11 @@ class SolverSettings:
 
         return GrowthSearch(n_scan=self.n_scan, eta_max=self.eta_max, rtol=refine_rtol(self.rtol))
 
+    def solver(self, scenes=None) -> dict[str, Any]:
+        """`method=` and `search=` of these settings for `scenes` (the keywords of `critical_ratios`,
+        `solve_points`, `critical_modes`): `impedance_method(scenes)` and `growth_search()`."""
+        return dict(method=self.impedance_method(scenes), search=self.growth_search())
+
     def to_dict(self) -> dict[str, Any]:
         """The settings and the root tolerance they imply (JSON-safe: an infinite eta_max is "inf")."""
         return dict(method=self.method, rtol=self.rtol, root_rtol=refine_rtol(self.rtol),

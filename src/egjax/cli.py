@@ -476,8 +476,7 @@ def cmd_cgr(args) -> int:
     from . import METHOD_FAILURES, critical_ratios
 
     t0, built0 = time.perf_counter(), programs.build_summary()["wall_s"]
-    sol = critical_ratios(scene, modes, Vs, method=settings.impedance_method([scene]), search=settings.growth_search(),
-                          progress=_progress(args))
+    sol = critical_ratios(scene, modes, Vs, **settings.solver([scene]), progress=_progress(args))
     build = programs.build_summary()
     stats = dict(sol.stats)
     # compile_s: the wall-clock time of the builds (traced, compiled or loaded side by side), so

@@ -57,7 +57,6 @@ def warmup(modes, *, points: int | None = None, progress=None) -> list[str]:
     from ._settings import SolverSettings
 
     settings = SolverSettings()
-    search = settings.growth_search()
     kinds = []
     for conv in ("paper", "consistent"):
         for Jm in (DEFAULT_SCENE["Jm"], None):
@@ -65,9 +64,8 @@ def warmup(modes, *, points: int | None = None, progress=None) -> list[str]:
                 if conv == "paper" and not electric:
                     continue  # without a field the two conventions are one model
                 sc = DEFAULT_SCENE.scene(Jm=Jm, V=DEFAULT_SCENE["V"] if electric else 0.0, convention=conv)
-                method = settings.impedance_method([sc])
                 for n in sorted({1, MAX_BATCH if points is None else points}):
-                    prepare_points([sc] * n, modes, method=method, search=search, progress=progress)
+                    prepare_points([sc] * n, modes, **settings.solver([sc]), progress=progress)
                 material = "neo-Hookean" if Jm is None else "Gent"
                 kinds.append(f"{conv}/{material}/{'electric' if electric else 'no field'}")
     return kinds
