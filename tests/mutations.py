@@ -195,6 +195,24 @@ MUTATIONS = {
                                                  "    except BaseException:\n        pass\n", ["test_sweep_faults.py"]),
     "no Ctrl-C handler while the command starts": ("__init__.py", '== "egjax":  # the console script', '== "-":  #',
                                                    ["test_exit_codes.py"]),
+    "paper convention accepted with another coupling (both fronts)": (
+        "_energies/_registry.py", 'if not diel.cls.paper and "paper" in conventions:', "if False:",
+        ["test_registry.py"]),
+    "events: the modes' end never marked": ("_records.py", 'EVENTS[int(ev["event"][i, j])] == "wrinkling" and at_edge(',
+                                            'False and at_edge(', ["test_figures.py"]),
+    "sweep store: m_cr_at_edge all 0": ("_sweep/points.py", "return np.array([int(at_edge(int(x), modes)) if x >= 0",
+                                        "return np.array([0 if x >= 0", ["test_sweep.py"]),
+    "scene_params drops the dielectric's parameters": (
+        "_scene.py", "out.update(dielectric=diel.name, electric=True, **diel.values(scene.electric))",
+        "out.update(dielectric=diel.name, electric=True)", ["test_registry.py"]),
+    "CSV rounds its numbers": ("_csv.py", "return repr(v)  # every digit", "return f'{v:.6g}'  #", ["test_cli_modes.py"]),
+    "panel table: a title of the gallery changed": ("_figures.py", '"(c) extreme CGR against beta"',
+                                                    '"(c) extreme CGR vs beta"', ["test_gallery.py"]),
+    "limits figure: folds at the wrong coordinate": ("plot.py", 'ax.plot([f["lambda_i"] for f in folds], [f[value] for f',
+                                                     'ax.plot([f["lambda_o"] for f in folds], [f[value] for f',
+                                                     ["test_figures.py"]),
+    "a resumed sweep counts nothing reused": ("_sweep/driver.py", "reused = sum(bool(have(k)) for k in range(len(jobs)))",
+                                              "reused = 0", ["test_sweep.py"]),
 }
 
 
