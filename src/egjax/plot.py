@@ -133,6 +133,14 @@ def _wrap(text: str, width_in: float, fontsize: float) -> str:
     return textwrap.fill(text, width=max(30, int(width_in * 72 / (0.55 * fontsize))), break_on_hyphens=False)
 
 
+def _save_titled(fig, path: str, title: str, fontsize: float = 8) -> str:
+    """The figure's title wrapped to its width (`_wrap`), a tight layout, and the PNG with its
+    numbers (`save_figure`, 150 dpi)."""
+    fig.suptitle(_wrap(title, fig.get_figwidth(), fontsize), fontsize=fontsize)
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=150)
+
+
 def _integer_ticks(axis) -> None:
     """Ticks at integers only (a mode number axis)."""
     from matplotlib.ticker import MaxNLocator
@@ -173,9 +181,7 @@ def sensitivity_map_figure(smap, path: str, title: str) -> str:
         a.set_xlabel(r"$J_m$")
         a.set_ylabel(r"$\beta$")
         a.set_title(name, fontsize=10)
-    fig.suptitle(_wrap(title, fig.get_figwidth(), 10), fontsize=10)
-    fig.tight_layout()
-    return save_figure(fig, path, dpi=150)
+    return _save_titled(fig, path, title, fontsize=10)
 
 
 def _on_grid(xs, edges):
@@ -267,9 +273,7 @@ def limits_figure(rec: dict, branch: dict, path: str, title: str) -> str:
     ax.set_ylabel(name)
     ax.set_title(f"status {rec['status']}", fontsize=9)
     ax.legend(fontsize=7)
-    fig.suptitle(_wrap(title, fig.get_figwidth(), 8), fontsize=8)
-    fig.tight_layout()
-    return save_figure(fig, path, dpi=150)
+    return _save_titled(fig, path, title)
 
 
 def critical_figure(rec: dict, branch: dict, path: str, title: str) -> str:
@@ -300,9 +304,7 @@ def critical_figure(rec: dict, branch: dict, path: str, title: str) -> str:
     b.set_ylabel(name)
     b.set_title(f"(b) the path: ends at {rec['end']['reason']}", fontsize=9)
     b.legend(fontsize=7)
-    fig.suptitle(_wrap(title, fig.get_figwidth(), 8), fontsize=8)
-    fig.tight_layout()
-    return save_figure(fig, path, dpi=150)
+    return _save_titled(fig, path, title)
 
 
 def sweep_figure(ds, path: str, *, x: str | None = None, max_lines: int = 8) -> str:
