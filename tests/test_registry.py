@@ -302,3 +302,16 @@ def test_scene_params_is_the_inverse_of_make_scene_for_every_energy():
     assert (flat["material"], flat["c2"], flat["dielectric"], flat["gamma6"], flat["Jm"]) == (
         "mooney-rivlin", 0.2, "k6", 0.1, None)
     assert egjax.scene_params(egjax.DEFAULT_SCENE)["material"] == "gent"
+
+
+def test_a_key_s_values_come_from_the_table_of_the_energy_that_takes_it(tmp_path):
+    """Ogden's exponents (`[material] alpha = [...]`) and the coupling's alpha (`[dielectric]
+    alpha`) share a field name: the energy rules read each from its own table (the dielectric's
+    alpha was once read from the Ogden table, a list, and the config ended in a TypeError)."""
+    cfg = dict(scene=dict(Gv=0.5), grid=dict(V=[0.1], m=[3]), output=dict(path=str(tmp_path / "o.nc")),
+               material=dict(name="ogden", mu=[1.0], alpha=[2.0]), dielectric=dict(name="paper", alpha=0.1, beta=0.2))
+    assert egjax.load_sweep_config(cfg).dielectric == dict(name="paper", alpha=0.1, beta=0.2)
+    cfg["dielectric"] = dict(name="k6", alpha=0.1, gamma6=0.1)
+    cfg["scene"]["convention"] = "paper"  # rule 4 still holds with the Ogden table beside it
+    with pytest.raises(egjax.ConfigError, match=r"\[dielectric\] k6: the paper convention"):
+        egjax.load_sweep_config(cfg)

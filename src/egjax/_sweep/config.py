@@ -436,9 +436,10 @@ def _check_energies(scene: Mapping, grid: Mapping, given: Mapping, material: Map
                     return f"{section}.{entry.param(key).field}"
         return ".".join(_where(key, material, dielectric, given))
 
-    def values(key: str) -> list:
-        if key in in_tables:
-            return [material.get(key, dielectric.get(key))]
+    def values(key: str) -> list:  # a key's values: from the table of the energy that takes it, or [scene]/[grid]
+        for _, table, entry in tables:
+            if entry is not None and key in entry.keys and entry.param(key).field in table:
+                return [table[entry.param(key).field]]
         return list(grid.get(key, [scene[key]] if key in scene else []))
 
     try:

@@ -164,8 +164,8 @@ def solve_points(
     jobs = plan_chunks(scenes, chunk)
     modes_s = sorted(modes)
     devices = list(jax.devices() if devices is None else devices)
-    solver = settings.solver(scenes)
-    method, search = method or solver["method"], solver["search"]
+    method = method or settings.impedance_method(scenes)  # a worker is given the sweep's: no choice made again
+    search = settings.growth_search()
     from tqdm import tqdm  # (tqdm.auto warns in a kernel without ipywidgets; the bar goes to stderr anyway)
 
     done = sum(bool(skip(k)) for k in range(len(jobs))) if skip else 0
